@@ -1,0 +1,149 @@
+"""Geostatic column: a soil column settles under its own weight.
+
+A column of soil (default 1 m wide, 5 m high, Table 1 density and
+stiffness) rests on a rough rigid base between free-slip side walls, so it
+deforms as in an oedometer.  Gravity and damping (paper eqs. 45-46) bring it
+to rest; the stage ends on a kinetic-energy criterion.  Checks, written to
+``summary.json``:
+
+* vertical stress against ``rho g depth``;
+* lateral stress ratio ``sigma_xx / sigma_yy`` against ``nu / (1 - nu)``
+  (elastic: the default cohesion is large enough that nothing yields);
+* self-weight settlement of the surface against ``rho g H^2 / (2 M)``.
+
+The settled state, accumulators reset, is saved as ``geostatic_state.hdf5``
+for any later run.  ``python applications/geostatic_column.py`` or
+``geosph run geostatic_column``.
+"""
+import os
+import sys
+
+import numpy as np
+
+from geosph.app import GeoApplication
+from geosph.geometry import (box_walls, check_fits, rectangle, soil_array,
+                             wall_array, wall_layers_needed)
+from geosph.materials import DruckerPrager
+from geosph.scheme import GeoScheme
+from geosph.settle import KineticEnergySettling, save_state
+from geosph import analysis
+
+DESCRIPTION = ("soil column settling under gravity in an oedometer; checks "
+               "rho g z, K0 = nu/(1-nu) and the settlement")
+
+
+class GeostaticColumn(GeoApplication):
+    description = DESCRIPTION
+
+    def add_user_options(self, group):
+        group.add_argument("--width", type=float, default=1.0,
+                           help="column width [m] (default 1)")
+        group.add_argument("--height", type=float, default=5.0,
+                           help="column height H [m] (default 5)")
+        group.add_argument("--dx", type=float, default=0.1,
+                           help="particle spacing [m] (default 0.1)")
+        group.add_argument("--E", type=float, default=26e6,
+                           help="Young's modulus [Pa] (default 26e6)")
+        group.add_argument("--nu", type=float, default=0.3,
+                           help="Poisson's ratio (default 0.3)")
+        group.add_argument("--rho", type=float, default=2000.0,
+                           help="density [kg/m^3] (default 2000)")
+        group.add_argument("--phi", type=float, default=23.1,
+                           help="friction angle [deg] (default 23.1)")
+        group.add_argument("--psi", type=float, default=10.6,
+                           help="dilation angle [deg] (default 10.6)")
+        group.add_argument("--cohesion", type=float, default=1e6,
+                           help="cohesion [Pa]; the default 1 MPa keeps the "
+                           "column elastic")
+        group.add_argument("--rough-walls", action="store_true",
+                           default=False,
+                           help="rough side walls instead of free-slip")
+        group.add_argument("--ke-ratio", type=float, default=1e-6,
+                           help="settling ends when KE < ke_ratio * peak KE")
+
+    # Material: Table 1 stiffness and density; cohesion sets elastic or not.
+    def material(self):
+        o = self.options
+        return DruckerPrager(E=o.E, nu=o.nu, rho=o.rho, phi=o.phi, psi=o.psi,
+                             c=o.cohesion)
+
+    def create_scheme(self):
+        # placeholder material; the real one is set from the options
+        mat = DruckerPrager(E=26e6, nu=0.3, rho=2000.0, phi=23.1, psi=10.6,
+                            c=1e6)
+        return GeoScheme(soils=["soil"], walls=["wall"], material=mat,
+                         dx=0.1, damping=0.1)
+
+    def consume_user_options(self):
+        o = self.options
+        self.nx = check_fits("--width", o.width, o.dx, minimum=3)
+        self.ny = check_fits("--height", o.height, o.dx, minimum=3)
+        self.scheme.material = self.material()
+        self.scheme.dx = o.dx
+
+    def configure_scheme(self):
+        super().configure_scheme()
+        tf = 20.0 * self.options.height / self.scheme.material.sound_speed
+        self.scheme.configure_solver(tf=max(tf, 0.5), pfreq=500)
+
+    # Geometry: the column, and three wall layers below and beside it.
+    def create_particles(self):
+        o, s = self.options, self.scheme
+        mat = s.material
+        x, y = rectangle(0.0, o.width, 0.0, o.height, o.dx)
+        soil = soil_array("soil", x, y, mat, o.dx, s.hdx)
+        layers = wall_layers_needed(s.hdx)
+        parts = box_walls(o.width, o.height, o.dx, layers)
+        free = () if o.rough_walls else ("left", "right")
+        wall = wall_array("wall", parts, mat.rho, o.dx, s.hdx,
+                          free_slip=free)
+        self.settling = KineticEnergySettling(self, ["soil"],
+                                              ke_ratio=o.ke_ratio)
+        return [soil, wall]
+
+    def create_tools(self):
+        self.solver.add_post_step_callback(self.settling)
+        return []
+
+    # Results: checks against the analytic oedometer, and the saved state.
+    def finish(self):
+        stats = self.run_statistics()  # collective: every rank takes part
+        if self.rank != 0:
+            return
+        o, mat = self.options, self.scheme.material
+        last = self.output_files[-1]
+        checks = analysis.geostatic_checks(last, height=o.height, dx=o.dx,
+                                           material=mat, g=9.81)
+        self.settling.write_history(self.output_path("settling.csv"))
+        state = save_state(last, self.output_path("geostatic_state.hdf5"),
+                           metadata=dict(scene="geostatic_column",
+                                         material=mat.as_dict(),
+                                         width=o.width, height=o.height,
+                                         dx=o.dx, hdx=self.scheme.hdx))
+        summary = dict(scene="geostatic_column",
+                       parameters=dict(width=o.width, height=o.height,
+                                       dx=o.dx, hdx=self.scheme.hdx,
+                                       cfl=self.scheme.cfl,
+                                       side_walls="rough" if o.rough_walls
+                                       else "free-slip",
+                                       kernel_correction=self.scheme
+                                       .kernel_correction,
+                                       material=mat.as_dict()),
+                       settling=self.settling.report(),
+                       checks=checks, state_file=state)
+        summary.update(stats)
+        self.write_summary(summary)
+        analysis.plot_geostatic(last, checks, self.output_path(
+            "geostatic_column.png"), height=o.height, material=mat, g=9.81)
+        self._message("summary: %s" % self.output_path("summary.json"))
+        for k, v in checks["relative_errors"].items():
+            self._message("  %-22s relative error %.3g" % (k, v))
+
+
+def main(argv=None):
+    app = GeostaticColumn(fname="geostatic_column")
+    app.run(argv)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

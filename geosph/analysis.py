@@ -1,0 +1,124 @@
+"""Post-processing that reads PySPH output files: geostatic checks and plots.
+
+Nothing here touches a running solver; every function takes a file name.
+"""
+import numpy as np
+from pysph.solver.utils import load
+
+__all__ = ["load_arrays", "geostatic_checks", "plot_geostatic",
+           "mean_stress", "von_mises_q"]
+
+
+def load_arrays(fname):
+    """``{name: ParticleArray}`` of an output file."""
+    return load(fname)["arrays"]
+
+
+def mean_stress(pa):
+    """``p = tr(sigma)/3`` (tension positive) including ``sigma_zz``."""
+    return (pa.s00 + pa.s11 + pa.s22) / 3.0
+
+
+def von_mises_q(pa):
+    """``q = sqrt(3/2 s:s)`` of the plane-strain stress."""
+    p = mean_stress(pa)
+    ss = ((pa.s00 - p) ** 2 + (pa.s11 - p) ** 2 + (pa.s22 - p) ** 2 +
+          2.0 * pa.s01 ** 2)
+    return np.sqrt(1.5 * ss)
+
+
+def geostatic_checks(fname, height, dx, material, g=9.81, margin=3):
+    """Compare a settled column with the oedometric solution.
+
+    *Interior* particles lie at least ``margin`` spacings (the kernel
+    support, ``2 h = 3 dx``) below the free surface and above the base,
+    where the SPH sums are complete.  Depth is measured from the initial
+    surface with the particle's initial (reference) position, so that
+    ``rho g depth`` is exactly the weight of the soil above it.
+
+    Returns a dict with the measured and reference values and the
+    ``relative_errors``:
+
+    * ``vertical_stress``: max over interior particles of
+      ``|sigma_yy + rho g d| / (rho g d)``;
+    * ``lateral_ratio``: ``|K - nu/(1-nu)| / (nu/(1-nu))`` with ``K`` the
+      mean of ``sigma_xx/sigma_yy`` over interior particles;
+    * ``settlement``: ``|w - w_ref| / w_ref`` with ``w`` the mean
+      settlement of the top row and ``w_ref = rho g (H^2 - z^2) / (2 M)``
+      the oedometric settlement at that row's depth ``z`` (``= dx/2``;
+      ``rho g H^2 / (2 M)`` at the surface itself).
+    """
+    soil = load_arrays(fname)["soil"]
+    rho, M = material.rho, material.M
+    depth = height - soil.y0
+    interior = (depth > margin * dx) & (depth < height - margin * dx)
+    sv_ref = -rho * g * depth
+    sv_err = np.abs(soil.s11[interior] - sv_ref[interior]) / \
+        np.abs(sv_ref[interior])
+    ratio = soil.s00[interior] / soil.s11[interior]
+    ratio_z = soil.s22[interior] / soil.s11[interior]
+    k0 = material.k0_elastic
+    top = depth < dx
+    z = float(np.mean(depth[top]))
+    w = -float(np.mean(soil.uy[top]))
+    w_ref = rho * g * (height ** 2 - z ** 2) / (2.0 * M)
+    w_surface = rho * g * height ** 2 / (2.0 * M)
+    return dict(
+        interior_particles=int(np.count_nonzero(interior)),
+        vertical_stress=dict(max_relative_error=float(sv_err.max()),
+                             mean_relative_error=float(sv_err.mean()),
+                             base_value=float(np.mean(
+                                 soil.s11[depth > height - dx])),
+                             base_reference=float(-rho * g * (height -
+                                                              dx / 2))),
+        lateral_ratio=dict(measured=float(ratio.mean()),
+                           std=float(ratio.std()),
+                           szz_over_syy=float(ratio_z.mean()),
+                           reference=k0),
+        settlement=dict(measured=w, reference=w_ref,
+                        reference_surface=w_surface, row_depth=z),
+        relative_errors=dict(
+            vertical_stress=float(sv_err.max()),
+            lateral_ratio=float(abs(ratio.mean() - k0) / k0),
+            settlement=float(abs(w - w_ref) / w_ref)),
+    )
+
+
+def plot_geostatic(fname, checks, png, height, material, g=9.81):
+    """Stress and settlement profiles of a settled column against the
+    oedometric solution."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    soil = load_arrays(fname)["soil"]
+    rho, M = material.rho, material.M
+    depth = height - soil.y0
+    d = np.linspace(0, height, 100)
+    fig, ax = plt.subplots(1, 2, figsize=(9, 4.5))
+    ax[0].plot(-soil.s11 / 1e3, depth, ".", ms=2, label=r"$-\sigma_{yy}$ SPH")
+    ax[0].plot(-soil.s00 / 1e3, depth, ".", ms=2, label=r"$-\sigma_{xx}$ SPH")
+    ax[0].plot(rho * g * d / 1e3, d, "k-", lw=1, label=r"$\rho g d$")
+    k0 = material.k0_elastic
+    ax[0].plot(k0 * rho * g * d / 1e3, d, "k--", lw=1,
+               label=r"$K_0 \rho g d$, $K_0=\nu/(1-\nu)$")
+    ax[0].invert_yaxis()
+    ax[0].set_xlabel("stress [kPa] (compression positive)")
+    ax[0].set_ylabel("depth [m]")
+    ax[0].legend(fontsize=8)
+    e = checks["relative_errors"]
+    ax[0].set_title("vertical err %.2g%%, K0 err %.2g%%"
+                    % (100 * e["vertical_stress"], 100 * e["lateral_ratio"]),
+                    fontsize=9)
+    y = np.linspace(0, height, 100)
+    ax[1].plot(-soil.uy * 1e3, soil.y0, ".", ms=2, label="SPH")
+    ax[1].plot(rho * g * (height * y - y * y / 2) / M * 1e3, y, "k-", lw=1,
+               label=r"oedometer $\rho g (H z - z^2/2)/M$")
+    ax[1].set_xlabel("settlement [mm]")
+    ax[1].set_ylabel("height above base [m]")
+    ax[1].legend(fontsize=8)
+    ax[1].set_title("surface settlement err %.2g%%" % (100 * e["settlement"]),
+                    fontsize=9)
+    fig.tight_layout()
+    fig.savefig(png, dpi=120)
+    plt.close(fig)
+    return png

@@ -1,0 +1,143 @@
+"""Application base for geosph scenes: options, validation, the geostatic
+settling stage and the run summary.
+
+A scene subclasses :class:`GeoApplication`, builds its particles with
+:mod:`geosph.geometry`, its scheme with :class:`geosph.scheme.GeoScheme`,
+and writes what it measured with :meth:`GeoApplication.write_summary`.
+"""
+import json
+import os
+import sys
+import time
+
+import numpy as np
+from pysph.solver.application import Application
+
+from .settle import KineticEnergySettling
+
+__all__ = ["GeoApplication", "UserError"]
+
+
+class UserError(ValueError):
+    """Bad input: reported as one line, no traceback, exit status 2."""
+
+
+class GeoApplication(Application):
+    """PySPH Application with geosph's defaults and checks.
+
+    * the neighbour-list cache is on (SPEC section 8: 1.25-1.4x);
+    * a requested ``--timestep`` above the CFL bound is refused unless
+      ``--allow-large-dt`` is given;
+    * invalid input ends the run with a one-line message before any step.
+    """
+
+    #: one-line description shown by ``geosph run``
+    description = ""
+
+    def initialize(self):
+        self.cache_nnps = True
+        self._wall_start = None
+
+    # -- options -----------------------------------------------------------
+    def _setup_argparse(self):
+        super()._setup_argparse()
+        self.arg_parse.add_argument(
+            "--allow-large-dt", action="store_true", dest="allow_large_dt",
+            default=False,
+            help="accept a --timestep above the CFL bound a h / c")
+
+    def check_time_step(self):
+        """Validate ``--timestep`` against the scheme's CFL bound."""
+        dt = self.options.time_step
+        if dt is None:
+            return
+        s = self.scheme
+        s.material.check_dt(dt, s.h, s.cfl,
+                            override=self.options.allow_large_dt)
+
+    # -- running -------------------------------------------------------------
+    def run(self, argv=None):
+        """Set up and solve; bad input ends with one line and status 2."""
+        try:
+            self.setup(argv)
+        except (UserError, ValueError) as e:
+            self._fail(e)
+        self._wall_start = time.time()
+        self.solve()
+        self.wall_time = time.time() - self._wall_start
+        self.finish()
+
+    def _fail(self, e):
+        if self.rank == 0:
+            sys.stderr.write("geosph: error: %s\n" % e)
+        sys.exit(2)
+
+    def configure_scheme(self):
+        self.check_time_step()
+
+    def _create_particles(self, particle_factory, *args, **kw):
+        super()._create_particles(particle_factory, *args, **kw)
+        # properties and output arrays the scheme needs, on every rank
+        self.scheme.setup_properties(self.particles)
+
+    def finish(self):
+        """Called once after the solve on every rank (override)."""
+
+    # -- helpers for scenes --------------------------------------------------
+    def real_mask(self, pa):
+        return pa.tag == 0
+
+    def allreduce_sum(self, value):
+        if self.comm is None:
+            return value
+        from mpi4py import MPI
+        return self.comm.allreduce(value, op=MPI.SUM)
+
+    def output_path(self, name):
+        return os.path.join(self.output_dir, name)
+
+    def write_summary(self, data, name="summary.json"):
+        """Write ``data`` as JSON in the output folder (rank 0 only)."""
+        if self.rank != 0:
+            return None
+        path = self.output_path(name)
+        tmp = path + ".tmp"
+        with open(tmp, "w") as f:
+            json.dump(_jsonable(data), f, indent=2, sort_keys=False)
+            f.write("\n")
+        os.replace(tmp, path)
+        return path
+
+    def run_statistics(self):
+        """Particle counts, steps, wall time and particle-steps per second."""
+        solver = self.solver
+        counts = {}
+        for pa in self.particles:
+            counts[pa.name] = int(self.allreduce_sum(
+                int(np.count_nonzero(self.real_mask(pa)))))
+        total = sum(counts.values())
+        wall = getattr(self, "wall_time", None) or 0.0
+        steps = int(solver.count)
+        return dict(particles=counts, particles_total=total, steps=steps,
+                    dt=float(solver.dt), t_end=float(solver.t),
+                    wall_time_s=wall,
+                    particle_steps_per_s=(total * steps / wall
+                                          if wall > 0 else None),
+                    ranks=self.num_procs,
+                    openmp=bool(self.options.with_openmp))
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, (np.floating,)):
+        return float(x)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, float) and not np.isfinite(x):
+        return None
+    return x

@@ -1,0 +1,86 @@
+"""The ``geosph`` command.
+
+``geosph run`` lists the scenes in ``applications/`` with a line each;
+``geosph run NAME [PySPH and scene options]`` runs one (also under
+``mpirun -np N geosph run NAME``).
+"""
+import importlib.util
+import os
+import sys
+
+__all__ = ["main", "applications_dir", "list_applications"]
+
+USAGE = """usage: geosph run [NAME [options]]
+
+  geosph run              list the scenes
+  geosph run NAME -h      the options of scene NAME (PySPH's and its own)
+  geosph run NAME [...]   run scene NAME
+"""
+
+
+def applications_dir():
+    """The folder holding the scene scripts (``GEOSPH_APPS`` overrides)."""
+    env = os.environ.get("GEOSPH_APPS")
+    if env:
+        return env
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    return os.path.join(here, "applications")
+
+
+def _load(path):
+    name = "geosph_app_" + os.path.splitext(os.path.basename(path))[0]
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def list_applications():
+    """``{name: one-line description}`` of every scene."""
+    d = applications_dir()
+    apps = {}
+    if not os.path.isdir(d):
+        return apps
+    for f in sorted(os.listdir(d)):
+        if f.endswith(".py") and not f.startswith("_"):
+            path = os.path.join(d, f)
+            desc = ""
+            with open(path) as fh:
+                for line in fh:
+                    if line.startswith("DESCRIPTION"):
+                        break
+                else:
+                    continue
+            mod = _load(path)
+            desc = getattr(mod, "DESCRIPTION", "")
+            apps[f[:-3]] = " ".join(desc.split())
+    return apps
+
+
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        sys.stdout.write(USAGE)
+        return 0
+    if argv[0] != "run":
+        sys.stderr.write("geosph: error: unknown command %r\n%s"
+                         % (argv[0], USAGE))
+        return 2
+    apps = list_applications()
+    if len(argv) == 1:
+        print("geosph scenes (geosph run NAME -h for options):")
+        for name, desc in apps.items():
+            print("  %-20s %s" % (name, desc))
+        return 0
+    name = argv[1]
+    if name not in apps:
+        sys.stderr.write("geosph: error: no scene %r; available: %s\n"
+                         % (name, ", ".join(apps) or "none"))
+        return 2
+    mod = _load(os.path.join(applications_dir(), name + ".py"))
+    mod.main(argv[2:])
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

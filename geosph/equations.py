@@ -1,0 +1,474 @@
+"""SPH equations for elastoplastic geomaterials (plane strain).
+
+One physics term per class, each written once.  All classes stay inside the
+subset of Python that PySPH transpiles (Cython/OpenMP, OpenCL, CUDA); shared
+arithmetic lives in plain helper functions handed to PySPH through
+``_get_helpers_`` so it is also callable from Python for unit tests.
+
+Conventions (see ``SPEC.md`` section 2): tension positive, 2D plane strain with
+``sigma_zz`` (property ``s22``) evolving, ``l_ab = d v_a / d x_b`` stored as
+``v00, v01, v10, v11``, stress as ``s00, s01, s11, s22``.
+
+References
+----------
+.. [Bui2008] H. H. Bui, R. Fukagawa, K. Sako, S. Ohno, "Lagrangian meshfree
+   particles method (SPH) for large deformation and failure flows of
+   geomaterial using elastic-plastic soil constitutive model", Int. J. Numer.
+   Anal. Meth. Geomech. 32 (2008) 1537-1570.
+.. [BonetLok1999] J. Bonet, T.-S. L. Lok, "Variational and momentum
+   preservation aspects of Smooth Particle Hydrodynamic formulations",
+   Comput. Methods Appl. Mech. Engrg. 180 (1999) 97-115.
+.. [Adami2012] S. Adami, X. Y. Hu, N. A. Adams, "A generalized wall boundary
+   condition for smoothed particle hydrodynamics", J. Comput. Phys. 231
+   (2012) 7057-7075.
+.. [Peng2019] C. Peng et al., "Unified modelling of granular media with
+   smoothed particle hydrodynamics" (simplified artificial stress), as used
+   by the paper (eqs. 39-41).
+.. [Paper] "Fault propagation and surface rupture in geologic materials with
+   a meshfree continuum method" (``shared/seeds``), eqs. 6-17, 22, 30-46.
+"""
+from math import sqrt, fabs
+from compyle.api import declare
+from pysph.sph.equation import Equation
+
+
+# ---------------------------------------------------------------------------
+# Helpers (transpiled; plain Python when called from Python).
+# ---------------------------------------------------------------------------
+def corrected_gradient(L=[0.0, 0.0, 0.0, 0.0], dw=[0.0, 0.0, 0.0],
+                       g=[0.0, 0.0]):
+    """Bonet-Lok corrected kernel gradient ``g = L . dw`` (2D).
+
+    ``L`` holds ``(L00, L01, L10, L11)`` row by row.
+    """
+    g[0] = L[0] * dw[0] + L[1] * dw[1]
+    g[1] = L[2] * dw[0] + L[3] * dw[1]
+
+
+def drucker_prager_return(sig=[0.0, 0.0, 0.0, 0.0], K=1.0, G=1.0,
+                          alpha_phi=0.0, k_c=0.0, alpha_psi=0.0):
+    """Return a plane-strain stress to the Drucker-Prager surface.
+
+    ``sig`` = ``(s00, s11, s22, s01)``, tension positive, modified in place.
+    ``F = ||s|| + alpha_phi I1 - k_c``; plastic potential
+    ``Q = ||s|| + alpha_psi I1``.  A trial state outside the cone returns
+    along the plastic-potential gradient with
+    ``dlam = F / (2 G + 9 K alpha_phi alpha_psi)``; when that would cross
+    the axis (``||s|| < 2 G dlam``) the state returns to the apex
+    ``s = 0, I1 = k_c / alpha_phi``.
+
+    Returns the norm of the plastic strain increment ``||d eps_p||``
+    (0 for an elastic step).
+    """
+    I1 = sig[0] + sig[1] + sig[2]
+    p = I1 / 3.0
+    e0 = sig[0] - p
+    e1 = sig[1] - p
+    e2 = sig[2] - p
+    ns = sqrt(e0 * e0 + e1 * e1 + e2 * e2 + 2.0 * sig[3] * sig[3])
+    F = ns + alpha_phi * I1 - k_c
+    if F <= 0.0:
+        return 0.0
+    dlam = F / (2.0 * G + 9.0 * K * alpha_phi * alpha_psi)
+    scale = 0.0
+    I1new = 0.0
+    if ns - 2.0 * G * dlam > 0.0:
+        scale = (ns - 2.0 * G * dlam) / ns
+        I1new = I1 - 9.0 * K * alpha_psi * dlam
+    else:
+        scale = 0.0
+        I1new = k_c / alpha_phi
+    pnew = I1new / 3.0
+    sig[0] = pnew + scale * e0
+    sig[1] = pnew + scale * e1
+    sig[2] = pnew + scale * e2
+    sig[3] = scale * sig[3]
+    # plastic strain increment = elastic compliance applied to the
+    # stress taken off by the return
+    dp = p - pnew
+    ds = (1.0 - scale) * ns
+    return sqrt(ds * ds / (4.0 * G * G) + dp * dp / (3.0 * K * K))
+
+
+def jaumann_elastic_trial(sig=[0.0, 0.0, 0.0, 0.0], l=[0.0, 0.0, 0.0, 0.0],
+                          dt=0.0, K=1.0, G=1.0):
+    """Explicit Jaumann-rate elastic trial stress (eqs. 8, 16, 17).
+
+    ``sig`` = ``(s00, s11, s22, s01)`` is advanced in place by
+    ``dt * (C:d + w.sig - sig.w)`` with ``d``, ``w`` the symmetric and
+    skew parts of the in-plane velocity gradient ``l = (l00, l01, l10, l11)``
+    (``d_zz = 0``: plane strain).  Returns ``tr(d)``.
+    """
+    d00 = l[0]
+    d11 = l[3]
+    d01 = 0.5 * (l[1] + l[2])
+    w01 = 0.5 * (l[1] - l[2])
+    trd = d00 + d11
+    lam = K - 2.0 * G / 3.0
+    r00 = 2.0 * w01 * sig[3]
+    r01 = w01 * (sig[1] - sig[0])
+    sig[0] = sig[0] + dt * (lam * trd + 2.0 * G * d00 + r00)
+    sig[1] = sig[1] + dt * (lam * trd + 2.0 * G * d11 - r00)
+    sig[2] = sig[2] + dt * (lam * trd)
+    sig[3] = sig[3] + dt * (2.0 * G * d01 + r01)
+    return trd
+
+
+# ---------------------------------------------------------------------------
+# Kernel gradient correction
+# ---------------------------------------------------------------------------
+class GradientCorrectionMatrix(Equation):
+    r"""Bonet-Lok correction matrix (first-order consistency).
+
+    :math:`L_i = M_i^{-1}`, :math:`M_{ab} = \sum_j V_j \partial_a W_{ij}
+    (x_j - x_i)_b` over soil and wall neighbours, so that
+    :math:`\sum_j V_j (f_j - f_i) L_i \nabla W_{ij}` is exact for linear
+    ``f``.  A particle with too few neighbours (``det M`` below ``1e-6``)
+    keeps the identity.
+
+    Stores ``L`` in ``bl00, bl01, bl10, bl11``.  PySPH recomputes ``DWIJ``
+    in every group, so the equations that want the correction multiply by
+    ``L`` themselves (:func:`corrected_gradient`).
+    """
+
+    def initialize(self, d_idx, d_bl00, d_bl01, d_bl10, d_bl11):
+        d_bl00[d_idx] = 0.0
+        d_bl01[d_idx] = 0.0
+        d_bl10[d_idx] = 0.0
+        d_bl11[d_idx] = 0.0
+
+    def loop(self, d_idx, s_idx, s_m, s_rho, d_bl00, d_bl01, d_bl10,
+             d_bl11, DWIJ, XIJ):
+        vj = s_m[s_idx] / s_rho[s_idx]
+        # (x_j - x_i) = -XIJ
+        d_bl00[d_idx] -= vj * DWIJ[0] * XIJ[0]
+        d_bl01[d_idx] -= vj * DWIJ[0] * XIJ[1]
+        d_bl10[d_idx] -= vj * DWIJ[1] * XIJ[0]
+        d_bl11[d_idx] -= vj * DWIJ[1] * XIJ[1]
+
+    def post_loop(self, d_idx, d_bl00, d_bl01, d_bl10, d_bl11):
+        a = d_bl00[d_idx]
+        b = d_bl01[d_idx]
+        c = d_bl10[d_idx]
+        d = d_bl11[d_idx]
+        det = a * d - b * c
+        if fabs(det) > 1e-6:
+            d_bl00[d_idx] = d / det
+            d_bl01[d_idx] = -b / det
+            d_bl10[d_idx] = -c / det
+            d_bl11[d_idx] = a / det
+        else:
+            d_bl00[d_idx] = 1.0
+            d_bl01[d_idx] = 0.0
+            d_bl10[d_idx] = 0.0
+            d_bl11[d_idx] = 1.0
+
+
+# ---------------------------------------------------------------------------
+# Kinematics
+# ---------------------------------------------------------------------------
+class VelocityGradient(Equation):
+    r"""Velocity gradient (eq. 30) with the corrected kernel gradient.
+
+    :math:`l_{ab} = \sum_j V_j (v_j - v_i)_a (L_i \nabla W_{ij})_b`.
+    ``L`` comes from :class:`GradientCorrectionMatrix` in the previous pass;
+    with the correction switched off it stays the identity and this is the
+    paper's plain eq. 30.  Wall particles enter with the velocity
+    :class:`WallVelocity` gave them (prescribed for rough walls).  The rate of deformation
+    and the spin (eqs. 33, 34) are the symmetric and skew parts of ``l``,
+    formed where they are used (:func:`jaumann_elastic_trial`).
+    """
+
+    def _get_helpers_(self):
+        return [corrected_gradient]
+
+    def initialize(self, d_idx, d_v00, d_v01, d_v10, d_v11):
+        d_v00[d_idx] = 0.0
+        d_v01[d_idx] = 0.0
+        d_v10[d_idx] = 0.0
+        d_v11[d_idx] = 0.0
+
+    def loop(self, d_idx, s_idx, s_m, s_rho, d_u, d_v, s_u, s_v,
+             d_bl00, d_bl01, d_bl10, d_bl11, d_v00, d_v01, d_v10, d_v11,
+             DWIJ):
+        L = declare('matrix(4)')
+        g = declare('matrix(2)')
+        L[0] = d_bl00[d_idx]
+        L[1] = d_bl01[d_idx]
+        L[2] = d_bl10[d_idx]
+        L[3] = d_bl11[d_idx]
+        corrected_gradient(L, DWIJ, g)
+        vj = s_m[s_idx] / s_rho[s_idx]
+        du = vj * (s_u[s_idx] - d_u[d_idx])
+        dv = vj * (s_v[s_idx] - d_v[d_idx])
+        d_v00[d_idx] += du * g[0]
+        d_v01[d_idx] += du * g[1]
+        d_v10[d_idx] += dv * g[0]
+        d_v11[d_idx] += dv * g[1]
+
+
+class Continuity(Equation):
+    r"""Continuity (eq. 31) from the velocity gradient of the same pass:
+    :math:`\dot\rho_i = -\rho_i\, \mathrm{tr}(l_i)`.
+
+    With the corrected gradient this is the paper's eq. 31 with the
+    first-order-consistent divergence; it needs no neighbour loop of its own.
+    Boundary particle densities are not evolved.
+    """
+
+    def post_loop(self, d_idx, d_arho, d_rho, d_v00, d_v11):
+        d_arho[d_idx] = -d_rho[d_idx] * (d_v00[d_idx] + d_v11[d_idx])
+
+
+# ---------------------------------------------------------------------------
+# Constitutive update
+# ---------------------------------------------------------------------------
+class DruckerPragerStress(Equation):
+    r"""Jaumann-rate elastic-perfectly-plastic Drucker-Prager update.
+
+    Explicit stress-point integration (eqs. 16-17) of the plane-strain
+    Jaumann rate with the velocity gradient of this step, followed by the
+    return to the cone, or to the apex beyond the tension cut-off
+    ``I1 = k_c/alpha_phi`` (:func:`drucker_prager_return`).  After the
+    update ``F <= 0`` up to round-off.  Accumulates
+    ``eps_acc_p += ||d eps_p||`` and ``eps_vol += dt tr(d)``.
+
+    The update runs in ``post_loop`` of the pass that computes the velocity
+    gradient and the momentum, after every neighbour has read the old
+    stress: the step advances stress and velocity from the same state.
+    """
+
+    def __init__(self, dest, sources, K, G, alpha_phi, k_c, alpha_psi):
+        self.K = K
+        self.G = G
+        self.alpha_phi = alpha_phi
+        self.k_c = k_c
+        self.alpha_psi = alpha_psi
+        super().__init__(dest, sources)
+
+    def _get_helpers_(self):
+        return [jaumann_elastic_trial, drucker_prager_return]
+
+    def post_loop(self, d_idx, d_s00, d_s01, d_s11, d_s22, d_v00, d_v01,
+                  d_v10, d_v11, d_eps_acc_p, d_eps_vol, dt):
+        sig = declare('matrix(4)')
+        lv = declare('matrix(4)')
+        sig[0] = d_s00[d_idx]
+        sig[1] = d_s11[d_idx]
+        sig[2] = d_s22[d_idx]
+        sig[3] = d_s01[d_idx]
+        lv[0] = d_v00[d_idx]
+        lv[1] = d_v01[d_idx]
+        lv[2] = d_v10[d_idx]
+        lv[3] = d_v11[d_idx]
+        trd = jaumann_elastic_trial(sig, lv, dt, self.K, self.G)
+        deps = drucker_prager_return(sig, self.K, self.G, self.alpha_phi,
+                                     self.k_c, self.alpha_psi)
+        d_s00[d_idx] = sig[0]
+        d_s11[d_idx] = sig[1]
+        d_s22[d_idx] = sig[2]
+        d_s01[d_idx] = sig[3]
+        d_eps_acc_p[d_idx] += deps
+        d_eps_vol[d_idx] += dt * trd
+
+
+# ---------------------------------------------------------------------------
+# Momentum and its stabilisation
+# ---------------------------------------------------------------------------
+class MomentumEquation(Equation):
+    r"""Stress divergence plus gravity (eq. 32):
+    :math:`\dot v_i = \sum_j m_j (\sigma_i + \sigma_j)/(\rho_i\rho_j)
+    \cdot\nabla W_{ij} + g`.
+
+    Gravity enters here and nowhere else.  With ``correct`` the
+    corrected gradient is used (not momentum-conserving; off by default).
+    """
+
+    def __init__(self, dest, sources, gx=0.0, gy=-9.81, correct=False):
+        self.gx = gx
+        self.gy = gy
+        self.correct = correct
+        super().__init__(dest, sources)
+
+    def _get_helpers_(self):
+        return [corrected_gradient]
+
+    def initialize(self, d_idx, d_au, d_av, d_aw):
+        d_au[d_idx] = self.gx
+        d_av[d_idx] = self.gy
+        d_aw[d_idx] = 0.0
+
+    def loop(self, d_idx, s_idx, d_rho, s_rho, s_m, d_s00, d_s01, d_s11,
+             s_s00, s_s01, s_s11, d_bl00, d_bl01, d_bl10, d_bl11, d_au,
+             d_av, DWIJ):
+        L = declare('matrix(4)')
+        g = declare('matrix(2)')
+        if self.correct:
+            L[0] = d_bl00[d_idx]
+            L[1] = d_bl01[d_idx]
+            L[2] = d_bl10[d_idx]
+            L[3] = d_bl11[d_idx]
+            corrected_gradient(L, DWIJ, g)
+        else:
+            g[0] = DWIJ[0]
+            g[1] = DWIJ[1]
+        f = s_m[s_idx] / (d_rho[d_idx] * s_rho[s_idx])
+        a00 = d_s00[d_idx] + s_s00[s_idx]
+        a01 = d_s01[d_idx] + s_s01[s_idx]
+        a11 = d_s11[d_idx] + s_s11[s_idx]
+        d_au[d_idx] += f * (a00 * g[0] + a01 * g[1])
+        d_av[d_idx] += f * (a01 * g[0] + a11 * g[1])
+
+
+class MonaghanArtificialViscosity(Equation):
+    r"""Monaghan artificial viscosity (eqs. 36-37), paper's sign:
+    :math:`\dot v_i \mathrel{+}= \sum_j m_j \Pi_{ij} \nabla W_{ij}`,
+    :math:`\Pi_{ij} = (\alpha \bar c \phi_{ij} - \beta\phi_{ij}^2)/\bar\rho`
+    for approaching pairs, :math:`\phi_{ij} = h v_{ij}\cdot x_{ij}/(r^2 +
+    \eta^2)`, :math:`\eta = 0.01 h`.  ``c0`` is the material sound speed
+    (eq. 38).
+    """
+
+    def __init__(self, dest, sources, c0, alpha=0.2, beta=0.4):
+        self.c0 = c0
+        self.alpha = alpha
+        self.beta = beta
+        super().__init__(dest, sources)
+
+    def loop(self, d_idx, s_idx, d_rho, s_rho, s_m, d_au, d_av, VIJ, XIJ,
+             R2IJ, HIJ, DWIJ):
+        vx = VIJ[0] * XIJ[0] + VIJ[1] * XIJ[1]
+        if vx < 0.0:
+            phi = HIJ * vx / (R2IJ + 1e-4 * HIJ * HIJ)
+            pi = (self.alpha * self.c0 * phi - self.beta * phi * phi) / (
+                0.5 * (d_rho[d_idx] + s_rho[s_idx]))
+            d_au[d_idx] += s_m[s_idx] * pi * DWIJ[0]
+            d_av[d_idx] += s_m[s_idx] * pi * DWIJ[1]
+
+
+class PengArtificialStress(Equation):
+    r"""Artificial stress after Peng (eqs. 39-41): a short-range repulsion
+    where the mean stress is tensile,
+    :math:`\dot v_i \mathrel{-}= \sum_j m_j f_{ij}^n (R_i + R_j)\nabla W_{ij}`,
+    :math:`R = \epsilon\, p/\rho^2` for :math:`p = \mathrm{tr}\,\sigma/3 > 0`,
+    :math:`f_{ij} = W_{ij}/W(\Delta x)`.  Only assembled when the material
+    has cohesion (without it the soil carries no tension).
+    """
+
+    def __init__(self, dest, sources, wdeltap, eps=0.2, n=4):
+        self.wdeltap = wdeltap
+        self.eps = eps
+        self.n = n
+        super().__init__(dest, sources)
+
+    def loop(self, d_idx, s_idx, d_rho, s_rho, s_m, d_s00, d_s11, d_s22,
+             s_s00, s_s11, s_s22, d_au, d_av, WIJ, DWIJ):
+        pi = (d_s00[d_idx] + d_s11[d_idx] + d_s22[d_idx]) / 3.0
+        pj = (s_s00[s_idx] + s_s11[s_idx] + s_s22[s_idx]) / 3.0
+        r = 0.0
+        if pi > 0.0:
+            r += self.eps * pi / (d_rho[d_idx] * d_rho[d_idx])
+        if pj > 0.0:
+            r += self.eps * pj / (s_rho[s_idx] * s_rho[s_idx])
+        if r > 0.0:
+            f = pow(WIJ / self.wdeltap, self.n)
+            d_au[d_idx] -= s_m[s_idx] * f * r * DWIJ[0]
+            d_av[d_idx] -= s_m[s_idx] * f * r * DWIJ[1]
+
+
+class VelocityDamping(Equation):
+    r"""Damping of the geostatic stage (eqs. 45-46): :math:`D_i = -\zeta v_i`
+    with :math:`\zeta = \xi c/h`.  Assembled only while settling."""
+
+    def __init__(self, dest, sources, zeta):
+        self.zeta = zeta
+        super().__init__(dest, sources)
+
+    def post_loop(self, d_idx, d_u, d_v, d_au, d_av):
+        d_au[d_idx] -= self.zeta * d_u[d_idx]
+        d_av[d_idx] -= self.zeta * d_v[d_idx]
+
+
+# ---------------------------------------------------------------------------
+# Boundary
+# ---------------------------------------------------------------------------
+class WallStressExtrapolation(Equation):
+    r"""Stress of wall particles extrapolated from the soil (Adami et al.
+    2012, extended to the stress tensor):
+
+    .. math::
+        \sigma_w = \frac{\sum_f \sigma_f W_{wf}
+        - \big((g - a_w)\cdot\sum_f \rho_f r_{wf} W_{wf}\big)\,1}
+        {\sum_f W_{wf}},\quad r_{wf} = x_w - x_f.
+
+    ``a_w`` is the wall's prescribed acceleration (properties ``au, av``).
+    Walls with no soil in reach get zero stress.  Wall density is fixed.
+    """
+
+    def __init__(self, dest, sources, gx=0.0, gy=-9.81):
+        self.gx = gx
+        self.gy = gy
+        super().__init__(dest, sources)
+
+    def initialize(self, d_idx, d_s00, d_s01, d_s11, d_s22, d_wsum):
+        d_s00[d_idx] = 0.0
+        d_s01[d_idx] = 0.0
+        d_s11[d_idx] = 0.0
+        d_s22[d_idx] = 0.0
+        d_wsum[d_idx] = 0.0
+
+    def loop(self, d_idx, s_idx, d_s00, d_s01, d_s11, d_s22, d_wsum, d_au,
+             d_av, s_s00, s_s01, s_s11, s_s22, s_rho, WIJ, XIJ):
+        gr = ((self.gx - d_au[d_idx]) * XIJ[0] +
+              (self.gy - d_av[d_idx]) * XIJ[1]) * s_rho[s_idx]
+        d_s00[d_idx] += (s_s00[s_idx] - gr) * WIJ
+        d_s11[d_idx] += (s_s11[s_idx] - gr) * WIJ
+        d_s22[d_idx] += (s_s22[s_idx] - gr) * WIJ
+        d_s01[d_idx] += s_s01[s_idx] * WIJ
+        d_wsum[d_idx] += WIJ
+
+    def post_loop(self, d_idx, d_s00, d_s01, d_s11, d_s22, d_wsum):
+        if d_wsum[d_idx] > 1e-12:
+            w = 1.0 / d_wsum[d_idx]
+            d_s00[d_idx] *= w
+            d_s01[d_idx] *= w
+            d_s11[d_idx] *= w
+            d_s22[d_idx] *= w
+
+
+class WallVelocity(Equation):
+    r"""The velocity a wall particle shows the soil (properties ``u, v``).
+
+    A rough wall (``slip = 0``) shows its prescribed velocity ``(uw, vw)``:
+    no slip.  A free-slip wall (``slip = 1``, unit normal ``(nx, ny)`` into
+    the soil) shows the prescribed normal component and the tangential
+    component of the soil velocity extrapolated to it,
+    :math:`\tilde v = \sum_f v_f W_{wf} / \sum_f W_{wf}`, so the soil can
+    slide along it without shearing.  The wall moves with ``(uw, vw)``.
+    """
+
+    def initialize(self, d_idx, d_u, d_v, d_wsumv):
+        d_u[d_idx] = 0.0
+        d_v[d_idx] = 0.0
+        d_wsumv[d_idx] = 0.0
+
+    def loop(self, d_idx, s_idx, d_u, d_v, d_wsumv, s_u, s_v, WIJ):
+        d_u[d_idx] += s_u[s_idx] * WIJ
+        d_v[d_idx] += s_v[s_idx] * WIJ
+        d_wsumv[d_idx] += WIJ
+
+    def post_loop(self, d_idx, d_u, d_v, d_uw, d_vw, d_wsumv, d_slip, d_nx,
+                  d_ny):
+        ut = 0.0
+        vt = 0.0
+        if d_slip[d_idx] > 0.5 and d_wsumv[d_idx] > 1e-12:
+            ut = d_u[d_idx] / d_wsumv[d_idx]
+            vt = d_v[d_idx] / d_wsumv[d_idx]
+            # remove the normal part of the soil velocity, keep the wall's
+            vn = ut * d_nx[d_idx] + vt * d_ny[d_idx]
+            wn = d_uw[d_idx] * d_nx[d_idx] + d_vw[d_idx] * d_ny[d_idx]
+            d_u[d_idx] = ut + (wn - vn) * d_nx[d_idx]
+            d_v[d_idx] = vt + (wn - vn) * d_ny[d_idx]
+        else:
+            d_u[d_idx] = d_uw[d_idx]
+            d_v[d_idx] = d_vw[d_idx]

@@ -1,0 +1,122 @@
+"""Geometry helpers: particle lattices for soil bodies and wall layers.
+
+Scenes build their particles from these instead of writing grids by hand.
+Coordinates are cell centres of a square lattice of spacing ``dx``; walls
+are ``layers`` rows of particles outside the soil, enough to fill the
+kernel support (``2 h = 3 dx`` for ``k_h = 1.5`` needs 3 layers).
+"""
+import math
+import numpy as np
+from pysph.base.utils import get_particle_array
+
+__all__ = ["rectangle", "box_walls", "soil_array", "wall_array",
+           "wall_layers_needed", "check_fits"]
+
+
+def wall_layers_needed(hdx, radius_scale=2.0):
+    """Number of wall layers that fill the kernel support."""
+    return int(math.ceil(radius_scale * hdx - 1e-9))
+
+
+def check_fits(name, length, dx, minimum=3):
+    """Raise ``ValueError`` unless ``length`` holds ``minimum`` particles."""
+    if not (length > 0 and dx > 0):
+        raise ValueError("%s = %g m with dx = %g m: both must be > 0"
+                         % (name, length, dx))
+    n = length / dx
+    if n < minimum - 1e-9:
+        raise ValueError(
+            "%s = %g m holds only %.3g particles at dx = %g m; at least %d "
+            "are needed (use dx <= %g m)" % (name, length, n, dx, minimum,
+                                             length / minimum))
+    if abs(n - round(n)) > 1e-6:
+        raise ValueError("%s = %g m is not a whole number of dx = %g m "
+                         "(%.4g); choose dx = %g m or similar"
+                         % (name, length, dx, n, length / max(round(n), 1)))
+    return int(round(n))
+
+
+def rectangle(x0, x1, y0, y1, dx):
+    """Cell centres filling ``[x0, x1] x [y0, y1]`` at spacing ``dx``."""
+    nx = int(round((x1 - x0) / dx))
+    ny = int(round((y1 - y0) / dx))
+    xs = x0 + dx * (np.arange(nx) + 0.5)
+    ys = y0 + dx * (np.arange(ny) + 0.5)
+    x, y = np.meshgrid(xs, ys, indexing="ij")
+    return x.ravel(), y.ravel()
+
+
+def box_walls(width, height, dx, layers, base=True, left=True, right=True,
+              top_extra=0.0):
+    """Wall particles around the soil rectangle ``[0, width] x [0, height]``.
+
+    Returns a dict ``{"base": (x, y), "left": (x, y), "right": (x, y)}`` of
+    the requested parts.  The base spans the corners; the side walls rise to
+    ``height + top_extra``.
+    """
+    t = layers * dx
+    parts = {}
+    x_lo = -t if left else 0.0
+    x_hi = width + t if right else width
+    if base:
+        parts["base"] = rectangle(x_lo, x_hi, -t, 0.0, dx)
+    top = height + top_extra
+    if left:
+        parts["left"] = rectangle(-t, 0.0, 0.0, top, dx)
+    if right:
+        parts["right"] = rectangle(width, width + t, 0.0, top, dx)
+    return parts
+
+
+def soil_array(name, x, y, material, dx, hdx=1.5, stress=None):
+    """A soil particle array with mass ``rho dx^2`` and optional initial
+    stress ``stress = (s00, s11, s22, s01)`` (arrays or scalars)."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    pa = get_particle_array(name=name, x=x, y=y, m=material.rho * dx * dx,
+                            rho=material.rho, h=hdx * dx)
+    from .scheme import SOIL_PROPS
+    for p in SOIL_PROPS:
+        if p not in pa.properties:
+            pa.add_property(p)
+    pa.bl00[:] = 1.0
+    pa.bl11[:] = 1.0
+    pa.add_property("x0", data=x.copy())
+    pa.add_property("y0", data=y.copy())
+    if stress is not None:
+        pa.s00[:], pa.s11[:], pa.s22[:], pa.s01[:] = stress
+    return pa
+
+
+def wall_array(name, parts, rho, dx, hdx=1.5, free_slip=(), velocity=None):
+    """One wall particle array from ``parts`` (a dict from
+    :func:`box_walls`).  Parts named in ``free_slip`` let the soil slide
+    (``slip = 1``); the rest are rough (no slip).  ``velocity`` maps a part
+    name to its prescribed ``(uw, vw)``.  Normals point into the soil:
+    base up, left wall to the right, right wall to the left; other parts
+    take their normal from ``normals``."""
+    normals = {"base": (0.0, 1.0), "left": (1.0, 0.0), "right": (-1.0, 0.0),
+               "top": (0.0, -1.0)}
+    velocity = velocity or {}
+    cols = {k: [] for k in ("x", "y", "slip", "nx", "ny", "uw", "vw")}
+    for key, (x, y) in parts.items():
+        n = len(x)
+        nx, ny = normals.get(key, (0.0, 0.0))
+        uw, vw = velocity.get(key, (0.0, 0.0))
+        for k, v in (("x", x), ("y", y),
+                     ("slip", np.full(n, 1.0 if key in free_slip else 0.0)),
+                     ("nx", np.full(n, nx)), ("ny", np.full(n, ny)),
+                     ("uw", np.full(n, uw)), ("vw", np.full(n, vw))):
+            cols[k].append(np.asarray(v, dtype=float))
+    c = {k: np.concatenate(v) for k, v in cols.items()}
+    pa = get_particle_array(name=name, x=c["x"], y=c["y"], m=rho * dx * dx,
+                            rho=rho, h=hdx * dx)
+    from .scheme import WALL_PROPS
+    for p in WALL_PROPS:
+        if p not in pa.properties:
+            pa.add_property(p)
+    for k in ("slip", "nx", "ny", "uw", "vw"):
+        pa.get(k)[:] = c[k]
+    pa.u[:] = c["uw"]
+    pa.v[:] = c["vw"]
+    return pa

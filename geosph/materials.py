@@ -1,0 +1,173 @@
+"""Materials: elastic-perfectly-plastic Drucker-Prager soil.
+
+The constants follow the paper (eqs. 11-15, 38, 44) with the plane-strain
+match of Drucker-Prager to Mohr-Coulomb::
+
+    alpha_phi = sqrt(2) tan(phi) / sqrt(9 + 12 tan^2 phi)
+    k_c       = 3 sqrt(2) c      / sqrt(9 + 12 tan^2 phi)
+    alpha_psi = sqrt(2) tan(psi) / sqrt(9 + 12 tan^2 psi)
+
+so that the yield function is ``F = ||s|| + alpha_phi I1 - k_c`` with
+``||s|| = sqrt(2 J2)``, tension positive.  This layer knows nothing of
+particles or PySPH.
+"""
+import math
+from dataclasses import dataclass, field
+
+__all__ = ["DruckerPrager", "plane_strain_alpha", "rankine_ka", "rankine_kp",
+           "coulomb_angle", "roscoe_angle", "arthur_angle"]
+
+
+def plane_strain_alpha(angle_deg):
+    """``sqrt(2) tan(a) / sqrt(9 + 12 tan^2 a)`` for an angle in degrees."""
+    t = math.tan(math.radians(angle_deg))
+    return math.sqrt(2.0) * t / math.sqrt(9.0 + 12.0 * t * t)
+
+
+def rankine_ka(phi_deg):
+    """Rankine active earth-pressure coefficient ``(1 - sin phi)/(1 + sin phi)``."""
+    s = math.sin(math.radians(phi_deg))
+    return (1.0 - s) / (1.0 + s)
+
+
+def rankine_kp(phi_deg):
+    """Rankine passive earth-pressure coefficient ``(1 + sin phi)/(1 - sin phi)``."""
+    return 1.0 / rankine_ka(phi_deg)
+
+
+def coulomb_angle(phi_deg, active=True):
+    """Coulomb band angle from the horizontal, ``45 +/- phi/2`` degrees."""
+    return 45.0 + (0.5 if active else -0.5) * phi_deg
+
+
+def roscoe_angle(psi_deg, active=True):
+    """Roscoe band angle from the horizontal, ``45 +/- psi/2`` degrees."""
+    return 45.0 + (0.5 if active else -0.5) * psi_deg
+
+
+def arthur_angle(phi_deg, psi_deg, active=True):
+    """Arthur band angle from the horizontal, ``45 +/- (phi + psi)/4`` degrees."""
+    return 45.0 + (0.25 if active else -0.25) * (phi_deg + psi_deg)
+
+
+def _check(name, value, ok, valid):
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError("%s = %r is not a number; valid: %s" % (name, value, valid))
+    if not (math.isfinite(value) and ok(value)):
+        raise ValueError("%s = %g is invalid; valid range: %s" % (name, value, valid))
+    return value
+
+
+@dataclass(frozen=True)
+class DruckerPrager:
+    """Elastic-perfectly-plastic Drucker-Prager material (plane strain).
+
+    Parameters
+    ----------
+    E : Young's modulus [Pa], > 0
+    nu : Poisson's ratio, in [0, 0.5)
+    rho : density [kg/m^3], > 0
+    phi : friction angle [deg], in [0, 90)
+    psi : dilation angle [deg], in [0, phi]
+    c : cohesion [Pa], >= 0
+
+    Derived (attributes): ``K`` bulk and ``G`` shear modulus, ``M``
+    oedometric (constrained) modulus, ``lame`` (Lame's first parameter),
+    ``alpha_phi``, ``k_c``, ``alpha_psi``, ``sound_speed`` (eq. 38).
+
+    >>> soil = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=23.1, psi=10.6, c=0)
+    >>> round(soil.K / 1e6, 3), round(soil.G / 1e6, 3)
+    (21.667, 10.0)
+    """
+    E: float
+    nu: float
+    rho: float
+    phi: float = 0.0
+    psi: float = 0.0
+    c: float = 0.0
+    K: float = field(init=False)
+    G: float = field(init=False)
+    M: float = field(init=False)
+    lame: float = field(init=False)
+    alpha_phi: float = field(init=False)
+    k_c: float = field(init=False)
+    alpha_psi: float = field(init=False)
+    sound_speed: float = field(init=False)
+
+    def __post_init__(self):
+        E = _check("E (Young's modulus)", self.E, lambda v: v > 0, "E > 0 Pa")
+        nu = _check("nu (Poisson's ratio)", self.nu, lambda v: 0.0 <= v < 0.5,
+                    "0 <= nu < 0.5")
+        rho = _check("rho (density)", self.rho, lambda v: v > 0, "rho > 0 kg/m^3")
+        phi = _check("phi (friction angle)", self.phi, lambda v: 0.0 <= v < 90.0,
+                     "0 <= phi < 90 degrees")
+        psi = _check("psi (dilation angle)", self.psi,
+                     lambda v: 0.0 <= v <= phi,
+                     "0 <= psi <= phi = %g degrees" % phi)
+        c = _check("c (cohesion)", self.c, lambda v: v >= 0.0, "c >= 0 Pa")
+        if phi == 0.0 and c == 0.0:
+            raise ValueError("phi = 0 and c = 0 leave the material no strength; "
+                             "valid: phi > 0 or c > 0")
+        t = math.tan(math.radians(phi))
+        s = object.__setattr__
+        for k, v in dict(E=E, nu=nu, rho=rho, phi=phi, psi=psi, c=c).items():
+            s(self, k, v)
+        K = E / (3.0 * (1.0 - 2.0 * nu))
+        G = E / (2.0 * (1.0 + nu))
+        s(self, "K", K)
+        s(self, "G", G)
+        s(self, "M", K + 4.0 * G / 3.0)
+        s(self, "lame", K - 2.0 * G / 3.0)
+        s(self, "alpha_phi", plane_strain_alpha(phi))
+        s(self, "k_c", 3.0 * math.sqrt(2.0) * c / math.sqrt(9.0 + 12.0 * t * t))
+        s(self, "alpha_psi", plane_strain_alpha(psi))
+        s(self, "sound_speed", max(math.sqrt(E / rho), math.sqrt(K / rho)))
+
+    def critical_dt(self, h, cfl=0.1):
+        """CFL time step ``cfl * h / c`` (eq. 44)."""
+        return cfl * h / self.sound_speed
+
+    def check_dt(self, dt, h, cfl=0.1, override=False):
+        """Return ``dt`` if it satisfies eq. 44, else raise ``ValueError``.
+
+        ``override=True`` lets a deliberate larger step through.
+        """
+        bound = self.critical_dt(h, cfl)
+        if not (dt > 0):
+            raise ValueError("time step dt = %g must be > 0 (CFL bound %.4g s)"
+                             % (dt, bound))
+        if dt > bound * (1 + 1e-12) and not override:
+            raise ValueError(
+                "time step dt = %.4g s exceeds the CFL bound a*h/c = %.4g s "
+                "(a = %g, h = %g m, c = %.4g m/s); use dt <= %.4g s, or override "
+                "deliberately (geosph run: --allow-large-dt)" % (dt, bound, cfl, h, self.sound_speed, bound))
+        return dt
+
+    @property
+    def k0_elastic(self):
+        """Elastic at-rest coefficient ``nu/(1 - nu)``."""
+        return self.nu / (1.0 - self.nu)
+
+    @property
+    def k0_jaky(self):
+        """Jaky's at-rest coefficient ``1 - sin(phi)``."""
+        return 1.0 - math.sin(math.radians(self.phi))
+
+    @property
+    def apex_I1(self):
+        """First invariant at the apex of the cone, ``k_c/alpha_phi`` (inf if phi = 0)."""
+        return self.k_c / self.alpha_phi if self.alpha_phi > 0 else math.inf
+
+    def yield_function(self, sxx, syy, szz, sxy):
+        """``F = ||s|| + alpha_phi I1 - k_c`` for a plane-strain stress state."""
+        I1 = sxx + syy + szz
+        p = I1 / 3.0
+        ns = math.sqrt((sxx - p) ** 2 + (syy - p) ** 2 + (szz - p) ** 2
+                       + 2.0 * sxy * sxy)
+        return ns + self.alpha_phi * I1 - self.k_c
+
+    def as_dict(self):
+        return dict(E=self.E, nu=self.nu, rho=self.rho, phi=self.phi,
+                    psi=self.psi, c=self.c)

@@ -1,0 +1,240 @@
+"""The geosph scheme: assembles only the equations a scene needs.
+
+A step is two neighbour passes (SPEC section 8 measured this structure as
+the fastest that keeps the correction and the wall stress current):
+
+1. ``prepare`` -- the Bonet-Lok matrix of every soil particle (only when
+   the kernel correction is on), and the stress and the velocity every
+   wall particle shows the soil, extrapolated from the soil.  It runs on remote (ghost) particles too
+   (``real=False``) so that in an MPI run every rank sees current wall
+   stresses.
+2. ``soil`` -- velocity gradient, continuity, momentum with artificial
+   viscosity (plus artificial stress only when the material has cohesion,
+   plus damping only in the settling stage), and in ``post_loop`` the
+   Drucker-Prager stress update.
+
+Time integration is symplectic Euler with one evaluation per step
+(``v += dt a; x += dt v``; density and stress advanced with their rates).
+"""
+import numpy as np
+from pysph.base.kernels import WendlandQuintic
+from pysph.sph.equation import Group
+from pysph.sph.integrator import EulerIntegrator
+from pysph.sph.integrator_step import IntegratorStep
+from pysph.sph.scheme import Scheme, add_bool_argument
+
+from . import equations as eq
+
+__all__ = ["GeoScheme", "SoilStep", "WallStep", "SymplecticEuler",
+           "SOIL_PROPS", "WALL_PROPS", "OUTPUT_PROPS"]
+
+#: properties a soil array carries (beyond PySPH's defaults)
+SOIL_PROPS = ["s00", "s01", "s11", "s22", "v00", "v01", "v10", "v11",
+              "bl00", "bl01", "bl10", "bl11", "eps_acc_p", "eps_vol",
+              "ux", "uy", "arho"]
+#: properties a wall array carries
+WALL_PROPS = ["s00", "s01", "s11", "s22", "wsum", "wsumv", "uw", "vw",
+              "slip", "nx", "ny"]
+#: what goes into the output files (plus PySPH's x, y, u, v, m, rho, h, ...)
+OUTPUT_PROPS = ["x", "y", "u", "v", "m", "rho", "h", "pid", "gid", "tag",
+                "s00", "s01", "s11", "s22", "eps_acc_p", "eps_vol", "ux",
+                "uy", "x0", "y0", "uw", "vw", "slip"]
+
+
+class SoilStep(IntegratorStep):
+    """Symplectic Euler for soil: velocity, then position with the new
+    velocity; density with its rate; displacement accumulated."""
+
+    def stage1(self, d_idx, d_u, d_v, d_au, d_av, d_x, d_y, d_rho, d_arho,
+               d_ux, d_uy, dt):
+        d_u[d_idx] += dt * d_au[d_idx]
+        d_v[d_idx] += dt * d_av[d_idx]
+        d_x[d_idx] += dt * d_u[d_idx]
+        d_y[d_idx] += dt * d_v[d_idx]
+        d_ux[d_idx] += dt * d_u[d_idx]
+        d_uy[d_idx] += dt * d_v[d_idx]
+        d_rho[d_idx] += dt * d_arho[d_idx]
+
+
+class WallStep(IntegratorStep):
+    """Walls follow their prescribed motion ``(uw, vw)``, accelerated by
+    ``(au, av)``: ``uw += dt a_w; x += dt uw``."""
+
+    def stage1(self, d_idx, d_uw, d_vw, d_au, d_av, d_x, d_y, dt):
+        d_uw[d_idx] += dt * d_au[d_idx]
+        d_vw[d_idx] += dt * d_av[d_idx]
+        d_x[d_idx] += dt * d_uw[d_idx]
+        d_y[d_idx] += dt * d_vw[d_idx]
+
+
+class SymplecticEuler(EulerIntegrator):
+    """One evaluation per step.  The stress update lives inside the
+    evaluation, so no extra evaluation may run before the first step."""
+
+    def initial_acceleration(self, t, dt):
+        pass
+
+
+class GeoScheme(Scheme):
+    """Elastoplastic SPH for geomaterials (plane strain).
+
+    Parameters
+    ----------
+    soils, walls : lists of particle array names
+    material : :class:`geosph.materials.DruckerPrager`
+    dx : initial particle spacing [m]
+    hdx : smoothing-length factor ``k_h`` (``h = hdx * dx``)
+    gravity : ``(gx, gy)`` [m/s^2]
+    kernel_correction : use the Bonet-Lok corrected gradient
+    correct_momentum : also correct the momentum gradient (not conserving)
+    artificial_stress : ``None`` (on when ``material.c > 0``), True, False
+    alpha, beta : artificial viscosity
+    eps_as, n_as : artificial stress
+    cfl : CFL factor ``a`` of eq. 44
+    damping : ``xi`` of eq. 46 while settling (0 = no damping term)
+    """
+
+    def __init__(self, soils, walls, material, dx, hdx=1.5,
+                 gravity=(0.0, -9.81), kernel_correction=True,
+                 correct_momentum=False, artificial_stress=None, alpha=0.2,
+                 beta=0.4, eps_as=0.2, n_as=4, cfl=0.1, damping=0.0):
+        self.soils = list(soils)
+        self.walls = list(walls)
+        self.material = material
+        self.dx = dx
+        self.hdx = hdx
+        self.gravity = tuple(gravity)
+        self.kernel_correction = kernel_correction
+        self.correct_momentum = correct_momentum
+        self.artificial_stress = artificial_stress
+        self.alpha = alpha
+        self.beta = beta
+        self.eps_as = eps_as
+        self.n_as = n_as
+        self.cfl = cfl
+        self.damping = damping
+        self.solver = None
+        super().__init__(fluids=[], solids=self.soils + self.walls, dim=2)
+
+    # -- command line ----------------------------------------------------
+    def add_user_options(self, group):
+        add_bool_argument(group, "kernel-correction", "kernel_correction",
+                          "Bonet-Lok kernel gradient correction",
+                          self.kernel_correction)
+        group.add_argument("--cfl", action="store", type=float, dest="cfl",
+                           default=None,
+                           help="CFL factor a in dt = a h / c (default %g)"
+                           % self.cfl)
+        group.add_argument("--hdx", action="store", type=float, dest="hdx",
+                           default=None,
+                           help="smoothing length factor k_h (default %g)"
+                           % self.hdx)
+
+    def consume_user_options(self, options):
+        self.kernel_correction = options.kernel_correction
+        if options.cfl is not None:
+            if not 0 < options.cfl <= 1.0:
+                raise ValueError("--cfl %g is invalid; valid: 0 < cfl <= 1"
+                                 % options.cfl)
+            self.cfl = options.cfl
+        if options.hdx is not None:
+            if not 1.0 <= options.hdx <= 2.0:
+                raise ValueError("--hdx %g is invalid; valid: 1 <= hdx <= 2"
+                                 % options.hdx)
+            self.hdx = options.hdx
+
+    # -- derived quantities ----------------------------------------------
+    @property
+    def h(self):
+        return self.hdx * self.dx
+
+    def uses_artificial_stress(self):
+        if self.artificial_stress is None:
+            return self.material.c > 0.0
+        return bool(self.artificial_stress)
+
+    def get_timestep(self):
+        """The CFL step ``a h / c`` (eq. 44)."""
+        return self.material.critical_dt(self.h, self.cfl)
+
+    def kernel(self):
+        return WendlandQuintic(dim=2)
+
+    # -- assembly --------------------------------------------------------
+    def get_equations(self):
+        mat = self.material
+        gx, gy = self.gravity
+        all_ = self.soils + self.walls
+        prepare = []
+        if self.kernel_correction:
+            for s in self.soils:
+                prepare.append(eq.GradientCorrectionMatrix(dest=s,
+                                                           sources=all_))
+        for w in self.walls:
+            prepare.append(eq.WallStressExtrapolation(
+                dest=w, sources=self.soils, gx=gx, gy=gy))
+            prepare.append(eq.WallVelocity(dest=w, sources=self.soils))
+
+        soil = []
+        for s in self.soils:
+            soil.append(eq.VelocityGradient(dest=s, sources=all_))
+            soil.append(eq.Continuity(dest=s, sources=None))
+            soil.append(eq.MomentumEquation(dest=s, sources=all_, gx=gx,
+                                            gy=gy,
+                                            correct=self.correct_momentum))
+            soil.append(eq.MonaghanArtificialViscosity(
+                dest=s, sources=all_, c0=mat.sound_speed, alpha=self.alpha,
+                beta=self.beta))
+            if self.uses_artificial_stress():
+                soil.append(eq.PengArtificialStress(
+                    dest=s, sources=all_, wdeltap=self.kernel_at_dx(),
+                    eps=self.eps_as, n=self.n_as))
+            if self.damping > 0.0:
+                soil.append(eq.VelocityDamping(
+                    dest=s, sources=None,
+                    zeta=self.damping * mat.sound_speed / self.h))
+            soil.append(eq.DruckerPragerStress(
+                dest=s, sources=None, K=mat.K, G=mat.G,
+                alpha_phi=mat.alpha_phi, k_c=mat.k_c,
+                alpha_psi=mat.alpha_psi))
+        groups = []
+        if prepare:
+            groups.append(Group(equations=prepare, real=False))
+        groups.append(Group(equations=soil))
+        return groups
+
+    def kernel_at_dx(self):
+        """``W(dx, h)``, the reference value of the artificial stress."""
+        k = self.kernel()
+        return k.kernel([self.dx, 0.0, 0.0], self.dx, self.h)
+
+    def configure_solver(self, kernel=None, integrator_cls=None,
+                         extra_steppers=None, **kw):
+        from pysph.solver.solver import Solver
+        steppers = {s: SoilStep() for s in self.soils}
+        steppers.update({w: WallStep() for w in self.walls})
+        integrator = SymplecticEuler(**steppers)
+        kw.setdefault("dt", self.get_timestep())
+        self.solver = Solver(dim=2, integrator=integrator,
+                             kernel=kernel or self.kernel(), **kw)
+
+    def get_solver(self):
+        return self.solver
+
+    def setup_properties(self, particles, clean=True):
+        for pa in particles:
+            if pa.name in self.soils:
+                props = SOIL_PROPS
+            elif pa.name in self.walls:
+                props = WALL_PROPS
+            else:
+                continue
+            for p in props:
+                if p not in pa.properties:
+                    pa.add_property(p)
+            if pa.name in self.soils:
+                # L = identity until (unless) the correction computes it
+                pa.bl00[:] = 1.0
+                pa.bl11[:] = 1.0
+            pa.set_output_arrays([p for p in OUTPUT_PROPS
+                                  if p in pa.properties])

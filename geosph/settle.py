@@ -1,0 +1,126 @@
+"""Geostatic initialisation (paper eqs. 45-46, SPEC 3.11).
+
+Gravity and the damping ``D = -zeta v`` (assembled by the scheme only for
+this stage) bring the soil to rest.  :class:`KineticEnergySettling` watches
+the total kinetic energy of the soil and ends the stage when it has fallen
+to ``ke_ratio`` of its peak and stayed there for ``patience`` checks: a
+measured criterion, not a fixed time.  :func:`save_state` then writes the
+settled state with plastic strain, displacement and the strain
+accumulators reset, so a loading stage -- or any later run -- starts from it
+(:func:`load_state`).
+"""
+import json
+import os
+
+import numpy as np
+from pysph.solver.utils import dump, load
+
+__all__ = ["KineticEnergySettling", "save_state", "load_state",
+           "reset_accumulators"]
+
+
+class KineticEnergySettling:
+    """Post-step callback ending a damped settling stage.
+
+    Parameters
+    ----------
+    app : the running :class:`geosph.app.GeoApplication`
+    arrays : names of the soil arrays whose kinetic energy is measured
+    ke_ratio : the stage ends when ``KE < ke_ratio * max(KE)``
+    check_every : steps between measurements
+    patience : consecutive measurements below the threshold required
+    """
+
+    def __init__(self, app, arrays, ke_ratio=1e-6, check_every=20,
+                 patience=3):
+        if not 0 < ke_ratio < 1:
+            raise ValueError("ke_ratio = %g is invalid; valid: 0 < ke_ratio < 1"
+                             % ke_ratio)
+        self.app = app
+        self.arrays = list(arrays)
+        self.ke_ratio = ke_ratio
+        self.check_every = int(check_every)
+        self.patience = int(patience)
+        self.history = []
+        self.peak = 0.0
+        self.below = 0
+        self.settled = False
+        self.settled_time = None
+
+    def kinetic_energy(self):
+        ke = 0.0
+        for pa in self.app.particles:
+            if pa.name in self.arrays:
+                real = pa.tag == 0
+                ke += 0.5 * float(np.sum(pa.m[real] * (pa.u[real] ** 2 +
+                                                       pa.v[real] ** 2)))
+        return self.app.allreduce_sum(ke)
+
+    def __call__(self, solver):
+        if self.settled or (solver.count + 1) % self.check_every:
+            return
+        t = solver.t + solver.dt
+        ke = self.kinetic_energy()
+        self.history.append((solver.count + 1, t, ke))
+        self.peak = max(self.peak, ke)
+        if self.peak > 0 and ke < self.ke_ratio * self.peak:
+            self.below += 1
+        else:
+            self.below = 0
+        if self.below >= self.patience:
+            self.settled = True
+            self.settled_time = t
+            solver.tf = t  # the solver stops after this step
+
+    def write_history(self, path):
+        with open(path, "w") as f:
+            f.write("step,time,kinetic_energy\n")
+            for n, t, ke in self.history:
+                f.write("%d,%.9g,%.9g\n" % (n, t, ke))
+
+    def report(self):
+        return dict(settled=self.settled, settled_time_s=self.settled_time,
+                    ke_ratio=self.ke_ratio, ke_peak=self.peak,
+                    ke_final=self.history[-1][2] if self.history else None,
+                    checks=len(self.history))
+
+
+def reset_accumulators(pa):
+    """Zero plastic strain, volumetric strain and displacement; the current
+    positions become the reference positions."""
+    for p in ("eps_acc_p", "eps_vol", "ux", "uy"):
+        if p in pa.properties:
+            pa.get(p, only_real_particles=False)[:] = 0.0
+    if "x0" in pa.properties:
+        pa.x0[:] = pa.x
+        pa.y0[:] = pa.y
+
+
+def save_state(output_file, state_path, metadata):
+    """Write the settled state from ``output_file`` (a PySPH output file)
+    to ``state_path`` with the accumulators reset, and ``metadata``
+    (material, geometry, stage report) beside it as JSON."""
+    data = load(output_file)
+    arrays = data["arrays"]
+    for pa in arrays.values():
+        reset_accumulators(pa)
+    solver_data = dict(data["solver_data"])
+    dump(state_path, list(arrays.values()), solver_data,
+         detailed_output=True, only_real=True)
+    meta_path = os.path.splitext(state_path)[0] + ".json"
+    with open(meta_path, "w") as f:
+        json.dump(metadata, f, indent=2)
+    return state_path
+
+
+def load_state(state_path):
+    """Particle arrays and metadata of a saved geostatic state."""
+    if not os.path.exists(state_path):
+        raise ValueError("geostatic state %s does not exist" % state_path)
+    data = load(state_path)
+    meta_path = os.path.splitext(state_path)[0] + ".json"
+    meta = {}
+    if os.path.exists(meta_path):
+        with open(meta_path) as f:
+            meta = json.load(f)
+    return data["arrays"], meta

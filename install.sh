@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# Set up everything geosph needs on a Debian machine (run as root or with sudo):
+# OpenMPI and Zoltan from Debian, mpi4py/pyzoltan/PySPH built against them, and
+# geosph itself in editable mode.  Safe to run again: finished steps are skipped,
+# so a second run does not rebuild PySPH.
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+PY="${PYTHON:-python3}"
+say() { echo "[geosph install] $*"; }
+
+need_apt=()
+for pkg in libopenmpi-dev openmpi-bin libtrilinos-zoltan-dev; do
+    dpkg -s "$pkg" >/dev/null 2>&1 || need_apt+=("$pkg")
+done
+if [ ${#need_apt[@]} -gt 0 ]; then
+    SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+    say "installing Debian packages: ${need_apt[*]}"
+    $SUDO apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${need_apt[@]}" >/dev/null
+fi
+
+pipq() { "$PY" -m pip install -q --disable-pip-version-check "$@"; }
+
+if ! "$PY" -c "import setuptools, sys; sys.exit(int(setuptools.__version__.split('.')[0]) < 77)" 2>/dev/null ||
+   ! "$PY" -c "import Cython, mako, mpi4py, h5py, matplotlib, pytest, cyarray, compyle, pytools, beaker" 2>/dev/null; then
+    say "installing build tools and Python dependencies"
+    pipq "cython>=3" mako "setuptools>=77" wheel numpy mpi4py h5py matplotlib pytest cyarray compyle pytools Beaker
+fi
+
+# Zoltan as Debian ships it: headers under /usr/include/trilinos, library
+# libtrilinos_zoltan.so (USE_TRILINOS selects that name).
+export USE_TRILINOS=1
+export ZOLTAN_INCLUDE=/usr/include/trilinos
+export ZOLTAN_LIBRARY="$(dirname "$(ls /usr/lib/*/libtrilinos_zoltan.so | head -n 1)")"
+
+if ! "$PY" -c "import pyzoltan.core.zoltan" 2>/dev/null; then
+    say "building pyzoltan against Debian's Zoltan"
+    pipq --no-build-isolation --no-binary pyzoltan pyzoltan
+fi
+if ! "$PY" -c "import pysph, pysph.parallel.parallel_manager" 2>/dev/null; then
+    say "building PySPH 1.0b2 with Zoltan (about 3 minutes, once)"
+    pipq --no-build-isolation --no-cache-dir --force-reinstall --no-deps --no-binary pysph "pysph==1.0b2"
+fi
+if ! "$PY" -c "import geosph, sys; sys.exit(0 if geosph.__file__.startswith('$here') else 1)" 2>/dev/null; then
+    say "installing geosph (editable)"
+    pipq --no-build-isolation --no-deps -e "$here"
+fi
+say "ready: $("$PY" -c 'import pysph, geosph; print("pysph", pysph.__version__, "geosph", geosph.__version__)')"

@@ -1,0 +1,16 @@
+from setuptools import setup, find_packages
+
+setup(
+    name="geosph",
+    version="0.1.0",
+    description="Large-deformation elastoplastic SPH for geomaterials, on PySPH",
+    long_description=open("README.rst").read(),
+    packages=find_packages(include=["geosph", "geosph.*"]),
+    python_requires=">=3.9",
+    install_requires=[
+        "pysph==1.0b2", "cyarray", "compyle", "numpy", "mpi4py", "h5py",
+        "matplotlib",
+    ],
+    extras_require={"test": ["pytest"]},
+    entry_points={"console_scripts": ["geosph = geosph.cli:main"]},
+)
