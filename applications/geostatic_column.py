@@ -97,11 +97,12 @@ class GeostaticColumn(GeoApplication):
         free = () if o.rough_walls else ("left", "right")
         wall = wall_array("wall", parts, mat.rho, o.dx, s.hdx,
                           free_slip=free)
-        self.settling = KineticEnergySettling(self, ["soil"],
-                                              ke_ratio=o.ke_ratio)
         return [soil, wall]
 
+    # Settling ends on the kinetic-energy criterion (every rank decides alike).
     def create_tools(self):
+        self.settling = KineticEnergySettling(self, ["soil"],
+                                              ke_ratio=self.options.ke_ratio)
         self.solver.add_post_step_callback(self.settling)
         return []
 

@@ -3,7 +3,7 @@
 Scenes build their particles from these instead of writing grids by hand.
 Coordinates are cell centres of a square lattice of spacing ``dx``; walls
 are ``layers`` rows of particles outside the soil, enough to fill the
-kernel support (``2 h = 3 dx`` for ``k_h = 1.5`` needs 3 layers).
+kernel support (``2 h = 3 dx`` for ``k_h = 1.5`` needs 2 layers).
 """
 import math
 import numpy as np
@@ -14,8 +14,10 @@ __all__ = ["rectangle", "box_walls", "soil_array", "wall_array",
 
 
 def wall_layers_needed(hdx, radius_scale=2.0):
-    """Number of wall layers that fill the kernel support."""
-    return int(math.ceil(radius_scale * hdx - 1e-9))
+    """Number of wall layers that fill the kernel support of the soil row
+    next to the wall: layer ``k`` lies ``k dx`` from that row, and only
+    ``k dx < radius_scale * h`` counts (2 layers for ``k_h = 1.5``)."""
+    return int(math.ceil(radius_scale * hdx - 1e-9)) - 1
 
 
 def check_fits(name, length, dx, minimum=3):

@@ -1,0 +1,159 @@
+"""The stress-point algorithm on its own (no SPH): the helpers that the
+transpiled DruckerPragerStress equation calls, run as plain Python."""
+import math
+
+import numpy as np
+import pytest
+
+from geosph.equations import drucker_prager_return, jaumann_elastic_trial
+from geosph.materials import DruckerPrager, rankine_ka
+
+
+def update(mat, sig, l, dt):
+    sig = np.array(sig, dtype=float)
+    trd = jaumann_elastic_trial(sig, np.asarray(l, float), dt, mat.K, mat.G)
+    deps = drucker_prager_return(sig, mat.K, mat.G, mat.alpha_phi, mat.k_c,
+                                 mat.alpha_psi)
+    return sig, deps, trd
+
+
+def F(mat, sig):
+    return mat.yield_function(sig[0], sig[1], sig[2], sig[3])
+
+
+def test_elastic_trial_is_hooke_plane_strain():
+    mat = DruckerPrager(E=1e7, nu=0.25, rho=2000, phi=30, psi=0, c=1e9)
+    e = 1e-4
+    sig, deps, trd = update(mat, [0, 0, 0, 0], [e, 0, 0, 0], 1.0)
+    lam = mat.lame
+    assert sig[0] == pytest.approx((lam + 2 * mat.G) * e)
+    assert sig[1] == pytest.approx(lam * e)
+    assert sig[2] == pytest.approx(lam * e)       # plane strain keeps s_zz
+    assert deps == 0.0 and trd == pytest.approx(e)
+    sig, _, _ = update(mat, [0, 0, 0, 0], [0, e, e, 0], 1.0)  # pure shear
+    assert sig[3] == pytest.approx(2 * mat.G * e) and abs(sig[0]) < 1e-9
+
+
+@pytest.mark.parametrize("phi", [15.0, 23.1, 30.0, 40.0])
+def test_plane_strain_active_limit_is_rankine(phi):
+    """Associated flow, c = 0: drive lateral extension at the plane-strain
+    plastic flow direction until the stress stops changing; the principal
+    stress ratio must be Rankine's Ka (SPEC section 2)."""
+    mat = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=phi, psi=phi, c=0)
+    # total strain rate with d_zz = 0 that is a pure plastic flow:
+    # tr(d) / ||dev d|| = 3 alpha (associated flow, n : 1 = 0)
+    a = 1.0
+    target = 3 * mat.alpha_phi
+
+    def ratio(b):
+        tr = a + b
+        m = tr / 3
+        dev = math.sqrt((a - m) ** 2 + (b - m) ** 2 + m ** 2)
+        return tr / dev - target
+    lo, hi = -1.0, 0.0   # ratio(-1) < 0 < ratio(0)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if ratio(mid) < 0:
+            lo = mid
+        else:
+            hi = mid
+    b = 0.5 * (lo + hi)
+    sv = -100e3
+    k0 = mat.k0_elastic
+    sig = np.array([k0 * sv, sv, k0 * sv, 0.0])
+    rate = 1e-5
+    for _ in range(20000):
+        sig, _, _ = update(mat, sig, [a * rate, 0, 0, b * rate], 1.0)
+    s3, s1 = sig[0], sig[1]
+    # the state reached is a stationary plastic state
+    before = sig.copy()
+    sig, _, _ = update(mat, sig, [a * rate, 0, 0, b * rate], 1.0)
+    assert np.allclose(sig, before, rtol=1e-9, atol=1e-6)
+    assert s3 / s1 == pytest.approx(rankine_ka(phi), rel=1e-6)
+    assert abs(F(mat, sig)) < 1e-8 * abs(sv)
+
+
+def test_any_update_ends_inside_yield_surface():
+    rng = np.random.default_rng(1)
+    mats = [DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=23.1, psi=10.6, c=0),
+            DruckerPrager(E=1e9, nu=0.45, rho=2500, phi=40, psi=5, c=1e5),
+            DruckerPrager(E=1e6, nu=0.0, rho=1500, phi=0.0, psi=0, c=2e4)]
+    for mat in mats:
+        for _ in range(3000):
+            sig = rng.normal(0, 1e5, 4)
+            l = rng.normal(0, 1e-2, 4)
+            out, deps, _ = update(mat, sig, l, 1e-3)
+            kref = max(mat.k_c, np.abs(out).max(), 1.0)
+            assert F(mat, out) <= 1e-10 * kref
+            assert deps >= 0.0
+
+
+def test_apex_return_beyond_tension_cutoff():
+    mat = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=30, psi=10, c=10e3)
+    I1_apex = mat.k_c / mat.alpha_phi
+    # hydrostatic tension well beyond the apex, with a little deviator
+    sig = np.array([3e5, 2.9e5, 3e5, 1e3])
+    out, deps, _ = update(mat, sig, [0, 0, 0, 0], 0.0)
+    assert out.sum() == pytest.approx(I1_apex, rel=1e-12)
+    assert np.allclose(out[:3], I1_apex / 3) and out[3] == 0.0
+    assert deps > 0
+    # cohesionless: the apex is the stress-free state
+    mat0 = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=30, psi=10, c=0)
+    out, _, _ = update(mat0, [1e3, 2e3, 1e3, 5e2], [0, 0, 0, 0], 0.0)
+    assert np.allclose(out, 0.0, atol=1e-9)
+
+
+def test_cone_return_non_associated():
+    """Cone return: the deviator shrinks radially, I1 moves by
+    9 K alpha_psi dlam, F = 0 afterwards, and the plastic strain norm is
+    dlam sqrt(1 + 3 alpha_psi^2)."""
+    mat = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=30, psi=10, c=0)
+    sig = np.array([-20e3, -100e3, -40e3, 30e3])
+    f0 = F(mat, sig)
+    assert f0 > 0
+    out = sig.copy()
+    deps = drucker_prager_return(out, mat.K, mat.G, mat.alpha_phi, mat.k_c,
+                                 mat.alpha_psi)
+    dlam = f0 / (2 * mat.G + 9 * mat.K * mat.alpha_phi * mat.alpha_psi)
+    assert out[:3].sum() == pytest.approx(sig[:3].sum()
+                                          - 9 * mat.K * mat.alpha_psi * dlam)
+    assert abs(F(mat, out)) < 1e-9 * 1e5
+    assert deps == pytest.approx(dlam * math.sqrt(1 + 3 * mat.alpha_psi ** 2))
+    p0, p1 = sig[:3].mean(), out[:3].mean()
+    dev0 = np.r_[sig[:3] - p0, sig[3]]
+    dev1 = np.r_[out[:3] - p1, out[3]]
+    assert np.allclose(dev1 / np.linalg.norm(dev1), dev0 / np.linalg.norm(dev0))
+
+
+def test_jaumann_rotation_keeps_invariants():
+    """A stressed particle in rigid rotation: the stress turns with it and
+    its invariants stay put.  The explicit update (eq. 17) turns the
+    in-plane stress by the angle 2 W dt per step through a first-order
+    rotation, which lengthens it by sqrt(1 + (2 W dt)^2) ~ 1 + 2 (W dt)^2:
+    the drift bound below."""
+    mat = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=30, psi=0, c=1e9)
+    W = 2.0                   # rad/s, v = W x (-y, x)
+    l = [0.0, -W, W, 0.0]     # l01 = dvx/dy = -W, l10 = dvy/dx = W
+    sig = np.array([-50e3, -100e3, -40e3, 20e3])
+    dt = 1e-4
+    n = int(round((math.pi / 2) / (W * dt)))   # a quarter turn
+    out = sig.copy()
+    for _ in range(n):
+        out, deps, trd = update(mat, out, l, dt)
+        assert deps == 0.0 and trd == 0.0
+
+    def inv(s):
+        I1 = s[:3].sum()
+        p = I1 / 3
+        return I1, math.sqrt(((s[:3] - p) ** 2).sum() + 2 * s[3] ** 2)
+    (I1a, na), (I1b, nb) = inv(sig), inv(out)
+    assert I1b == pytest.approx(I1a, rel=1e-12)
+    # drift bound: 2 n (W dt)^2 = 6.3e-4 relative growth of ||s||
+    assert nb >= na
+    assert nb == pytest.approx(na, rel=2 * n * (W * dt) ** 2)
+    # after a quarter turn sigma_xx and sigma_yy have swapped
+    # (body rotates counter-clockwise: x-axis goes to y-axis)
+    assert out[0] == pytest.approx(sig[1], rel=2e-3)
+    assert out[1] == pytest.approx(sig[0], rel=2e-3)
+    assert out[3] == pytest.approx(-sig[3], rel=2e-3)
+    assert out[2] == sig[2]

@@ -1,0 +1,209 @@
+"""The SPH equations on small particle sets, evaluated with PySPH's
+SPHEvaluator through the scheme's own groups (so what is tested is what a
+run assembles: two groups, DWIJ recomputed in each)."""
+import numpy as np
+import pytest
+from pysph.tools.sph_evaluator import SPHEvaluator
+
+from geosph import equations as eq
+from geosph.geometry import (box_walls, rectangle, soil_array, wall_array,
+                             wall_layers_needed)
+from geosph.materials import DruckerPrager
+from geosph.scheme import GeoScheme
+
+G = 9.81
+MAT = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=23.1, psi=10.6, c=0)
+
+
+def evaluate(scheme, arrays, dt=0.0):
+    scheme.setup_properties(arrays)
+    ev = SPHEvaluator(arrays, scheme.get_equations(), dim=2,
+                      kernel=scheme.kernel())
+    ev.evaluate(t=0.0, dt=dt)
+    return arrays
+
+
+def free_block(dx=0.1, n=10):
+    x, y = rectangle(0, n * dx, 0, n * dx, dx)
+    return soil_array("soil", x, y, MAT, dx)
+
+
+@pytest.mark.parametrize("correction", [True, False])
+def test_kernel_correction_makes_linear_gradient_exact(correction):
+    """A linear velocity field on a block with free surfaces on all sides:
+    with the Bonet-Lok correction every particle, surface included, gets
+    the exact gradient; without it the surface particles do not."""
+    A = np.array([[0.3, -0.2], [0.5, 0.1]])
+    soil = free_block()
+    soil.u[:] = A[0, 0] * soil.x + A[0, 1] * soil.y
+    soil.v[:] = A[1, 0] * soil.x + A[1, 1] * soil.y
+    s = GeoScheme(["soil"], [], MAT, dx=0.1, kernel_correction=correction)
+    evaluate(s, [soil])
+    l = np.c_[soil.v00, soil.v01, soil.v10, soil.v11]
+    err = np.abs(l - A.ravel()).max(axis=1)
+    edge = ((soil.x < 0.3) | (soil.x > 0.7) | (soil.y < 0.3) |
+            (soil.y > 0.7))
+    if correction:
+        assert err.max() < 1e-10
+        # continuity in the same pass uses it: -rho tr(l)
+        assert np.allclose(soil.arho, -soil.rho * np.trace(A), rtol=1e-10)
+    else:
+        assert err[edge].max() > 0.1          # truncated support at the surface
+        assert err[~edge].max() < 1e-2        # full support in the interior
+
+
+def column(width=1.0, height=2.0, dx=0.1, k0=0.5):
+    """A resting column with a lithostatic stress field, in a box."""
+    x, y = rectangle(0, width, 0, height, dx)
+    sv = -MAT.rho * G * (height - y)
+    soil = soil_array("soil", x, y, MAT, dx, stress=(k0 * sv, sv, k0 * sv, 0.0))
+    parts = box_walls(width, height, dx, wall_layers_needed(1.5))
+    wall = wall_array("wall", parts, MAT.rho, dx)
+    return soil, wall
+
+
+def test_wall_stress_continues_lithostatic_gradient():
+    height = 2.0
+    soil, wall = column(height=height)
+    s = GeoScheme(["soil"], ["wall"], MAT, dx=0.1)
+    evaluate(s, [soil, wall])
+    reached = wall.wsum > 1e-12   # soil within the kernel support
+    assert reached.sum() > 0.7 * len(wall.x)   # all but the far corners
+    expect = -MAT.rho * G * (height - wall.y[reached])
+    err = np.abs(wall.s11[reached] - expect).max() / (MAT.rho * G * height)
+    assert err < 1e-10
+    # walls out of reach of any soil carry no stress
+    assert np.all(wall.s11[~reached] == 0.0)
+
+
+def test_lithostatic_column_is_in_equilibrium():
+    """Stress divergence balances gravity (gravity counted once): the
+    resting column has no acceleration below the surface layer."""
+    height = 2.0
+    soil, wall = column(height=height)
+    s = GeoScheme(["soil"], ["wall"], MAT, dx=0.1)
+    evaluate(s, [soil, wall])
+    deep = soil.y < height - 0.3
+    # The plain symmetric sum misses the gradient of a linear field on a
+    # lattice by ~0.3 % (sum V x dW = -0.997 for this kernel at h = 1.5 dx),
+    # hence 0.5 % of g.  Adami's hydrostatic correction is isotropic, so
+    # next to a corner the extrapolated sigma_xx of the base is off by
+    # (1 - K0) rho g dy: a few percent of g there.
+    corner = (soil.y < 0.3) & ((soil.x < 0.3) | (soil.x > 0.7))
+    assert np.abs(soil.av[deep]).max() < 5e-3 * G
+    assert np.abs(soil.au[deep & ~corner]).max() < 5e-3 * G
+    assert np.abs(soil.au[corner]).max() < 0.05 * G
+    # without stress, soil out of the walls' reach falls at exactly g
+    soil2, wall2 = column(height=height, k0=0.0)
+    soil2.s00[:] = soil2.s11[:] = soil2.s22[:] = 0.0
+    evaluate(GeoScheme(["soil"], ["wall"], MAT, dx=0.1), [soil2, wall2])
+    free = (soil2.y > 0.3) & (soil2.x > 0.3) & (soil2.x < 0.7)
+    assert np.allclose(soil2.av[free], -G, rtol=1e-12)
+    assert np.allclose(soil2.au[free], 0.0, atol=1e-12)
+
+
+def test_rough_wall_shows_prescribed_velocity_free_slip_the_soil_tangent():
+    soil, wall = column()
+    soil.v[:] = -0.3        # soil sliding down
+    soil.u[:] = 0.2         # and pushing to the right
+    parts = box_walls(1.0, 2.0, 0.1, 3)
+    wall = wall_array("wall", parts, MAT.rho, 0.1, free_slip=("left", "right"),
+                      velocity={"base": (0.05, 0.0)})
+    evaluate(GeoScheme(["soil"], ["wall"], MAT, dx=0.1), [soil, wall])
+    side = (wall.slip == 1) & (wall.wsumv > 1e-12)
+    base = wall.slip == 0
+    # free slip: tangential (v) from the soil, normal (u) from the wall (0)
+    assert np.allclose(wall.v[side], -0.3) and np.allclose(wall.u[side], 0.0)
+    # rough: the prescribed velocity
+    assert np.allclose(wall.u[base], 0.05) and np.allclose(wall.v[base], 0.0)
+
+
+def test_momentum_artificial_viscosity_only_on_approach():
+    dx = 0.1
+    x = np.array([0.0, dx])
+    y = np.zeros(2)
+    soil = soil_array("soil", x, y, MAT, dx)
+    soil.u[:] = [0.1, -0.1]   # approaching
+    s = GeoScheme(["soil"], [], MAT, dx=dx, kernel_correction=False)
+    evaluate(s, [soil])
+    a_app = soil.au.copy()
+    assert a_app[0] < 0 < a_app[1]          # viscosity pushes them apart
+    assert a_app[0] == pytest.approx(-a_app[1])   # momentum conserved
+    soil.u[:] = [-0.1, 0.1]   # separating: no viscous force
+    evaluate(s, [soil])
+    assert np.allclose(soil.au, 0.0)
+
+
+def names(scheme):
+    return [type(e).__name__ for g in scheme.get_equations()
+            for e in g.equations]
+
+
+def test_scheme_assembles_only_what_is_needed():
+    cohesive = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=30, psi=0, c=1e5)
+    base = names(GeoScheme(["soil"], ["wall"], MAT, dx=0.1))
+    assert "PengArtificialStress" not in base          # c = 0: no tension
+    assert "VelocityDamping" not in base               # loading stage
+    assert "GradientCorrectionMatrix" in base
+    assert "PengArtificialStress" in names(
+        GeoScheme(["soil"], ["wall"], cohesive, dx=0.1))
+    assert "VelocityDamping" in names(
+        GeoScheme(["soil"], ["wall"], MAT, dx=0.1, damping=0.1))
+    off = GeoScheme(["soil"], ["wall"], MAT, dx=0.1, kernel_correction=False)
+    assert "GradientCorrectionMatrix" not in names(off)
+    # two passes per step: one with ghosts (real=False) for the walls
+    groups = GeoScheme(["soil"], ["wall"], MAT, dx=0.1).get_equations()
+    assert len(groups) == 2 and groups[0].real is False
+
+
+def test_damping_term():
+    soil = free_block()
+    soil.u[:] = 0.2
+    s = GeoScheme(["soil"], [], MAT, dx=0.1, damping=0.1,
+                  gravity=(0.0, 0.0))
+    evaluate(s, [soil])
+    zeta = 0.1 * MAT.sound_speed / s.h
+    assert np.allclose(soil.au, -zeta * 0.2)
+
+
+def test_artificial_stress_repels_under_tension():
+    cohesive = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=30, psi=0, c=1e6)
+    dx = 0.1
+    soil = soil_array("soil", np.array([0.0, dx]), np.zeros(2), cohesive, dx,
+                      stress=(1e4, 1e4, 1e4, 0.0))   # isotropic tension
+    s = GeoScheme(["soil"], [], cohesive, dx=dx, kernel_correction=False,
+                  gravity=(0, 0))
+    evaluate(s, [soil])
+    with_as = soil.au.copy()
+    s2 = GeoScheme(["soil"], [], cohesive, dx=dx, kernel_correction=False,
+                   gravity=(0, 0), artificial_stress=False)
+    evaluate(s2, [soil])
+    without = soil.au.copy()
+    # tension pulls the pair together; artificial stress pushes back
+    # by exactly m f^n (R_i + R_j) |dW|, f = W(dx)/W(dx) = 1
+    assert without[0] > 0
+    k = s.kernel()
+    dw = np.zeros(3)
+    k.gradient(np.array([-dx, 0, 0.0]), dx, s.h, dw)
+    R = 2 * 0.2 * 1e4 / cohesive.rho ** 2
+    m = cohesive.rho * dx * dx
+    assert with_as[0] - without[0] == pytest.approx(-m * R * dw[0], rel=1e-10)
+
+
+def test_stress_update_in_pass_uses_dt():
+    """Uniform extension of a block: the stress rises by dt (C:d)."""
+    soil = free_block()
+    e = 1e-3
+    soil.u[:] = e * soil.x
+    s = GeoScheme(["soil"], [], MAT, dx=0.1, gravity=(0, 0))
+    evaluate(s, [soil], dt=1e-3)
+    # tension cannot be carried (c = 0): the apex, the stress-free state
+    assert np.allclose(soil.s00, 0.0)
+    assert np.allclose(soil.eps_vol, 1e-3 * e)
+    strong = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=23.1, psi=0, c=1e7)
+    soil = free_block()
+    soil.u[:] = -e * soil.x        # compression, elastic (c large)
+    evaluate(GeoScheme(["soil"], [], strong, dx=0.1, gravity=(0, 0),
+                       artificial_stress=False), [soil], dt=1e-3)
+    assert np.allclose(soil.s00, -(strong.lame + 2 * strong.G) * e * 1e-3)
+    assert np.allclose(soil.s22, -strong.lame * e * 1e-3)
