@@ -45,4 +45,5 @@ if ! "$PY" -c "import geosph, sys; sys.exit(0 if geosph.__file__.startswith('$he
     say "installing geosph (editable)"
     pipq --no-build-isolation --no-deps -e "$here"
 fi
+command -v pyenv >/dev/null 2>&1 && pyenv rehash 2>/dev/null || true
 say "ready: $("$PY" -c 'import pysph, geosph; print("pysph", pysph.__version__, "geosph", geosph.__version__)')"

@@ -1,0 +1,112 @@
+"""The geostatic column scene end to end, through the geosph runner, and
+the same short run serial, with OpenMP and on 2 MPI ranks."""
+import glob
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from pysph.solver.utils import load
+
+from geosph.materials import DruckerPrager
+
+GEOSPH = [sys.executable, "-m", "geosph.cli"]
+
+
+def run(args, env=None, mpi=0, timeout=900):
+    cmd = GEOSPH + ["run", "geostatic_column"] + args
+    if mpi:
+        cmd = ["mpirun", "--allow-run-as-root", "--oversubscribe", "-np",
+               str(mpi)] + cmd
+    e = dict(os.environ)
+    e.setdefault("OMP_NUM_THREADS", "1")
+    e.update(env or {})
+    return subprocess.run(cmd, capture_output=True, text=True, env=e,
+                          timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def settled(tmp_path_factory):
+    out = tmp_path_factory.mktemp("column")
+    r = run(["-d", str(out), "-q"])
+    assert r.returncode == 0, r.stderr[-3000:]
+    with open(out / "summary.json") as f:
+        return out, json.load(f)
+
+
+def test_column_matches_oedometer(settled):
+    out, s = settled
+    e = s["checks"]["relative_errors"]
+    assert s["settling"]["settled"] is True
+    assert e["vertical_stress"] < 0.02          # issue: 2 % of rho g depth
+    assert e["lateral_ratio"] < 0.05            # 5 % of nu / (1 - nu)
+    assert e["settlement"] < 0.05               # 5 % of rho g H^2 / (2 M)
+    # the settlement is the right size and sign, not just a small number
+    assert s["checks"]["settlement"]["measured"] == pytest.approx(
+        2000 * 9.81 * 25 / (2 * DruckerPrager(26e6, 0.3, 2000, c=1e6).M),
+        rel=0.05)
+    assert s["particles"]["soil"] == 500
+    assert s["particle_steps_per_s"] > 0 and s["steps"] > 100
+    assert os.path.exists(out / "geostatic_column.png")
+
+
+def test_settling_ends_on_kinetic_energy(settled):
+    out, s = settled
+    st = s["settling"]
+    assert st["ke_final"] < st["ke_ratio"] * st["ke_peak"]
+    # it stopped well before the time limit: the criterion, not tf, ended it
+    assert s["t_end"] < 0.5
+
+
+def test_saved_state_is_reset_and_keeps_stress(settled):
+    out, s = settled
+    state = load(str(out / "geostatic_state.hdf5"))["arrays"]["soil"]
+    final = load(sorted(glob.glob(str(out / "geostatic_column_*.hdf5")))[-1])
+    final = final["arrays"]["soil"]
+    for p in ("eps_acc_p", "eps_vol", "ux", "uy"):
+        assert np.all(state.get(p) == 0.0)
+    assert np.abs(final.uy).max() > 1e-3          # it had settled before
+    assert np.array_equal(state.s11, final.s11)  # the stress is kept
+    assert np.array_equal(state.y0, state.y)     # new reference positions
+    with open(out / "geostatic_state.json") as f:
+        meta = json.load(f)
+    assert meta["material"]["E"] == 26e6 and meta["height"] == 5.0
+
+
+def _final_soil(out):
+    f = sorted(glob.glob(os.path.join(out, "geostatic_column_*.hdf5")))[-1]
+    soil = load(f)["arrays"]["soil"]
+    order = np.lexsort((soil.x0, soil.y0))     # particles reorder under MPI
+    return {p: soil.get(p)[order] for p in
+            ("x", "y", "u", "v", "s00", "s11", "s22", "s01", "rho")}
+
+
+def test_serial_openmp_mpi_agree(tmp_path):
+    """200 steps of the column: serial, 2 OpenMP threads, 2 MPI ranks.
+    Only the order of floating-point sums differs, so the states agree to
+    round-off: stresses to 1e-9 of the largest stress, positions to
+    1e-12 m (the accumulated difference after 200 steps of cancellation,
+    measured at ~1e-12 of the stress scale)."""
+    args = ["--max-steps", "200", "-q", "--pfreq", "100"]
+    outs = {}
+    for name, extra, env, mpi in (
+            ("serial", [], {}, 0),
+            ("openmp", ["--openmp"], {"OMP_NUM_THREADS": "2"}, 0),
+            ("mpi", [], {}, 2)):
+        d = str(tmp_path / name)
+        r = run(["-d", d] + args + extra, env=env, mpi=mpi)
+        assert r.returncode == 0, (name, r.stderr[-3000:])
+        outs[name] = _final_soil(d)
+    ref = outs["serial"]
+    scale = np.abs(ref["s11"]).max()
+    assert scale > 1e4                  # the column is loaded by then
+    for name in ("openmp", "mpi"):
+        o = outs[name]
+        assert len(o["x"]) == len(ref["x"]) == 500
+        for p in ("s00", "s11", "s22", "s01"):
+            assert np.abs(o[p] - ref[p]).max() < 1e-9 * scale, (name, p)
+        for p in ("x", "y"):
+            assert np.abs(o[p] - ref[p]).max() < 1e-12, (name, p)
+        assert np.abs(o["v"] - ref["v"]).max() < 1e-10, name
