@@ -110,3 +110,18 @@ def test_serial_openmp_mpi_agree(tmp_path):
         for p in ("x", "y"):
             assert np.abs(o[p] - ref[p]).max() < 1e-12, (name, p)
         assert np.abs(o["v"] - ref["v"]).max() < 1e-10, name
+
+
+def test_output_opens_in_paraview_xdmf(settled):
+    """``pysph dump_xdmf`` writes an XDMF index that names the stress,
+    strain and displacement fields of the output."""
+    out, s = settled
+    last = sorted(glob.glob(str(out / "geostatic_column_*.hdf5")))[-1]
+    r = subprocess.run(["pysph", "dump_xdmf", os.path.basename(last)],
+                       cwd=str(out), capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    xdmf = open(last.replace(".hdf5", "_soil.xdmf")).read()
+    for name in ("s00", "s01", "s11", "s22", "eps_acc_p", "eps_vol", "ux",
+                 "uy"):
+        assert 'Name="%s"' % name in xdmf
