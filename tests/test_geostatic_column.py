@@ -125,3 +125,28 @@ def test_output_opens_in_paraview_xdmf(settled):
     for name in ("s00", "s01", "s11", "s22", "eps_acc_p", "eps_vol", "ux",
                  "uy"):
         assert 'Name="%s"' % name in xdmf
+
+
+def test_saved_state_starts_a_loading_stage_at_rest(settled):
+    """A loading stage built on the saved state (no damping) starts in
+    equilibrium: the stress divergence balances gravity to within 1 % of g
+    below the surface layer."""
+    from pysph.tools.sph_evaluator import SPHEvaluator
+    from geosph.scheme import GeoScheme
+    from geosph.settle import load_state
+    out, s = settled
+    arrays, meta = load_state(str(out / "geostatic_state.hdf5"))
+    mat = DruckerPrager(**meta["material"])
+    scheme = GeoScheme(["soil"], ["wall"], mat, dx=meta["dx"])
+    assert "VelocityDamping" not in [type(e).__name__ for g in
+                                     scheme.get_equations()
+                                     for e in g.equations]
+    pas = [arrays["soil"], arrays["wall"]]
+    scheme.setup_properties(pas)
+    ev = SPHEvaluator(pas, scheme.get_equations(), dim=2,
+                      kernel=scheme.kernel())
+    ev.evaluate(t=0.0, dt=scheme.get_timestep())
+    soil = arrays["soil"]
+    below = soil.y < meta["height"] - 3 * meta["dx"]
+    a = np.hypot(soil.au[below], soil.av[below])
+    assert a.max() < 0.01 * 9.81
