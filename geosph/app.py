@@ -13,7 +13,7 @@ import time
 import numpy as np
 from pysph.solver.application import Application
 
-from .settle import KineticEnergySettling
+from .guard import RunGuard, Unstable
 
 __all__ = ["GeoApplication", "UserError"]
 
@@ -63,9 +63,38 @@ class GeoApplication(Application):
         except (UserError, ValueError) as e:
             self._fail(e)
         self._wall_start = time.time()
-        self.solve()
+        try:
+            self.solve()
+        except Unstable as e:
+            self.wall_time = time.time() - self._wall_start
+            self._stop_unstable(e)
         self.wall_time = time.time() - self._wall_start
         self.finish()
+
+    def _stop_unstable(self, e):
+        """Report, record how the run ended, keep the files, exit 3."""
+        stats = self.run_statistics()
+        if self.rank == 0:
+            files = self.output_files
+            sys.stderr.write("geosph: error: %s\n" % e)
+            sys.stderr.write("geosph: last good output: %s\n"
+                             % (files[-1] if files else "none"))
+            stats.update(scene=type(self).__name__, status="unstable",
+                         unstable=e.info,
+                         last_good_output=files[-1] if files else None)
+            self.write_summary(stats)
+        sys.exit(3)
+
+    def guarded_arrays(self):
+        """Names of the arrays the run guard watches (the scheme's soils)."""
+        return list(self.scheme.soils)
+
+    def _setup_solver_callbacks(self, obj):
+        super()._setup_solver_callbacks(obj)
+        if obj is self and getattr(self, "_guard", None) is None:
+            self._guard = RunGuard(self, self.guarded_arrays(),
+                                   vmax=self.scheme.material.sound_speed)
+            self.solver.add_post_step_callback(self._guard)
 
     def _fail(self, e):
         if self.rank == 0:
@@ -118,7 +147,8 @@ class GeoApplication(Application):
         total = sum(counts.values())
         wall = getattr(self, "wall_time", None) or 0.0
         steps = int(solver.count)
-        return dict(particles=counts, particles_total=total, steps=steps,
+        return dict(status="completed",
+                    particles=counts, particles_total=total, steps=steps,
                     dt=float(solver.dt), t_end=float(solver.t),
                     wall_time_s=wall,
                     particle_steps_per_s=(total * steps / wall

@@ -54,3 +54,26 @@ def test_large_dt_can_be_forced(tmp_path):
     r = geosph("run", "geostatic_column", "-d", str(tmp_path), "-q",
                "--timestep", "1.5e-4", "--allow-large-dt", "--max-steps", "5")
     assert r.returncode == 0, r.stderr[-2000:]
+
+
+def test_unstable_run_stops_with_where_and_when_and_keeps_good_output(tmp_path):
+    """A step 11x above the CFL bound, forced: the guard stops the run,
+    names time, step, array, particle and quantity, exits 3, and every
+    output file left is a finite state."""
+    import json
+    import glob
+    import numpy as np
+    from pysph.solver.utils import load
+    r = geosph("run", "geostatic_column", "-d", str(tmp_path), "-q",
+               "--timestep", "1.5e-3", "--allow-large-dt", "--pfreq", "5")
+    assert r.returncode == 3, r.stderr[-2000:]
+    assert "run became unstable at t = " in r.stderr
+    assert "soil particle" in r.stderr and "Traceback" not in r.stderr
+    s = json.load(open(tmp_path / "summary.json"))
+    assert s["status"] == "unstable" and s["unstable"]["array"] == "soil"
+    files = sorted(glob.glob(str(tmp_path / "geostatic_column_*.hdf5")))
+    assert s["last_good_output"] == files[-1]
+    for f in files:
+        soil = load(f)["arrays"]["soil"]
+        assert np.isfinite(soil.s11).all()
+        assert np.sqrt(soil.u ** 2 + soil.v ** 2).max() < 114.1
