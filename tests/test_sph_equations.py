@@ -207,3 +207,24 @@ def test_stress_update_in_pass_uses_dt():
                        artificial_stress=False), [soil], dt=1e-3)
     assert np.allclose(soil.s00, -(strong.lame + 2 * strong.G) * e * 1e-3)
     assert np.allclose(soil.s22, -strong.lame * e * 1e-3)
+
+
+def test_accelerating_wall_extrapolation_uses_g_minus_a():
+    """Adami: the wall continues the soil stress with rho (g - a_w).  A
+    base accelerating upwards pushes harder: the extra stress is
+    ``-a_w rho (ybar_f - y_w)``, linear in ``a_w``, compressive, and at
+    least ``a_w rho |y_w|`` since the soil it averages lies above y = 0."""
+    height = 2.0
+    extra = {}
+    for aw in (0.0, 0.5 * G, G):
+        soil, wall = column(height=height)
+        wall.av[:] = aw                     # prescribed, upwards
+        evaluate(GeoScheme(["soil"], ["wall"], MAT, dx=0.1), [soil, wall])
+        below = (wall.y < 0) & (wall.x > 0.3) & (wall.x < 0.7)
+        extra[aw] = wall.s11[below].copy()
+        yw = wall.y[below]
+    full = extra[G] - extra[0.0]
+    half = extra[0.5 * G] - extra[0.0]
+    assert np.allclose(half, 0.5 * full, rtol=1e-9)
+    assert np.all(full < 0)
+    assert np.all(-full >= MAT.rho * G * np.abs(yw) * (1 - 1e-12))
