@@ -1,7 +1,8 @@
 """Throughput benchmark: particle-steps per second of geosph against PySPH.
 
 Scene: a 10 m x 5 m backfill at dx = 0.1 m (5,000 soil particles) on a rough
-base between rough side walls (3 layers, 618 wall particles), Table 1
+base between rough side walls (``wall_layers_needed(1.5)`` layers: 2,
+408 wall particles), Table 1
 Drucker-Prager soil (E = 26 MPa, nu = 0.3, rho = 2000, phi = 23.1, psi =
 10.6, c = 0), gravity on, no damping, Bonet-Lok correction on, started from
 a K0 stress state (``sigma_yy = -rho g depth``, ``sigma_xx = sigma_zz = K0
@@ -9,7 +10,7 @@ sigma_yy``, ``K0 = 1 - sin phi``).
 
 Baseline: PySPH's own ``ElasticSolidsScheme`` (``pysph.sph.solid_mech.basic``;
 EPEC integrator, i.e. two evaluations per step) on the same lattice: the
-same 5,000 particles as an elastic block, the same 618 wall particles as
+same 5,000 particles as an elastic block, the same wall particles as
 its ``solids``, the same kernel (WendlandQuintic) and ``h = 1.5 dx``, so both
 see identical neighbour lists.  It has no gravity; the block starts with a
 small velocity field so the arithmetic is not all zeros.
@@ -391,6 +392,22 @@ def _run(cmd, threads, timeout):
     return rc, out, err, wall, foreign
 
 
+def _git_commit():
+    """``HEAD`` of the checkout, with ``+dirty`` for uncommitted changes
+    under geosph/ or benchmarks/."""
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"],
+                              cwd=ROOT, capture_output=True, text=True,
+                              timeout=20).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "geosph",
+                                "benchmarks/throughput.py"], cwd=ROOT,
+                               capture_output=True, text=True,
+                               timeout=20).stdout.strip()
+        return (head + ("+dirty" if dirty else "")) or None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
 def _cpu_busy(interval=1.0):
     """Fraction of all CPUs busy over ``interval`` seconds (/proc/stat)."""
     def read():
@@ -456,6 +473,7 @@ def run_driver(argv):
     if a.only:
         keep = set(a.only.split(","))
         configs = [c for c in configs if c[0] in keep]
+    git_commit = _git_commit()
     tmp = tempfile.mkdtemp(prefix="geosph_throughput_")
     results, failures = {}, {}
     try:
@@ -577,6 +595,11 @@ def run_driver(argv):
         out["machine"]["pysph"] = pysph.__version__
     except Exception:
         pass
+    out["code"] = dict(commit=git_commit, commit_after=_git_commit())
+    counts = sorted(set(r["particles"]["total"] for r in results.values()))
+    if len(counts) > 1:
+        out["warning"] = ("the particle count changed between runs (%s): "
+                          "the code changed while measuring" % counts)
     os.makedirs(os.path.dirname(os.path.abspath(a.json)), exist_ok=True)
     with open(a.json, "w") as f:
         json.dump(out, f, indent=2)
@@ -624,6 +647,8 @@ def run_driver(argv):
     print("targets: >= 1e6 p-steps/s with 2 threads: %s; >= 2x elastic "
           "(serial and 2 threads): %s" % (met(s["target_1e6_with_2_threads"]),
                                           met(s["target_2x_elastic"])))
+    if out.get("warning"):
+        print("WARNING: " + out["warning"])
     loaded = [results[k]["label"] for k in results
               if results[k].get("max_cpu_busy_before", 0) > 0.15 or
               results[k].get("max_foreign_cpu_during", 0) > 0.1]
