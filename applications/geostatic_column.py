@@ -94,9 +94,9 @@ class GeostaticColumn(GeoApplication):
         soil = soil_array("soil", x, y, mat, o.dx, s.hdx)
         layers = wall_layers_needed(s.hdx)
         parts = box_walls(o.width, o.height, o.dx, layers)
-        free = () if o.rough_walls else ("left", "right")
+        side = "rough" if o.rough_walls else "free"
         wall = wall_array("wall", parts, mat.rho, o.dx, s.hdx,
-                          free_slip=free)
+                          contact={"left": side, "right": side})
         return [soil, wall]
 
     # Settling ends on the kinetic-energy criterion (every rank decides alike).

@@ -437,14 +437,25 @@ class WallStressExtrapolation(Equation):
 
 
 class WallVelocity(Equation):
-    r"""The velocity a wall particle shows the soil (properties ``u, v``).
+    r"""Wall friction: the velocity a wall particle shows the soil
+    (properties ``u, v``) and the cap on its shear stress.
 
-    A rough wall (``slip = 0``) shows its prescribed velocity ``(uw, vw)``:
-    no slip.  A free-slip wall (``slip = 1``, unit normal ``(nx, ny)`` into
-    the soil) shows the prescribed normal component and the tangential
-    component of the soil velocity extrapolated to it,
-    :math:`\tilde v = \sum_f v_f W_{wf} / \sum_f W_{wf}`, so the soil can
-    slide along it without shearing.  The wall moves with ``(uw, vw)``.
+    Property ``mu`` of the wall sets the contact:
+
+    * ``mu < 0`` -- rough (no slip): the wall shows its prescribed velocity
+      ``(uw, vw)``;
+    * ``mu >= 0`` -- Coulomb friction ``tan(delta) = mu`` (``mu = 0``: free
+      slip).  With ``n`` the wall normal into the soil, ``t`` the tangent,
+      and the extrapolated wall stress split into ``s_nn`` and ``s_nt``, the
+      wall sticks (shows ``(uw, vw)``) while ``|s_nt| <= mu max(-s_nn, 0)``
+      and otherwise slides: it shows the tangential soil velocity
+      extrapolated to it, :math:`\tilde v = \sum_f v_f W_{wf}/\sum_f
+      W_{wf}`, with its own normal velocity, and its shear stress is cut to
+      the friction limit.
+
+    Must follow :class:`WallStressExtrapolation` in the same group: its
+    ``post_loop`` reads the finished wall stress.  The wall itself moves
+    with ``(uw, vw)``.
     """
 
     def initialize(self, d_idx, d_u, d_v, d_wsumv):
@@ -457,18 +468,37 @@ class WallVelocity(Equation):
         d_v[d_idx] += s_v[s_idx] * WIJ
         d_wsumv[d_idx] += WIJ
 
-    def post_loop(self, d_idx, d_u, d_v, d_uw, d_vw, d_wsumv, d_slip, d_nx,
-                  d_ny):
-        ut = 0.0
-        vt = 0.0
-        if d_slip[d_idx] > 0.5 and d_wsumv[d_idx] > 1e-12:
+    def post_loop(self, d_idx, d_u, d_v, d_uw, d_vw, d_wsumv, d_mu, d_nx,
+                  d_ny, d_s00, d_s01, d_s11):
+        mu = d_mu[d_idx]
+        nx = d_nx[d_idx]
+        ny = d_ny[d_idx]
+        slide = 0
+        snt = 0.0
+        limit = 0.0
+        if mu >= 0.0 and d_wsumv[d_idx] > 1e-12:
+            snn = (d_s00[d_idx] * nx * nx + 2.0 * d_s01[d_idx] * nx * ny +
+                   d_s11[d_idx] * ny * ny)
+            snt = (d_s01[d_idx] * (nx * nx - ny * ny) +
+                   (d_s11[d_idx] - d_s00[d_idx]) * nx * ny)
+            limit = mu * max(-snn, 0.0)
+            if fabs(snt) > limit or mu == 0.0:
+                slide = 1
+        if slide == 1:
             ut = d_u[d_idx] / d_wsumv[d_idx]
             vt = d_v[d_idx] / d_wsumv[d_idx]
-            # remove the normal part of the soil velocity, keep the wall's
-            vn = ut * d_nx[d_idx] + vt * d_ny[d_idx]
-            wn = d_uw[d_idx] * d_nx[d_idx] + d_vw[d_idx] * d_ny[d_idx]
-            d_u[d_idx] = ut + (wn - vn) * d_nx[d_idx]
-            d_v[d_idx] = vt + (wn - vn) * d_ny[d_idx]
+            vn = ut * nx + vt * ny
+            wn = d_uw[d_idx] * nx + d_vw[d_idx] * ny
+            d_u[d_idx] = ut + (wn - vn) * nx
+            d_v[d_idx] = vt + (wn - vn) * ny
+            # cut the shear stress to the friction limit, keeping its sign
+            cap = limit
+            if snt < 0.0:
+                cap = -limit
+            dsn = cap - snt
+            d_s00[d_idx] -= 2.0 * dsn * nx * ny
+            d_s11[d_idx] += 2.0 * dsn * nx * ny
+            d_s01[d_idx] += dsn * (nx * nx - ny * ny)
         else:
             d_u[d_idx] = d_uw[d_idx]
             d_v[d_idx] = d_vw[d_idx]

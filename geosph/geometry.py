@@ -10,7 +10,8 @@ import numpy as np
 from pysph.base.utils import get_particle_array
 
 __all__ = ["rectangle", "box_walls", "soil_array", "wall_array",
-           "wall_layers_needed", "check_fits"]
+           "wall_layers_needed", "check_fits", "friction_coefficient",
+           "PART_CODES"]
 
 
 def wall_layers_needed(hdx, radius_scale=2.0):
@@ -90,25 +91,58 @@ def soil_array(name, x, y, material, dx, hdx=1.5, stress=None):
     return pa
 
 
-def wall_array(name, parts, rho, dx, hdx=1.5, free_slip=(), velocity=None):
-    """One wall particle array from ``parts`` (a dict from
-    :func:`box_walls`).  Parts named in ``free_slip`` let the soil slide
-    (``slip = 1``); the rest are rough (no slip).  ``velocity`` maps a part
-    name to its prescribed ``(uw, vw)``.  Normals point into the soil:
-    base up, left wall to the right, right wall to the left; other parts
-    take their normal from ``normals``."""
-    normals = {"base": (0.0, 1.0), "left": (1.0, 0.0), "right": (-1.0, 0.0),
-               "top": (0.0, -1.0)}
+#: codes of the ``part`` property of wall particles
+PART_CODES = {"base": 0, "left": 1, "right": 2, "top": 3}
+#: unit normals into the soil of the parts :func:`box_walls` makes
+NORMALS = {"base": (0.0, 1.0), "left": (1.0, 0.0), "right": (-1.0, 0.0),
+           "top": (0.0, -1.0)}
+
+
+def friction_coefficient(contact):
+    """``mu`` of a wall contact: ``"rough"`` -> -1 (no slip), ``"free"`` ->
+    0 (free slip), a number -> ``tan(delta)`` for the wall friction angle
+    ``delta`` in degrees (0 <= delta < 90)."""
+    if contact in ("rough", None):
+        return -1.0
+    if contact in ("free", "free-slip", "smooth"):
+        return 0.0
+    delta = float(contact)
+    if not 0.0 <= delta < 90.0:
+        raise ValueError("wall friction angle delta = %g is invalid; valid: "
+                         "0 <= delta < 90 degrees, 'rough' or 'free'" % delta)
+    return math.tan(math.radians(delta))
+
+
+def wall_array(name, parts, rho, dx, hdx=1.5, contact=None, velocity=None,
+               normals=None):
+    """One wall particle array from ``parts`` (a dict ``{part: (x, y)}``,
+    e.g. from :func:`box_walls`).
+
+    ``contact`` maps a part to ``"rough"`` (the default), ``"free"`` or a
+    wall friction angle in degrees (:func:`friction_coefficient`);
+    ``velocity`` maps a part to its prescribed ``(uw, vw)``; ``normals``
+    adds normals (into the soil) for parts other than base, left, right,
+    top.  Property ``part`` holds :data:`PART_CODES` (other parts get 10,
+    11, ... in order).
+    """
+    contact = contact or {}
     velocity = velocity or {}
-    cols = {k: [] for k in ("x", "y", "slip", "nx", "ny", "uw", "vw")}
+    nrm = dict(NORMALS)
+    nrm.update(normals or {})
+    cols = {k: [] for k in ("x", "y", "mu", "nx", "ny", "uw", "vw", "part")}
+    extra = 10
     for key, (x, y) in parts.items():
         n = len(x)
-        nx, ny = normals.get(key, (0.0, 0.0))
+        nx, ny = nrm.get(key, (0.0, 0.0))
         uw, vw = velocity.get(key, (0.0, 0.0))
-        for k, v in (("x", x), ("y", y),
-                     ("slip", np.full(n, 1.0 if key in free_slip else 0.0)),
+        code = PART_CODES.get(key)
+        if code is None:
+            code, extra = extra, extra + 1
+        mu = friction_coefficient(contact.get(key, "rough"))
+        for k, v in (("x", x), ("y", y), ("mu", np.full(n, mu)),
                      ("nx", np.full(n, nx)), ("ny", np.full(n, ny)),
-                     ("uw", np.full(n, uw)), ("vw", np.full(n, vw))):
+                     ("uw", np.full(n, uw)), ("vw", np.full(n, vw)),
+                     ("part", np.full(n, float(code)))):
             cols[k].append(np.asarray(v, dtype=float))
     c = {k: np.concatenate(v) for k, v in cols.items()}
     pa = get_particle_array(name=name, x=c["x"], y=c["y"], m=rho * dx * dx,
@@ -117,7 +151,7 @@ def wall_array(name, parts, rho, dx, hdx=1.5, free_slip=(), velocity=None):
     for p in WALL_PROPS:
         if p not in pa.properties:
             pa.add_property(p)
-    for k in ("slip", "nx", "ny", "uw", "vw"):
+    for k in ("mu", "nx", "ny", "uw", "vw", "part"):
         pa.get(k)[:] = c[k]
     pa.u[:] = c["uw"]
     pa.v[:] = c["vw"]

@@ -34,11 +34,16 @@ SOIL_PROPS = ["s00", "s01", "s11", "s22", "v00", "v01", "v10", "v11",
               "ux", "uy", "arho"]
 #: properties a wall array carries
 WALL_PROPS = ["s00", "s01", "s11", "s22", "wsum", "wsumv", "uw", "vw",
-              "slip", "nx", "ny"]
-#: what goes into the output files (plus PySPH's x, y, u, v, m, rho, h, ...)
-OUTPUT_PROPS = ["x", "y", "u", "v", "m", "rho", "h", "pid", "gid", "tag",
-                "s00", "s01", "s11", "s22", "eps_acc_p", "eps_vol", "ux",
-                "uy", "x0", "y0", "uw", "vw", "slip"]
+              "mu", "nx", "ny", "part"]
+#: what goes into the output files: every field a user looks at, and
+#: everything a run needs to continue from the file (the rest is
+#: recomputed in the first pass of a step)
+_BASE = ["x", "y", "u", "v", "m", "rho", "h", "pid", "gid", "tag", "s00",
+         "s01", "s11", "s22"]
+OUTPUT_PROPS = {
+    "soil": _BASE + ["eps_acc_p", "eps_vol", "ux", "uy", "x0", "y0"],
+    "wall": _BASE + ["uw", "vw", "au", "av", "mu", "nx", "ny", "part"],
+}
 
 
 class SoilStep(IntegratorStep):
@@ -224,9 +229,9 @@ class GeoScheme(Scheme):
     def setup_properties(self, particles, clean=True):
         for pa in particles:
             if pa.name in self.soils:
-                props = SOIL_PROPS
+                props, kind = SOIL_PROPS, "soil"
             elif pa.name in self.walls:
-                props = WALL_PROPS
+                props, kind = WALL_PROPS, "wall"
             else:
                 continue
             for p in props:
@@ -236,5 +241,5 @@ class GeoScheme(Scheme):
                 # L = identity until (unless) the correction computes it
                 pa.bl00[:] = 1.0
                 pa.bl11[:] = 1.0
-            pa.set_output_arrays([p for p in OUTPUT_PROPS
+            pa.set_output_arrays([p for p in OUTPUT_PROPS[kind]
                                   if p in pa.properties])

@@ -107,11 +107,12 @@ def test_rough_wall_shows_prescribed_velocity_free_slip_the_soil_tangent():
     soil.v[:] = -0.3        # soil sliding down
     soil.u[:] = 0.2         # and pushing to the right
     parts = box_walls(1.0, 2.0, 0.1, 3)
-    wall = wall_array("wall", parts, MAT.rho, 0.1, free_slip=("left", "right"),
+    wall = wall_array("wall", parts, MAT.rho, 0.1,
+                      contact={"left": "free", "right": "free"},
                       velocity={"base": (0.05, 0.0)})
     evaluate(GeoScheme(["soil"], ["wall"], MAT, dx=0.1), [soil, wall])
-    side = (wall.slip == 1) & (wall.wsumv > 1e-12)
-    base = wall.slip == 0
+    side = (wall.mu == 0) & (wall.wsumv > 1e-12)
+    base = wall.mu < 0
     # free slip: tangential (v) from the soil, normal (u) from the wall (0)
     assert np.allclose(wall.v[side], -0.3) and np.allclose(wall.u[side], 0.0)
     # rough: the prescribed velocity
