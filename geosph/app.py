@@ -41,6 +41,8 @@ class GeoApplication(Application):
     # -- options -----------------------------------------------------------
     def _setup_argparse(self):
         super()._setup_argparse()
+        # passes 1-2 run on ghosts; their sums need 3 kernel radii of halo
+        self.arg_parse.set_defaults(ghost_layers=3)
         self.arg_parse.add_argument(
             "--allow-large-dt", action="store_true", dest="allow_large_dt",
             default=False,

@@ -10,11 +10,13 @@ import sys
 
 __all__ = ["main", "applications_dir", "list_applications"]
 
-USAGE = """usage: geosph run [NAME [options]]
+USAGE = """usage: geosph run [NAME [options]] | geosph analyse NAME DIR
 
   geosph run              list the scenes
   geosph run NAME -h      the options of scene NAME (PySPH's and its own)
   geosph run NAME [...]   run scene NAME
+  geosph analyse NAME DIR recompute the metrics and figures of scene NAME
+                          from the output files in DIR, without rerunning
 """
 
 
@@ -62,6 +64,8 @@ def main(argv=None):
     if not argv or argv[0] in ("-h", "--help"):
         sys.stdout.write(USAGE)
         return 0
+    if argv[0] in ("analyse", "analyze"):
+        return analyse(argv[1:])
     if argv[0] != "run":
         sys.stderr.write("geosph: error: unknown command %r\n%s"
                          % (argv[0], USAGE))
@@ -79,6 +83,28 @@ def main(argv=None):
         return 2
     mod = _load(os.path.join(applications_dir(), name + ".py"))
     mod.main(argv[2:])
+    return 0
+
+
+def analyse(args):
+    """``geosph analyse NAME DIR``: the scene module's ``analyse(DIR)``."""
+    if len(args) != 2:
+        sys.stderr.write("geosph: error: usage: geosph analyse NAME DIR\n")
+        return 2
+    name, directory = args
+    path = os.path.join(applications_dir(), name + ".py")
+    if not os.path.exists(path):
+        sys.stderr.write("geosph: error: no scene %r\n" % name)
+        return 2
+    mod = _load(path)
+    if not hasattr(mod, "analyse"):
+        sys.stderr.write("geosph: error: scene %r has no analysis\n" % name)
+        return 2
+    try:
+        mod.analyse(directory)
+    except (ValueError, OSError) as e:
+        sys.stderr.write("geosph: error: %s\n" % e)
+        return 2
     return 0
 
 

@@ -127,8 +127,9 @@ class GradientCorrectionMatrix(Equation):
     keeps the identity.
 
     Stores ``L`` in ``bl00, bl01, bl10, bl11``.  PySPH recomputes ``DWIJ``
-    in every group, so the equations that want the correction multiply by
-    ``L`` themselves (:func:`corrected_gradient`).
+    in every group, so ``L`` is applied explicitly where it is wanted: by
+    :class:`VelocityGradient` in the same pass, and by
+    :class:`MomentumEquation` (``correct=True``) in the later pass.
     """
 
     def initialize(self, d_idx, d_bl00, d_bl01, d_bl10, d_bl11):
@@ -168,19 +169,21 @@ class GradientCorrectionMatrix(Equation):
 # Kinematics
 # ---------------------------------------------------------------------------
 class VelocityGradient(Equation):
-    r"""Velocity gradient (eq. 30) with the corrected kernel gradient.
+    r"""Velocity gradient (eq. 30) with the Bonet-Lok corrected kernel
+    gradient.
 
-    :math:`l_{ab} = \sum_j V_j (v_j - v_i)_a (L_i \nabla W_{ij})_b`.
-    ``L`` comes from :class:`GradientCorrectionMatrix` in the previous pass;
-    with the correction switched off it stays the identity and this is the
-    paper's plain eq. 30.  Wall particles enter with the velocity
-    :class:`WallVelocity` gave them (prescribed for rough walls).  The rate of deformation
-    and the spin (eqs. 33, 34) are the symmetric and skew parts of ``l``,
+    Since ``L_i`` is constant over the sum,
+    :math:`l_{ab} = \sum_j V_j (v_j - v_i)_a (L_i \nabla W_{ij})_b =
+    (\tilde l L_i^T)_{ab}` with the plain sum :math:`\tilde l`, so the
+    correction matrix and the gradient share one neighbour loop:
+    :class:`GradientCorrectionMatrix` accumulates and inverts ``M`` and this
+    class applies ``L`` in its ``post_loop`` (it must follow that class in
+    the group).  With the correction switched off ``L`` stays the identity
+    and this is the paper's plain eq. 30.  Wall particles enter with the
+    velocity :class:`WallVelocity` gave them.  The rate of deformation and
+    the spin (eqs. 33, 34) are the symmetric and skew parts of ``l``,
     formed where they are used (:func:`jaumann_elastic_trial`).
     """
-
-    def _get_helpers_(self):
-        return [corrected_gradient]
 
     def initialize(self, d_idx, d_v00, d_v01, d_v10, d_v11):
         d_v00[d_idx] = 0.0
@@ -188,23 +191,26 @@ class VelocityGradient(Equation):
         d_v10[d_idx] = 0.0
         d_v11[d_idx] = 0.0
 
-    def loop(self, d_idx, s_idx, s_m, s_rho, d_u, d_v, s_u, s_v,
-             d_bl00, d_bl01, d_bl10, d_bl11, d_v00, d_v01, d_v10, d_v11,
-             DWIJ):
-        L = declare('matrix(4)')
-        g = declare('matrix(2)')
-        L[0] = d_bl00[d_idx]
-        L[1] = d_bl01[d_idx]
-        L[2] = d_bl10[d_idx]
-        L[3] = d_bl11[d_idx]
-        corrected_gradient(L, DWIJ, g)
+    def loop(self, d_idx, s_idx, s_m, s_rho, d_u, d_v, s_u, s_v, d_v00,
+             d_v01, d_v10, d_v11, DWIJ):
         vj = s_m[s_idx] / s_rho[s_idx]
         du = vj * (s_u[s_idx] - d_u[d_idx])
         dv = vj * (s_v[s_idx] - d_v[d_idx])
-        d_v00[d_idx] += du * g[0]
-        d_v01[d_idx] += du * g[1]
-        d_v10[d_idx] += dv * g[0]
-        d_v11[d_idx] += dv * g[1]
+        d_v00[d_idx] += du * DWIJ[0]
+        d_v01[d_idx] += du * DWIJ[1]
+        d_v10[d_idx] += dv * DWIJ[0]
+        d_v11[d_idx] += dv * DWIJ[1]
+
+    def post_loop(self, d_idx, d_v00, d_v01, d_v10, d_v11, d_bl00, d_bl01,
+                  d_bl10, d_bl11):
+        r00 = d_v00[d_idx]
+        r01 = d_v01[d_idx]
+        r10 = d_v10[d_idx]
+        r11 = d_v11[d_idx]
+        d_v00[d_idx] = r00 * d_bl00[d_idx] + r01 * d_bl01[d_idx]
+        d_v01[d_idx] = r00 * d_bl10[d_idx] + r01 * d_bl11[d_idx]
+        d_v10[d_idx] = r10 * d_bl00[d_idx] + r11 * d_bl01[d_idx]
+        d_v11[d_idx] = r10 * d_bl10[d_idx] + r11 * d_bl11[d_idx]
 
 
 class Continuity(Equation):
@@ -233,9 +239,11 @@ class DruckerPragerStress(Equation):
     update ``F <= 0`` up to round-off.  Accumulates
     ``eps_acc_p += ||d eps_p||`` and ``eps_vol += dt tr(d)``.
 
-    The update runs in ``post_loop`` of the pass that computes the velocity
-    gradient and the momentum, after every neighbour has read the old
-    stress: the step advances stress and velocity from the same state.
+    The update runs in ``post_loop`` of the kinematics pass, before the
+    momentum pass reads the stress: stress first with the current velocity,
+    then velocity with the new stress -- the symplectic order.  (Advancing
+    both from the same old state is forward Euler, which amplifies every
+    elastic wave and blows up an undamped run.)
     """
 
     def __init__(self, dest, sources, K, G, alpha_phi, k_c, alpha_psi):
@@ -437,25 +445,16 @@ class WallStressExtrapolation(Equation):
 
 
 class WallVelocity(Equation):
-    r"""Wall friction: the velocity a wall particle shows the soil
-    (properties ``u, v``) and the cap on its shear stress.
+    r"""The velocity a wall particle shows the soil (properties ``u, v``).
 
-    Property ``mu`` of the wall sets the contact:
-
-    * ``mu < 0`` -- rough (no slip): the wall shows its prescribed velocity
-      ``(uw, vw)``;
-    * ``mu >= 0`` -- Coulomb friction ``tan(delta) = mu`` (``mu = 0``: free
-      slip).  With ``n`` the wall normal into the soil, ``t`` the tangent,
-      and the extrapolated wall stress split into ``s_nn`` and ``s_nt``, the
-      wall sticks (shows ``(uw, vw)``) while ``|s_nt| <= mu max(-s_nn, 0)``
-      and otherwise slides: it shows the tangential soil velocity
-      extrapolated to it, :math:`\tilde v = \sum_f v_f W_{wf}/\sum_f
-      W_{wf}`, with its own normal velocity, and its shear stress is cut to
-      the friction limit.
-
-    Must follow :class:`WallStressExtrapolation` in the same group: its
-    ``post_loop`` reads the finished wall stress.  The wall itself moves
-    with ``(uw, vw)``.
+    A wall that sticks (``slid = 0``: rough walls always, frictional walls
+    while the friction holds) shows its prescribed velocity ``(uw, vw)``: no
+    slip.  A wall that slides (``slid = 1``: free-slip walls always) shows its
+    own normal velocity and the tangential part of the soil velocity
+    extrapolated to it, :math:`\tilde v = \sum_f v_f W_{wf}/\sum_f W_{wf}`,
+    so the soil can slide along it without shearing.  ``slid`` is set by
+    :class:`WallFriction` in the previous step.  The wall itself moves with
+    ``(uw, vw)``.
     """
 
     def initialize(self, d_idx, d_u, d_v, d_wsumv):
@@ -468,37 +467,53 @@ class WallVelocity(Equation):
         d_v[d_idx] += s_v[s_idx] * WIJ
         d_wsumv[d_idx] += WIJ
 
-    def post_loop(self, d_idx, d_u, d_v, d_uw, d_vw, d_wsumv, d_mu, d_nx,
-                  d_ny, d_s00, d_s01, d_s11):
-        mu = d_mu[d_idx]
-        nx = d_nx[d_idx]
-        ny = d_ny[d_idx]
-        slide = 0
-        snt = 0.0
-        limit = 0.0
-        if mu >= 0.0 and d_wsumv[d_idx] > 1e-12:
-            snn = (d_s00[d_idx] * nx * nx + 2.0 * d_s01[d_idx] * nx * ny +
-                   d_s11[d_idx] * ny * ny)
-            snt = (d_s01[d_idx] * (nx * nx - ny * ny) +
-                   (d_s11[d_idx] - d_s00[d_idx]) * nx * ny)
-            limit = mu * max(-snn, 0.0)
-            if fabs(snt) > limit or mu == 0.0:
-                slide = 1
-        if slide == 1:
+    def post_loop(self, d_idx, d_u, d_v, d_uw, d_vw, d_wsumv, d_slid, d_nx,
+                  d_ny):
+        if d_slid[d_idx] > 0.5 and d_wsumv[d_idx] > 1e-12:
+            nx = d_nx[d_idx]
+            ny = d_ny[d_idx]
             ut = d_u[d_idx] / d_wsumv[d_idx]
             vt = d_v[d_idx] / d_wsumv[d_idx]
             vn = ut * nx + vt * ny
             wn = d_uw[d_idx] * nx + d_vw[d_idx] * ny
             d_u[d_idx] = ut + (wn - vn) * nx
             d_v[d_idx] = vt + (wn - vn) * ny
-            # cut the shear stress to the friction limit, keeping its sign
-            cap = limit
-            if snt < 0.0:
-                cap = -limit
-            dsn = cap - snt
-            d_s00[d_idx] -= 2.0 * dsn * nx * ny
-            d_s11[d_idx] += 2.0 * dsn * nx * ny
-            d_s01[d_idx] += dsn * (nx * nx - ny * ny)
         else:
             d_u[d_idx] = d_uw[d_idx]
             d_v[d_idx] = d_vw[d_idx]
+
+
+class WallFriction(Equation):
+    r"""Coulomb friction of a wall: stick or slide, and cap the shear.
+
+    Property ``mu`` of the wall: ``mu < 0`` rough (always sticks),
+    ``mu = 0`` free slip (always slides, no shear stress), ``mu > 0``
+    friction ``tan(delta)``.  With ``n`` the wall normal into the soil and
+    ``t`` the tangent, the extrapolated wall stress has normal part
+    ``s_nn`` and shear ``s_nt``; the wall slides when
+    ``|s_nt| > mu max(-s_nn, 0)`` and its shear stress is then cut to that
+    limit, keeping its sign.  Sets ``slid`` for :class:`WallVelocity`.
+    Must follow :class:`WallStressExtrapolation` in the same group.
+    """
+
+    def post_loop(self, d_idx, d_mu, d_nx, d_ny, d_s00, d_s01, d_s11,
+                  d_slid):
+        mu = d_mu[d_idx]
+        d_slid[d_idx] = 0.0
+        if mu >= 0.0:
+            nx = d_nx[d_idx]
+            ny = d_ny[d_idx]
+            snn = (d_s00[d_idx] * nx * nx + 2.0 * d_s01[d_idx] * nx * ny +
+                   d_s11[d_idx] * ny * ny)
+            snt = (d_s01[d_idx] * (nx * nx - ny * ny) +
+                   (d_s11[d_idx] - d_s00[d_idx]) * nx * ny)
+            limit = mu * max(-snn, 0.0)
+            if fabs(snt) > limit or mu == 0.0:
+                d_slid[d_idx] = 1.0
+                cap = limit
+                if snt < 0.0:
+                    cap = -limit
+                dsn = cap - snt
+                d_s00[d_idx] -= 2.0 * dsn * nx * ny
+                d_s11[d_idx] += 2.0 * dsn * nx * ny
+                d_s01[d_idx] += dsn * (nx * nx - ny * ny)

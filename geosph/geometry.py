@@ -153,6 +153,7 @@ def wall_array(name, parts, rho, dx, hdx=1.5, contact=None, velocity=None,
             pa.add_property(p)
     for k in ("mu", "nx", "ny", "uw", "vw", "part"):
         pa.get(k)[:] = c[k]
+    pa.slid[:] = np.where(c["mu"] == 0.0, 1.0, 0.0)   # free slip slides
     pa.u[:] = c["uw"]
     pa.v[:] = c["vw"]
     return pa

@@ -33,7 +33,7 @@ class RunGuard:
 
     def _where(self, pa, i):
         """Index (global id under MPI), position of local particle ``i``."""
-        idx = int(pa.gid[i]) if self.app.comm is not None else int(i)
+        idx = int(pa.gid[i]) if self.app.num_procs > 1 else int(i)
         return idx, float(pa.x[i]), float(pa.y[i])
 
     def _local_problem(self):

@@ -34,7 +34,7 @@ SOIL_PROPS = ["s00", "s01", "s11", "s22", "v00", "v01", "v10", "v11",
               "ux", "uy", "arho"]
 #: properties a wall array carries
 WALL_PROPS = ["s00", "s01", "s11", "s22", "wsum", "wsumv", "uw", "vw",
-              "mu", "nx", "ny", "part"]
+              "mu", "nx", "ny", "part", "slid"]
 #: what goes into the output files: every field a user looks at, and
 #: everything a run needs to continue from the file (the rest is
 #: recomputed in the first pass of a step)
@@ -42,7 +42,8 @@ _BASE = ["x", "y", "u", "v", "m", "rho", "h", "pid", "gid", "tag", "s00",
          "s01", "s11", "s22"]
 OUTPUT_PROPS = {
     "soil": _BASE + ["eps_acc_p", "eps_vol", "ux", "uy", "x0", "y0"],
-    "wall": _BASE + ["uw", "vw", "au", "av", "mu", "nx", "ny", "part"],
+    "wall": _BASE + ["uw", "vw", "au", "av", "mu", "nx", "ny", "part",
+                     "slid"],
 }
 
 
@@ -170,42 +171,46 @@ class GeoScheme(Scheme):
         mat = self.material
         gx, gy = self.gravity
         all_ = self.soils + self.walls
-        prepare = []
-        if self.kernel_correction:
-            for s in self.soils:
-                prepare.append(eq.GradientCorrectionMatrix(dest=s,
-                                                           sources=all_))
-        for w in self.walls:
-            prepare.append(eq.WallStressExtrapolation(
-                dest=w, sources=self.soils, gx=gx, gy=gy))
-            prepare.append(eq.WallVelocity(dest=w, sources=self.soils))
-
-        soil = []
+        # pass 1: what the walls show the soil, then the soil kinematics and
+        # the stress update (on ghosts too: the momentum pass reads them)
+        kin = [eq.WallVelocity(dest=w, sources=self.soils)
+               for w in self.walls]
         for s in self.soils:
-            soil.append(eq.VelocityGradient(dest=s, sources=all_))
-            soil.append(eq.Continuity(dest=s, sources=None))
-            soil.append(eq.MomentumEquation(dest=s, sources=all_, gx=gx,
-                                            gy=gy,
-                                            correct=self.correct_momentum))
-            soil.append(eq.MonaghanArtificialViscosity(
-                dest=s, sources=all_, c0=mat.sound_speed, alpha=self.alpha,
-                beta=self.beta))
-            if self.uses_artificial_stress():
-                soil.append(eq.PengArtificialStress(
-                    dest=s, sources=all_, wdeltap=self.kernel_at_dx(),
-                    eps=self.eps_as, n=self.n_as))
-            if self.damping > 0.0:
-                soil.append(eq.VelocityDamping(
-                    dest=s, sources=None,
-                    zeta=self.damping * mat.sound_speed / self.h))
-            soil.append(eq.DruckerPragerStress(
+            if self.kernel_correction:
+                kin.append(eq.GradientCorrectionMatrix(dest=s, sources=all_))
+            kin.append(eq.VelocityGradient(dest=s, sources=all_))
+            kin.append(eq.Continuity(dest=s, sources=None))
+            kin.append(eq.DruckerPragerStress(
                 dest=s, sources=None, K=mat.K, G=mat.G,
                 alpha_phi=mat.alpha_phi, k_c=mat.k_c,
                 alpha_psi=mat.alpha_psi))
-        groups = []
-        if prepare:
-            groups.append(Group(equations=prepare, real=False))
-        groups.append(Group(equations=soil))
+        groups = [Group(equations=kin, real=False)]
+        # pass 2a: wall stress from the new soil stress (walls only)
+        if self.walls:
+            wall = []
+            for w in self.walls:
+                wall.append(eq.WallStressExtrapolation(
+                    dest=w, sources=self.soils, gx=gx, gy=gy))
+                wall.append(eq.WallFriction(dest=w, sources=None))
+            groups.append(Group(equations=wall, real=False))
+        # pass 2b: momentum with the new stress
+        mom = []
+        for s in self.soils:
+            mom.append(eq.MomentumEquation(dest=s, sources=all_, gx=gx,
+                                           gy=gy,
+                                           correct=self.correct_momentum))
+            mom.append(eq.MonaghanArtificialViscosity(
+                dest=s, sources=all_, c0=mat.sound_speed, alpha=self.alpha,
+                beta=self.beta))
+            if self.uses_artificial_stress():
+                mom.append(eq.PengArtificialStress(
+                    dest=s, sources=all_, wdeltap=self.kernel_at_dx(),
+                    eps=self.eps_as, n=self.n_as))
+            if self.damping > 0.0:
+                mom.append(eq.VelocityDamping(
+                    dest=s, sources=None,
+                    zeta=self.damping * mat.sound_speed / self.h))
+        groups.append(Group(equations=mom))
         return groups
 
     def kernel_at_dx(self):

@@ -57,7 +57,7 @@ def test_large_dt_can_be_forced(tmp_path):
 
 
 def test_unstable_run_stops_with_where_and_when_and_keeps_good_output(tmp_path):
-    """A step 11x above the CFL bound, forced: the guard stops the run,
+    """A step 23x above the CFL bound, forced: the guard stops the run,
     names time, step, array, particle and quantity, exits 3, and every
     output file left is a finite state."""
     import json
@@ -65,7 +65,7 @@ def test_unstable_run_stops_with_where_and_when_and_keeps_good_output(tmp_path):
     import numpy as np
     from pysph.solver.utils import load
     r = geosph("run", "geostatic_column", "-d", str(tmp_path), "-q",
-               "--timestep", "1.5e-3", "--allow-large-dt", "--pfreq", "5")
+               "--timestep", "3e-3", "--allow-large-dt", "--pfreq", "5")
     assert r.returncode == 3, r.stderr[-2000:]
     assert "run became unstable at t = " in r.stderr
     assert "soil particle" in r.stderr and "Traceback" not in r.stderr

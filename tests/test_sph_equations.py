@@ -52,8 +52,9 @@ def test_kernel_correction_makes_linear_gradient_exact(correction):
         assert err[~edge].max() < 1e-2        # full support in the interior
 
 
-def column(width=1.0, height=2.0, dx=0.1, k0=0.5):
-    """A resting column with a lithostatic stress field, in a box."""
+def column(width=1.0, height=2.0, dx=0.1, k0=0.6):
+    """A resting column with a lithostatic stress field, in a box (K0 = 0.6
+    lies inside the Table 1 cone, so the stress update leaves it alone)."""
     x, y = rectangle(0, width, 0, height, dx)
     sv = -MAT.rho * G * (height - y)
     soil = soil_array("soil", x, y, MAT, dx, stress=(k0 * sv, sv, k0 * sv, 0.0))
@@ -152,9 +153,10 @@ def test_scheme_assembles_only_what_is_needed():
         GeoScheme(["soil"], ["wall"], MAT, dx=0.1, damping=0.1))
     off = GeoScheme(["soil"], ["wall"], MAT, dx=0.1, kernel_correction=False)
     assert "GradientCorrectionMatrix" not in names(off)
-    # two passes per step: one with ghosts (real=False) for the walls
+    # kinematics (with ghosts), walls only (with ghosts), momentum
     groups = GeoScheme(["soil"], ["wall"], MAT, dx=0.1).get_equations()
-    assert len(groups) == 2 and groups[0].real is False
+    assert [g.real for g in groups] == [False, False, True]
+    assert {e.dest for e in groups[1].equations} == {"wall"}
 
 
 def test_damping_term():

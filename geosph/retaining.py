@@ -1,0 +1,348 @@
+"""Analysis of the retaining-wall scene (paper section 4): wall forces,
+shear band, limit-equilibrium references and figures, all from output files.
+
+Wall force
+    The force the soil exerts on each wall particle is the reaction of the
+    soil-wall pair terms of the momentum equation (symmetric SPH: each pair
+    force is equal and opposite), evaluated with PySPH from the output
+    state: ``F_w = m_w sum_f m_f [(sigma_w + sigma_f)/(rho_w rho_f) +
+    Pi_wf] grad_w W_wf`` (the same :class:`MomentumEquation` and
+    :class:`MonaghanArtificialViscosity` the run uses, with the wall as
+    destination and no gravity).  Summed over the mobile wall it gives, per
+    metre of wall (plane strain), ``P_n`` (horizontal, positive when the
+    soil pushes the wall away from the backfill) and ``P_v`` (vertical,
+    positive downwards: the soil dragging the wall down).
+
+Shear band (SPEC section 5)
+    Band particles: ``eps_acc_p`` above half the 99th percentile of the
+    field, away from the walls (3 dx).  In each horizontal slice (height dx)
+    the band centre is the strain-weighted mean x of band particles within
+    1.5 h of the slice's strain maximum.  The surface angle is the slope
+    of a straight line fitted to the centres between 10 % and 50 % of H
+    below the surface, in degrees from the horizontal.  Localisation onset:
+    the first output where the largest plastic strain exceeds five times
+    the mean (and 1e-4).  Fully traced: the first output where band centres
+    exist in 90 % of the slices from 10 % to 90 % of H.
+"""
+import csv
+import glob
+import json
+import math
+import os
+
+import numpy as np
+from pysph.solver.utils import get_files, load
+
+from .materials import (DruckerPrager, arthur_angle, coulomb_angle,
+                        rankine_ka, rankine_kp, roscoe_angle)
+
+__all__ = ["MOBILE", "wall_forces", "band_centres", "band_angle",
+           "limit_values", "analyse", "write_params"]
+
+#: ``part`` code of the mobile wall (the left wall of :func:`box_walls`)
+MOBILE = 1
+G = 9.81
+
+
+def write_params(directory, params):
+    with open(os.path.join(directory, "params.json"), "w") as f:
+        json.dump(params, f, indent=2)
+
+
+def output_files(directory, fname="retaining_wall"):
+    return get_files(directory, fname)
+
+
+# -- forces ----------------------------------------------------------------
+def wall_forces(fname, material, part=MOBILE):
+    """``(Fx, Fy)`` [N/m] the soil exerts on the wall particles of ``part``
+    in the output file ``fname``."""
+    from pysph.base.kernels import WendlandQuintic
+    from pysph.sph.equation import Group
+    from pysph.tools.sph_evaluator import SPHEvaluator
+    from .equations import MomentumEquation, MonaghanArtificialViscosity
+    arrays = load(fname)["arrays"]
+    soil, wall = arrays["soil"], arrays["wall"]
+    for p in ("bl00", "bl01", "bl10", "bl11", "au", "av", "aw"):
+        if p not in wall.properties:
+            wall.add_property(p)
+    eqs = [Group(equations=[
+        MomentumEquation(dest="wall", sources=["soil"], gx=0.0, gy=0.0),
+        MonaghanArtificialViscosity(dest="wall", sources=["soil"],
+                                    c0=material.sound_speed)])]
+    ev = SPHEvaluator([soil, wall], eqs, dim=2, kernel=WendlandQuintic(dim=2))
+    ev.evaluate(t=0.0, dt=0.0)
+    sel = wall.part == part
+    return (float(np.sum(wall.m[sel] * wall.au[sel])),
+            float(np.sum(wall.m[sel] * wall.av[sel])))
+
+
+def force_history(files, material, mode, velocity):
+    """Rows ``(t, wall displacement, P_n, P_v, Fx, Fy)``."""
+    rows = []
+    sign = -1.0 if mode == "active" else 1.0
+    for f in files:
+        t = float(load(f)["solver_data"]["t"])
+        fx, fy = wall_forces(f, material)
+        # active: soil on the right pushes the wall to -x; passive: the wall
+        # pushes into the soil, the soil pushes back to -x as well
+        pn = -fx
+        pv = -fy
+        rows.append((t, velocity * t, pn, pv, fx, fy))
+    return rows
+
+
+# -- band ------------------------------------------------------------------
+def _region(soil, wall_x, length, dx):
+    return (soil.x > wall_x + 3 * dx) & (soil.x < length - 3 * dx)
+
+
+def band_centres(soil, wall_x, length, height, dx, h, zmin=0.05, zmax=0.95):
+    """Band centre points ``(x, y)`` per horizontal slice between ``zmin H``
+    and ``zmax H`` (see module docstring)."""
+    eps = soil.eps_acc_p
+    reg = _region(soil, wall_x, length, dx) & (soil.y0 > 2 * dx)
+    if not reg.any():
+        return np.zeros((0, 2)), 0.0
+    thr = 0.5 * np.percentile(eps[reg], 99)
+    pts = []
+    for y0 in np.arange(zmin * height, zmax * height, dx):
+        row = reg & (soil.y >= y0) & (soil.y < y0 + dx)
+        if not row.any():
+            continue
+        er = eps[row]
+        k = np.argmax(er)
+        if er[k] <= thr or thr <= 0:
+            continue
+        xr = soil.x[row]
+        near = (np.abs(xr - xr[k]) < 1.5 * h) & (er > thr)
+        xc = np.sum(xr[near] * er[near]) / np.sum(er[near])
+        pts.append((xc, y0 + 0.5 * dx))
+    return np.array(pts).reshape(-1, 2), thr
+
+
+def band_angle(pts, height, top=0.1, bottom=0.5):
+    """Slope of the band centre line near the surface, degrees from the
+    horizontal, with the fitted line ``(slope, intercept)``; ``None`` when
+    fewer than 3 centres lie in the window."""
+    if len(pts) == 0:
+        return None, None
+    y = pts[:, 1]
+    sel = (y > (1 - bottom) * height) & (y < (1 - top) * height)
+    if sel.sum() < 3:
+        return None, None
+    b, a = np.polyfit(pts[sel, 0], pts[sel, 1], 1)
+    return float(math.degrees(math.atan(abs(b)))), (float(b), float(a))
+
+
+def traced_fraction(pts, height, dx, lo=0.1, hi=0.9):
+    slices = np.arange(lo * height, hi * height, dx)
+    if len(pts) == 0 or len(slices) == 0:
+        return 0.0
+    have = sum(1 for y0 in slices
+               if np.any((pts[:, 1] >= y0) & (pts[:, 1] < y0 + dx)))
+    return have / len(slices)
+
+
+def localised(soil, wall_x, length, dx):
+    reg = _region(soil, wall_x, length, dx)
+    e = soil.eps_acc_p[reg]
+    return bool(len(e) and e.max() > 1e-4 and e.max() > 5 * e.mean())
+
+
+# -- references --------------------------------------------------------------
+def coulomb_k(phi, delta, active=True):
+    """Coulomb's earth-pressure coefficient, vertical wall, level backfill."""
+    p, d = math.radians(phi), math.radians(delta)
+    r = math.sqrt(math.sin(p + d) * math.sin(p) / math.cos(d))
+    s = 1.0 + r if active else 1.0 - r
+    return math.cos(p) ** 2 / (math.cos(d) * s * s)
+
+
+def limit_values(material, height, mode, delta):
+    """Limit-equilibrium forces per metre of wall and the band angles."""
+    active = mode == "active"
+    gam = material.rho * G
+    half = 0.5 * gam * height ** 2
+    phi, psi = material.phi, material.psi
+    k_r = rankine_ka(phi) if active else rankine_kp(phi)
+    k_c = coulomb_k(phi, delta, active)
+    return dict(
+        delta_deg=delta,
+        rankine_K=k_r, rankine_Pn=k_r * half,
+        coulomb_K=k_c, coulomb_Pn=k_c * half * math.cos(math.radians(delta)),
+        coulomb_Pv=k_c * half * math.sin(math.radians(delta)),
+        at_rest_jaky_Pn=material.k0_jaky * half,
+        at_rest_elastic_Pn=material.k0_elastic * half,
+        coulomb_angle=coulomb_angle(phi, active),
+        roscoe_angle=roscoe_angle(psi, active),
+        arthur_angle=arthur_angle(phi, psi, active))
+
+
+def reference_delta(material, wall_friction):
+    """Wall friction angle for the limit-equilibrium lines: the paper
+    compares its rough wall with ``delta = 0.79 phi``."""
+    if wall_friction in ("rough", None):
+        return 0.79 * material.phi
+    if wall_friction in ("free", "free-slip", "smooth"):
+        return 0.0
+    return float(wall_friction)
+
+
+# -- the whole analysis ---------------------------------------------------------
+def analyse(directory, params=None, figures=True):
+    """Recompute ``wall_force.csv``, the metrics and the figures of a run
+    from its output files; returns the summary dict (also written by the
+    scene)."""
+    if params is None:
+        with open(os.path.join(directory, "params.json")) as f:
+            params = json.load(f)
+    mat = DruckerPrager(**params["material"])
+    mode, V = params["mode"], params["wall_velocity"]
+    H, L, dx = params["height"], params["length"], params["dx"]
+    h = params["hdx"] * dx
+    files = output_files(directory)
+    if not files:
+        raise ValueError("no retaining_wall output files in %s" % directory)
+    rows = force_history(files, mat, mode, V)
+    with open(os.path.join(directory, "wall_force.csv"), "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["time_s", "wall_displacement_m", "Pn_N_per_m",
+                    "Pv_N_per_m", "Fx_N_per_m", "Fy_N_per_m"])
+        for r in rows:
+            w.writerow(["%.6g" % v for v in r])
+    sign = -1.0 if mode == "active" else 1.0
+    onset = full = None
+    history = []
+    for f, r in zip(files, rows):
+        soil = load(f)["arrays"]["soil"]
+        wall_x = sign * r[1]
+        pts, _ = band_centres(soil, wall_x, L, H, dx, h)
+        frac = traced_fraction(pts, H, dx)
+        loc = localised(soil, wall_x, L, dx)
+        if onset is None and loc:
+            onset = r[1]
+        if full is None and loc and frac >= 0.9:
+            full = r[1]
+        history.append(dict(wall_displacement=r[1], localised=loc,
+                            traced_fraction=frac))
+    soil = load(files[-1])["arrays"]["soil"]
+    wall_x = sign * rows[-1][1]
+    pts, thr = band_centres(soil, wall_x, L, H, dx, h)
+    angle, line = band_angle(pts, H)
+    delta = reference_delta(mat, params.get("wall_friction"))
+    ref = limit_values(mat, H, mode, delta)
+    summary = dict(
+        scene="retaining_wall", parameters=params,
+        metrics=dict(
+            localisation_onset_displacement=onset,
+            fully_traced_displacement=full,
+            band_angle_surface_deg=angle,
+            band_threshold_eps=thr,
+            final_wall_displacement=rows[-1][1],
+            Pn_initial=rows[0][2], Pv_initial=rows[0][3],
+            Pn_final=rows[-1][2], Pv_final=rows[-1][3]),
+        references=ref, band_history=history)
+    if figures:
+        plot_fields(files, rows, H, L, os.path.join(directory, "fields.png"))
+        plot_forces(rows, ref, mode, os.path.join(directory, "wall_force.png"))
+        plot_band(soil, pts, line, angle, ref, H, L,
+                  os.path.join(directory, "band.png"))
+    return summary
+
+
+# -- figures -------------------------------------------------------------------
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def plot_fields(files, rows, H, L, png, fractions=(0.0625, 0.25, 0.5, 1.0)):
+    """``eps_acc_p`` and ``eps_vol`` at four wall displacements (Figure 2's
+    layout: one row per displacement)."""
+    plt = _plt()
+    d = np.array([r[1] for r in rows])
+    picks = sorted(set(int(np.argmin(np.abs(d - f * d[-1])))
+                       for f in fractions))
+    fig, axes = plt.subplots(len(picks), 2, figsize=(11, 2.2 * len(picks)),
+                             squeeze=False)
+    for row, k in zip(axes, picks):
+        soil = load(files[k])["arrays"]["soil"]
+        for ax, prop, cmap in ((row[0], "eps_acc_p", "viridis"),
+                               (row[1], "eps_vol", "RdBu_r")):
+            val = soil.get(prop)
+            if prop == "eps_vol":
+                lim = max(np.percentile(np.abs(val), 99), 1e-12)
+                sc = ax.scatter(soil.x, soil.y, c=val, s=2, cmap=cmap,
+                                vmin=-lim, vmax=lim)
+            else:
+                sc = ax.scatter(soil.x, soil.y, c=val, s=2, cmap=cmap,
+                                vmin=0, vmax=max(np.percentile(val, 99.5),
+                                                 1e-12))
+            ax.set_aspect("equal")
+            ax.set_title("%s at wall displacement %.3f m" % (prop, d[k]),
+                         fontsize=8)
+            ax.tick_params(labelsize=7)
+            fig.colorbar(sc, ax=ax, shrink=0.8)
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+
+
+def plot_forces(rows, ref, mode, png):
+    """``P_n`` and ``P_v`` against wall displacement with the limit lines
+    (Figures 3-4)."""
+    plt = _plt()
+    d = np.array([r[1] for r in rows])
+    pn = np.array([r[2] for r in rows]) / 1e3
+    pv = np.array([r[3] for r in rows]) / 1e3
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    ax[0].plot(d, pn, "o-", ms=3, label="SPH")
+    ax[0].axhline(ref["coulomb_Pn"] / 1e3, color="k", ls="--",
+                  label=r"Coulomb, $\delta$=%.1f$^\circ$" % ref["delta_deg"])
+    ax[0].axhline(ref["rankine_Pn"] / 1e3, color="gray", ls=":",
+                  label="Rankine")
+    ax[0].axhline(ref["at_rest_jaky_Pn"] / 1e3, color="c", ls="-.",
+                  label="at rest (Jaky)")
+    ax[0].set_ylabel(r"$P_n$ [kN/m]")
+    ax[1].plot(d, pv, "o-", ms=3, label="SPH")
+    ax[1].axhline(ref["coulomb_Pv"] / 1e3 * (1 if mode == "active" else -1),
+                  color="k", ls="--", label="Coulomb")
+    ax[1].set_ylabel(r"$P_v$ [kN/m] (positive: soil drags the wall down)")
+    for a in ax:
+        a.set_xlabel("wall displacement [m]")
+        a.legend(fontsize=8)
+        a.grid(alpha=0.3)
+    fig.suptitle("%s wall force" % mode, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+
+
+def plot_band(soil, pts, line, angle, ref, H, L, png):
+    """The detected band and its fitted surface line over ``eps_acc_p``."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    e = soil.eps_acc_p
+    sc = ax.scatter(soil.x, soil.y, c=e, s=3, cmap="viridis", vmin=0,
+                    vmax=max(np.percentile(e, 99.5), 1e-12))
+    fig.colorbar(sc, ax=ax, label=r"$\varepsilon^p_{acc}$")
+    if len(pts):
+        ax.plot(pts[:, 0], pts[:, 1], "r.", ms=5, label="band centres")
+    if line is not None:
+        b, a = line
+        ys = np.array([0.5 * H, 0.9 * H])
+        ax.plot((ys - a) / b, ys, "r-", lw=2,
+                label=r"fit: $\Theta$ = %.1f$^\circ$" % angle)
+    ax.set_title(r"band at the surface: %s; Arthur %.2f$^\circ$, Coulomb "
+                 r"%.2f$^\circ$, Roscoe %.2f$^\circ$"
+                 % ("%.1f deg" % angle if angle is not None else "not found",
+                    ref["arthur_angle"], ref["coulomb_angle"],
+                    ref["roscoe_angle"]), fontsize=9)
+    ax.set_aspect("equal")
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
