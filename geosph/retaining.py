@@ -19,10 +19,12 @@ Shear band (SPEC section 5)
     the band centre is the strain-weighted mean x of band particles within
     1.5 h of the slice's strain maximum.  The surface angle is the slope
     of a straight line fitted to the centres between 10 % and 50 % of H
-    below the surface, in degrees from the horizontal.  Localisation onset:
-    the first output where the largest plastic strain exceeds five times
-    the mean (and 1e-4).  Fully traced: the first output where band centres
-    exist in 90 % of the slices from 10 % to 90 % of H.
+    below the surface, in degrees from the horizontal.  Onset and tracing
+    are read from the plastic strain gained between two outputs (where the
+    soil is yielding now): localisation onset is the first output whose
+    increment peaks above five times its mean; the band is fully traced at
+    the first output whose increment has band centres, each within 2 h of
+    the one below, in 90 % of the slices from 10 % to 90 % of H.
 """
 import csv
 import glob
@@ -97,10 +99,12 @@ def _region(soil, wall_x, length, dx):
     return (soil.x > wall_x + 3 * dx) & (soil.x < length - 3 * dx)
 
 
-def band_centres(soil, wall_x, length, height, dx, h, zmin=0.05, zmax=0.95):
+def band_centres(soil, wall_x, length, height, dx, h, zmin=0.05, zmax=0.95,
+                 values=None):
     """Band centre points ``(x, y)`` per horizontal slice between ``zmin H``
-    and ``zmax H`` (see module docstring)."""
-    eps = soil.eps_acc_p
+    and ``zmax H`` (see module docstring), and the threshold used.
+    ``values`` replaces ``eps_acc_p`` (e.g. by its increment)."""
+    eps = soil.eps_acc_p if values is None else values
     reg = _region(soil, wall_x, length, dx) & (soil.y0 > 2 * dx)
     if not reg.any():
         return np.zeros((0, 2)), 0.0
@@ -135,19 +139,36 @@ def band_angle(pts, height, top=0.1, bottom=0.5):
     return float(math.degrees(math.atan(abs(b)))), (float(b), float(a))
 
 
-def traced_fraction(pts, height, dx, lo=0.1, hi=0.9):
+def traced_fraction(pts, height, dx, h, lo=0.1, hi=0.9):
+    """Fraction of the slices from ``lo H`` to ``hi H`` that hold a band
+    centre continuing the one below it (a jump under 2 h)."""
     slices = np.arange(lo * height, hi * height, dx)
     if len(pts) == 0 or len(slices) == 0:
         return 0.0
-    have = sum(1 for y0 in slices
-               if np.any((pts[:, 1] >= y0) & (pts[:, 1] < y0 + dx)))
+    have = 0
+    last = None
+    for y0 in slices:
+        sel = (pts[:, 1] >= y0) & (pts[:, 1] < y0 + dx)
+        if not sel.any():
+            continue
+        x = pts[sel, 0][0]
+        if last is None or abs(x - last) < 2 * h:
+            have += 1
+            last = x
     return have / len(slices)
 
 
-def localised(soil, wall_x, length, dx):
+def localised(values, soil, wall_x, length, dx):
+    """The field concentrates: its maximum exceeds 5 times its mean."""
     reg = _region(soil, wall_x, length, dx)
-    e = soil.eps_acc_p[reg]
-    return bool(len(e) and e.max() > 1e-4 and e.max() > 5 * e.mean())
+    e = values[reg]
+    return bool(len(e) and e.max() > 1e-6 and e.max() > 5 * e.mean())
+
+
+def _ordered(soil):
+    """Particles in a fixed order (by reference position): MPI output files
+    need not keep the order from one file to the next."""
+    return np.lexsort((soil.y0, soil.x0))
 
 
 # -- references --------------------------------------------------------------
@@ -214,12 +235,21 @@ def analyse(directory, params=None, figures=True):
     sign = -1.0 if mode == "active" else 1.0
     onset = full = None
     history = []
+    prev = None
     for f, r in zip(files, rows):
         soil = load(f)["arrays"]["soil"]
+        order = _ordered(soil)
+        eps = soil.eps_acc_p[order]
+        if prev is None:
+            prev = eps
+            continue
+        inc = np.empty_like(eps)
+        inc[order] = eps - prev       # back to this file's order
+        prev = eps
         wall_x = sign * r[1]
-        pts, _ = band_centres(soil, wall_x, L, H, dx, h)
-        frac = traced_fraction(pts, H, dx)
-        loc = localised(soil, wall_x, L, dx)
+        pts, _ = band_centres(soil, wall_x, L, H, dx, h, values=inc)
+        frac = traced_fraction(pts, H, dx, h)
+        loc = localised(inc, soil, wall_x, L, dx)
         if onset is None and loc:
             onset = r[1]
         if full is None and loc and frac >= 0.9:

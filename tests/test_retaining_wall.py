@@ -1,0 +1,90 @@
+"""The retaining-wall scene at a coarse, CI-sized setting (dx = 0.25 m,
+wall speed 0.05 m/s): physics checks against the limit states.  The
+paper-resolution validation is in ``test_validation.py`` (slow)."""
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+GEOSPH = [sys.executable, "-m", "geosph.cli"]
+COARSE = ["--dx", "0.25", "--wall-velocity", "0.05", "-q"]
+
+
+def geosph(*args, timeout=1800):
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    return subprocess.run(GEOSPH + list(args), capture_output=True,
+                          text=True, timeout=timeout, env=env)
+
+
+def forces(d):
+    data = np.genfromtxt(os.path.join(d, "wall_force.csv"), delimiter=",",
+                         names=True)
+    return data["wall_displacement_m"], data["Pn_N_per_m"], data["Pv_N_per_m"]
+
+
+@pytest.fixture(scope="module")
+def active(tmp_path_factory):
+    d = str(tmp_path_factory.mktemp("active"))
+    r = geosph("run", "retaining_wall", "--mode", "active", "-d", d, *COARSE)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return d, json.load(open(os.path.join(d, "summary.json")))
+
+
+def test_active_band_reaches_surface_at_arthur_angle(active):
+    d, s = active
+    m, ref = s["metrics"], s["references"]
+    angle = m["band_angle_surface_deg"]
+    assert angle is not None                       # it reached the surface
+    assert abs(angle - ref["arthur_angle"]) < 3.0
+    assert abs(angle - ref["arthur_angle"]) < abs(angle - ref["coulomb_angle"])
+    assert m["localisation_onset_displacement"] is not None
+    for f in ("fields.png", "wall_force.png", "band.png"):
+        assert os.path.getsize(os.path.join(d, f)) > 10000
+
+
+def test_active_force_drops_below_at_rest_smoothly(active):
+    d, s = active
+    disp, pn, pv = forces(d)
+    assert len(pn) == 33 and disp[-1] == pytest.approx(0.16, rel=1e-3)
+    ref = s["references"]
+    # starts near the at-rest value, ends below it, near Coulomb's
+    assert pn[0] > 0.9 * ref["at_rest_jaky_Pn"]
+    assert pn[-1] < 0.7 * pn[0]
+    assert abs(pn[-1] - ref["coulomb_Pn"]) < 0.15 * ref["coulomb_Pn"]
+    # the soil drags the wall down; no sign flips from noise
+    assert np.all(pn > 0) and np.all(pv[1:] > 0)
+    dpn = np.diff(pn[2:])
+    assert np.count_nonzero(np.diff(np.sign(dpn))) <= 3
+
+
+def test_analyse_recomputes_from_files(active):
+    d, s = active
+    r = geosph("analyse", "retaining_wall", d)
+    assert r.returncode == 0, r.stderr[-2000:]
+    s2 = json.load(open(os.path.join(d, "summary.json")))
+    assert s2["metrics"] == s["metrics"]
+    assert "band angle at the surface" in r.stdout
+
+
+def test_state_from_another_geometry_is_refused(active, tmp_path):
+    d, s = active
+    r = geosph("run", "retaining_wall", "--mode", "passive", "--init-from",
+               os.path.join(d, "geostatic"), "-d", str(tmp_path), *COARSE)
+    assert r.returncode == 2
+    assert "made with length = 10.0, this run has length = 20.0" in r.stderr
+
+
+def test_passive_force_rises_above_at_rest(tmp_path):
+    d = str(tmp_path)
+    r = geosph("run", "retaining_wall", "--mode", "passive",
+               "--wall-displacement", "0.2", "--outputs", "10", "-d", d,
+               *COARSE)
+    assert r.returncode == 0, r.stderr[-3000:]
+    disp, pn, pv = forces(d)
+    assert pn[-1] > 1.5 * pn[0]
+    assert np.all(pn > 0)
+    # the rise is steady: every output pushes harder than the one before
+    assert np.all(np.diff(pn[1:]) > 0)
