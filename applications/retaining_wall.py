@@ -70,6 +70,9 @@ def scene_options(parser):
                         "stress state (Jaky) instead of settling")
     parser.add_argument("--outputs", type=int, default=32,
                         help="number of outputs along the wall movement")
+    parser.add_argument("--ke-ratio", type=float, default=1e-5,
+                        dest="ke_ratio", help="settling ends when KE < "
+                        "ke_ratio * peak KE (default 1e-5)")
 
 
 class RetainingWall(GeoApplication):
@@ -115,7 +118,7 @@ class RetainingWall(GeoApplication):
         o, s = self.options, self.scheme
         dt = s.get_timestep()
         if self.stage == "settle":
-            tf = max(20.0 * o.height / s.material.sound_speed, 0.5)
+            tf = max(40.0 * o.height / s.material.sound_speed, 1.0)
             self.scheme.configure_solver(tf=tf, pfreq=10 ** 9)
         else:
             tf = o.wall_displacement / o.wall_velocity
@@ -162,7 +165,8 @@ class RetainingWall(GeoApplication):
 
     def create_tools(self):
         if self.stage == "settle":
-            self.settling = KineticEnergySettling(self, ["soil"])
+            self.settling = KineticEnergySettling(
+                self, ["soil"], ke_ratio=self.options.ke_ratio)
             self.solver.add_post_step_callback(self.settling)
         return []
 

@@ -11,6 +11,7 @@ import sys
 import time
 
 import numpy as np
+from compyle.config import get_config
 from pysph.solver.application import Application
 
 from .guard import RunGuard, Unstable
@@ -156,7 +157,10 @@ class GeoApplication(Application):
                     particle_steps_per_s=(total * steps / wall
                                           if wall > 0 else None),
                     ranks=self.num_procs,
-                    openmp=bool(self.options.with_openmp))
+                    openmp=bool(get_config().use_openmp),
+                    omp_threads=(int(os.environ.get("OMP_NUM_THREADS", 0))
+                                 or os.cpu_count()) if get_config().use_openmp
+                    else 1)
 
 
 def _jsonable(x):

@@ -56,41 +56,65 @@ def output_files(directory, fname="retaining_wall"):
 
 
 # -- forces ----------------------------------------------------------------
+class WallForce:
+    """The force the soil exerts on a wall part, from output files.  One
+    PySPH evaluator is built and reused for every file of a run."""
+
+    def __init__(self, material, part=MOBILE):
+        self.material = material
+        self.part = part
+        self.ev = None
+
+    def _arrays(self, fname):
+        arrays = load(fname)["arrays"]
+        soil, wall = arrays["soil"], arrays["wall"]
+        for p in ("bl00", "bl01", "bl10", "bl11", "au", "av", "aw"):
+            if p not in wall.properties:
+                wall.add_property(p)
+        return soil, wall
+
+    def __call__(self, fname):
+        """``(Fx, Fy)`` [N/m] on the wall particles of ``part``."""
+        soil, wall = self._arrays(fname)
+        if self.ev is None:
+            from pysph.base.kernels import WendlandQuintic
+            from pysph.sph.equation import Group
+            from pysph.tools.sph_evaluator import SPHEvaluator
+            from .equations import (MomentumEquation,
+                                    MonaghanArtificialViscosity)
+            eqs = [Group(equations=[
+                MomentumEquation(dest="wall", sources=["soil"], gx=0.0,
+                                 gy=0.0),
+                MonaghanArtificialViscosity(
+                    dest="wall", sources=["soil"],
+                    c0=self.material.sound_speed)])]
+            self.ev = SPHEvaluator([soil, wall], eqs, dim=2,
+                                   kernel=WendlandQuintic(dim=2))
+        else:
+            self.ev.update_particle_arrays([soil, wall])
+        self.ev.evaluate(t=0.0, dt=0.0)
+        sel = wall.part == self.part
+        return (float(np.sum(wall.m[sel] * wall.au[sel])),
+                float(np.sum(wall.m[sel] * wall.av[sel])))
+
+
 def wall_forces(fname, material, part=MOBILE):
     """``(Fx, Fy)`` [N/m] the soil exerts on the wall particles of ``part``
     in the output file ``fname``."""
-    from pysph.base.kernels import WendlandQuintic
-    from pysph.sph.equation import Group
-    from pysph.tools.sph_evaluator import SPHEvaluator
-    from .equations import MomentumEquation, MonaghanArtificialViscosity
-    arrays = load(fname)["arrays"]
-    soil, wall = arrays["soil"], arrays["wall"]
-    for p in ("bl00", "bl01", "bl10", "bl11", "au", "av", "aw"):
-        if p not in wall.properties:
-            wall.add_property(p)
-    eqs = [Group(equations=[
-        MomentumEquation(dest="wall", sources=["soil"], gx=0.0, gy=0.0),
-        MonaghanArtificialViscosity(dest="wall", sources=["soil"],
-                                    c0=material.sound_speed)])]
-    ev = SPHEvaluator([soil, wall], eqs, dim=2, kernel=WendlandQuintic(dim=2))
-    ev.evaluate(t=0.0, dt=0.0)
-    sel = wall.part == part
-    return (float(np.sum(wall.m[sel] * wall.au[sel])),
-            float(np.sum(wall.m[sel] * wall.av[sel])))
+    return WallForce(material, part)(fname)
 
 
 def force_history(files, material, mode, velocity):
-    """Rows ``(t, wall displacement, P_n, P_v, Fx, Fy)``."""
+    """Rows ``(t, wall displacement, P_n, P_v, Fx, Fy)``.  The soil is on
+    the +x side of the mobile wall in both modes, so it pushes the wall
+    towards -x: ``P_n = -Fx``; ``P_v = -Fy`` is positive when the soil
+    drags the wall down."""
+    force = WallForce(material)
     rows = []
-    sign = -1.0 if mode == "active" else 1.0
     for f in files:
         t = float(load(f)["solver_data"]["t"])
-        fx, fy = wall_forces(f, material)
-        # active: soil on the right pushes the wall to -x; passive: the wall
-        # pushes into the soil, the soil pushes back to -x as well
-        pn = -fx
-        pv = -fy
-        rows.append((t, velocity * t, pn, pv, fx, fy))
+        fx, fy = force(f)
+        rows.append((t, velocity * t, -fx, -fy, fx, fy))
     return rows
 
 

@@ -231,3 +231,23 @@ def test_accelerating_wall_extrapolation_uses_g_minus_a():
     assert np.allclose(half, 0.5 * full, rtol=1e-9)
     assert np.all(full < 0)
     assert np.all(-full >= MAT.rho * G * np.abs(yw) * (1 - 1e-12))
+
+
+@pytest.mark.parametrize("tau,slides", [(2e3, False), (2e4, True)])
+def test_frictional_wall_sticks_or_slides_with_capped_shear(tau, slides):
+    """Left wall with delta = 20 deg: it sticks while |s_nt| <= tan(delta)
+    |s_nn| and otherwise slides with its shear stress cut to the limit."""
+    soil, _ = column(height=2.0, k0=0.6)
+    soil.s01[:] = tau
+    parts = box_walls(1.0, 2.0, 0.1, 2)
+    wall = wall_array("wall", parts, MAT.rho, 0.1, contact={"left": 20.0})
+    evaluate(GeoScheme(["soil"], ["wall"], MAT, dx=0.1), [soil, wall])
+    left = (wall.part == 1) & (wall.wsum > 1e-12) & (wall.y > 0.3) & \
+        (wall.y < 1.0)
+    limit = np.tan(np.radians(20.0)) * np.abs(wall.s00[left])
+    if slides:
+        assert np.all(wall.slid[left] == 1)
+        assert np.allclose(wall.s01[left], limit, rtol=1e-9)
+    else:
+        assert np.all(wall.slid[left] == 0)
+        assert np.allclose(wall.s01[left], tau, rtol=1e-9)
