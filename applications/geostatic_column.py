@@ -76,8 +76,9 @@ class GeostaticColumn(GeoApplication):
 
     def consume_user_options(self):
         o = self.options
-        self.nx = check_fits("--width", o.width, o.dx, minimum=3)
-        self.ny = check_fits("--height", o.height, o.dx, minimum=3)
+        # whole numbers of particles: the column is n dx wide and high
+        o.width = check_fits("--width", o.width, o.dx, minimum=3) * o.dx
+        o.height = check_fits("--height", o.height, o.dx, minimum=3) * o.dx
         self.scheme.material = self.material()
         self.scheme.dx = o.dx
 

@@ -106,8 +106,9 @@ class RetainingWall(GeoApplication):
         if o.outputs < 2:
             raise UserError("--outputs %d is invalid; valid: >= 2" % o.outputs)
         friction_coefficient(o.wall_friction)
-        check_fits("--length", o.length, o.dx, minimum=10)
-        check_fits("--height", o.height, o.dx, minimum=5)
+        # whole numbers of particles (dx = 0.15 gives 10.05 m x 4.95 m)
+        o.length = check_fits("--length", o.length, o.dx, minimum=10) * o.dx
+        o.height = check_fits("--height", o.height, o.dx, minimum=5) * o.dx
         if o.init_from and o.k0_start:
             raise UserError("--init-from and --k0-start exclude each other")
         self.scheme.material = DruckerPrager(**TABLE1)

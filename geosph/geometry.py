@@ -22,21 +22,19 @@ def wall_layers_needed(hdx, radius_scale=2.0):
 
 
 def check_fits(name, length, dx, minimum=3):
-    """Raise ``ValueError`` unless ``length`` holds ``minimum`` particles."""
+    """Number of particles across ``length`` at spacing ``dx``, rounded
+    (the body is then ``n dx`` long); ``ValueError`` unless it is at least
+    ``minimum``."""
     if not (length > 0 and dx > 0):
         raise ValueError("%s = %g m with dx = %g m: both must be > 0"
                          % (name, length, dx))
-    n = length / dx
-    if n < minimum - 1e-9:
+    n = int(round(length / dx))
+    if n < minimum:
         raise ValueError(
-            "%s = %g m holds only %.3g particles at dx = %g m; at least %d "
+            "%s = %g m holds only %d particles at dx = %g m; at least %d "
             "are needed (use dx <= %g m)" % (name, length, n, dx, minimum,
                                              length / minimum))
-    if abs(n - round(n)) > 1e-6:
-        raise ValueError("%s = %g m is not a whole number of dx = %g m "
-                         "(%.4g); choose dx = %g m or similar"
-                         % (name, length, dx, n, length / max(round(n), 1)))
-    return int(round(n))
+    return n
 
 
 def rectangle(x0, x1, y0, y1, dx):

@@ -33,8 +33,9 @@ def test_unknown_scene():
     (["--cohesion", "-1"], "c (cohesion) = -1"),
     (["--rho", "0"], "rho (density) = 0"),
     (["--timestep", "1e-3"], "exceeds the CFL bound"),
-    (["--dx", "0.3"], "not a whole number of dx"),
+    (["--dx", "0.4"], "--width = 1 m holds only 2 particles"),
     (["--width", "0.2"], "holds only 2 particles"),
+    (["--dx", "-0.1"], "both must be > 0"),
     (["--cfl", "3"], "--cfl 3 is invalid"),
 ])
 def test_bad_input_stops_before_any_step(tmp_path, args, needle):

@@ -1,0 +1,167 @@
+"""Speed against accuracy for the active retaining wall.
+
+Runs the active case at ``dx`` in {0.2, 0.1, 0.05} m and wall speed in
+{0.01, 0.03, 0.1} m/s (each from its own settled state, plus K0 starts
+instead of settling at dx = 0.1), and reports for each: wall time,
+particle-steps, band angle at the surface, localisation onset, ``P_n`` at
+0.16 m, and the errors against the reference run (finest, slowest: dx =
+0.05, 0.01 m/s).  Resumable: a case whose ``summary.json`` exists is not
+rerun.  Writes ``benchmarks/results/retaining_wall_tradeoff.json``, a table
+on stdout and ``retaining_wall_tradeoff.png`` (cost against error), and
+names the fastest setting that keeps the band angle within 1 degree and
+``P_n`` within 3 % of the reference.
+
+    python benchmarks/retaining_wall_tradeoff.py [--out DIR] [--only dx,V ...]
+        [--reference dx,V] [--threads N]
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+RESULTS = os.path.join(HERE, "results")
+DXS = (0.2, 0.1, 0.05)
+SPEEDS = (0.01, 0.03, 0.1)
+ANGLE_TOL = 1.0      # degrees
+PN_TOL = 0.03        # relative
+
+
+def case_name(dx, v, start):
+    return "dx%g_v%g_%s" % (dx, v, start)
+
+
+def run_case(out, dx, v, start, threads):
+    d = os.path.join(out, case_name(dx, v, start))
+    summary = os.path.join(d, "summary.json")
+    if os.path.exists(summary):
+        return json.load(open(summary))
+    cmd = [sys.executable, "-m", "geosph.cli", "run", "retaining_wall",
+           "--mode", "active", "--dx", str(dx), "--wall-velocity", str(v),
+           "-q", "-d", d]
+    if start == "k0":
+        cmd.append("--k0-start")
+    if threads > 1:
+        cmd.append("--openmp")
+    env = dict(os.environ, OMP_NUM_THREADS=str(threads))
+    t0 = time.time()
+    r = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError("%s failed:\n%s" % (d, r.stderr[-3000:]))
+    s = json.load(open(summary))
+    s["command_wall_time_s"] = time.time() - t0
+    settle = os.path.join(d, "geostatic", "geostatic_state.json")
+    if os.path.exists(settle):
+        s["settling"] = json.load(open(settle)).get("settling")
+    with open(summary, "w") as f:
+        json.dump(s, f, indent=2)
+    return s
+
+
+def row(dx, v, start, s):
+    m = s["metrics"]
+    steps = s["steps"] + (s.get("settling") or {}).get("steps", 0)
+    parts = s["particles_total"]
+    return dict(dx=dx, wall_velocity=v, start=start,
+                wall_time_s=s.get("command_wall_time_s", s["wall_time_s"]),
+                particle_steps=parts * steps,
+                band_angle=m["band_angle_surface_deg"],
+                onset=m["localisation_onset_displacement"],
+                Pn_final=m["Pn_final"])
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--out", default=os.path.join(HERE, "runs",
+                                                 "retaining_wall_tradeoff"))
+    p.add_argument("--only", nargs="*", default=None,
+                   help="cases as dx,V (default: all nine and the K0 start)")
+    p.add_argument("--reference", default="0.05,0.01")
+    p.add_argument("--threads", type=int, default=2)
+    a = p.parse_args(argv)
+    cases = [(dx, v, "settled") for dx in DXS for v in SPEEDS]
+    cases += [(0.1, v, "k0") for v in SPEEDS]
+    if a.only:
+        want = {tuple(float(x) for x in c.split(",")[:2]) for c in a.only}
+        cases = [c for c in cases if (c[0], c[1]) in want]
+    rdx, rv = (float(x) for x in a.reference.split(","))
+    rows = []
+    for dx, v, start in cases:
+        print("case dx=%g V=%g %s ..." % (dx, v, start), flush=True)
+        rows.append(row(dx, v, start, run_case(a.out, dx, v, start,
+                                               a.threads)))
+    ref = [r for r in rows if r["dx"] == rdx and r["wall_velocity"] == rv
+           and r["start"] == "settled"]
+    ref = ref[0] if ref else None
+    for r in rows:
+        if ref and r["band_angle"] is not None and ref["band_angle"]:
+            r["angle_error_deg"] = abs(r["band_angle"] - ref["band_angle"])
+            r["Pn_error"] = abs(r["Pn_final"] - ref["Pn_final"]) / \
+                ref["Pn_final"]
+        else:
+            r["angle_error_deg"] = r["Pn_error"] = None
+    ok = [r for r in rows if r["angle_error_deg"] is not None
+          and r["angle_error_deg"] <= ANGLE_TOL and r["Pn_error"] <= PN_TOL]
+    best = min(ok, key=lambda r: r["wall_time_s"]) if ok else None
+    print("%-6s %-6s %-8s %9s %12s %8s %8s %10s %8s %7s" % (
+        "dx", "V", "start", "wall s", "p-steps", "angle", "onset", "Pn",
+        "dangle", "dPn"))
+    for r in rows:
+        print("%-6g %-6g %-8s %9.1f %12.3g %8s %8s %10.4g %8s %7s" % (
+            r["dx"], r["wall_velocity"], r["start"], r["wall_time_s"],
+            r["particle_steps"], _f(r["band_angle"], "%.2f"),
+            _f(r["onset"], "%.3f"), r["Pn_final"],
+            _f(r["angle_error_deg"], "%.2f"), _f(r["Pn_error"], "%.3f")))
+    if best:
+        print("fastest within %.1f deg and %.0f %% of the reference: dx=%g "
+              "V=%g %s (%.0f s)" % (ANGLE_TOL, 100 * PN_TOL, best["dx"],
+                                    best["wall_velocity"], best["start"],
+                                    best["wall_time_s"]))
+    os.makedirs(RESULTS, exist_ok=True)
+    with open(os.path.join(RESULTS, "retaining_wall_tradeoff.json"), "w") as f:
+        json.dump(dict(reference=ref, tolerance=dict(angle_deg=ANGLE_TOL,
+                                                     Pn=PN_TOL),
+                       recommended=best, runs=rows), f, indent=2)
+    plot(rows, ref, os.path.join(RESULTS, "retaining_wall_tradeoff.png"))
+
+
+def _f(x, spec):
+    return "-" if x is None else spec % x
+
+
+def plot(rows, ref, png):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    for r in rows:
+        if r["angle_error_deg"] is None:
+            continue
+        lab = "dx=%g V=%g%s" % (r["dx"], r["wall_velocity"],
+                                " K0" if r["start"] == "k0" else "")
+        ax[0].plot(r["wall_time_s"], r["angle_error_deg"], "o")
+        ax[0].annotate(lab, (r["wall_time_s"], r["angle_error_deg"]),
+                       fontsize=7)
+        ax[1].plot(r["wall_time_s"], 100 * r["Pn_error"], "o")
+        ax[1].annotate(lab, (r["wall_time_s"], 100 * r["Pn_error"]),
+                       fontsize=7)
+    ax[0].axhline(ANGLE_TOL, color="k", ls="--")
+    ax[1].axhline(100 * PN_TOL, color="k", ls="--")
+    ax[0].set_ylabel("band angle error [deg]")
+    ax[1].set_ylabel(r"$P_n$ error at 0.16 m [%]")
+    for a in ax:
+        a.set_xscale("log")
+        a.set_xlabel("wall time [s]")
+        a.grid(alpha=0.3)
+    fig.suptitle("active retaining wall: cost against error (reference dx=%s,"
+                 " V=%s)" % ((ref or {}).get("dx"),
+                             (ref or {}).get("wall_velocity")), fontsize=9)
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    main()
