@@ -15,10 +15,8 @@ The settled state, accumulators reset, is saved as ``geostatic_state.hdf5``
 for any later run.  ``python applications/geostatic_column.py`` or
 ``geosph run geostatic_column``.
 """
-import os
 import sys
 
-import numpy as np
 
 from geosph.app import GeoApplication
 from geosph.geometry import (box_walls, check_fits, rectangle, soil_array,

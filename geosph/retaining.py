@@ -27,7 +27,6 @@ Shear band (SPEC section 5)
     the one below, in 90 % of the slices from 10 % to 90 % of H.
 """
 import csv
-import glob
 import json
 import math
 import os
@@ -38,7 +37,7 @@ from pysph.solver.utils import get_files, load
 from .materials import (DruckerPrager, arthur_angle, coulomb_angle,
                         rankine_ka, rankine_kp, roscoe_angle)
 
-__all__ = ["MOBILE", "wall_forces", "band_centres", "band_angle",
+__all__ = ["MOBILE", "WallForce", "band_centres", "band_angle",
            "limit_values", "analyse", "write_params"]
 
 #: ``part`` code of the mobile wall (the left wall of :func:`box_walls`)
@@ -96,12 +95,6 @@ class WallForce:
         sel = wall.part == self.part
         return (float(np.sum(wall.m[sel] * wall.au[sel])),
                 float(np.sum(wall.m[sel] * wall.av[sel])))
-
-
-def wall_forces(fname, material, part=MOBILE):
-    """``(Fx, Fy)`` [N/m] the soil exerts on the wall particles of ``part``
-    in the output file ``fname``."""
-    return WallForce(material, part)(fname)
 
 
 def force_history(files, material, mode, velocity):

@@ -16,7 +16,6 @@ the fastest that keeps the correction and the wall stress current):
 Time integration is symplectic Euler with one evaluation per step
 (``v += dt a; x += dt v``; density and stress advanced with their rates).
 """
-import numpy as np
 from pysph.base.kernels import WendlandQuintic
 from pysph.sph.equation import Group
 from pysph.sph.integrator import EulerIntegrator

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 from pysph.tools.sph_evaluator import SPHEvaluator
 
-from geosph import equations as eq
 from geosph.geometry import (box_walls, rectangle, soil_array, wall_array,
                              wall_layers_needed)
 from geosph.materials import DruckerPrager
