@@ -15,20 +15,19 @@ Outputs: PySPH files, ``wall_force.csv``, ``summary.json`` and figures
 (``fields.png``, ``wall_force.png``, ``band.png``).  ``geosph analyse
 retaining_wall DIR`` recomputes them from the files.
 """
-import argparse
 import os
 import sys
 
 import numpy as np
 
 from geosph import retaining as rw
-from geosph.app import GeoApplication, UserError
+from geosph.app import UserError
 from geosph.geometry import (box_walls, check_fits, rectangle, soil_array,
                              wall_array, wall_layers_needed,
                              friction_coefficient)
 from geosph.materials import DruckerPrager
 from geosph.scheme import GeoScheme
-from geosph.settle import KineticEnergySettling, load_state, save_state
+from geosph.stages import StagedApplication, run_two_stage
 
 DESCRIPTION = ("backfill behind a moving retaining wall (paper section 4): "
                "active/passive shear band, wall forces, band angle")
@@ -75,13 +74,8 @@ def scene_options(parser):
                         "ke_ratio * peak KE (default 1e-5)")
 
 
-class RetainingWall(GeoApplication):
+class RetainingWall(StagedApplication):
     description = DESCRIPTION
-
-    def __init__(self, stage, state=None, **kw):
-        self.stage = stage            # "settle" or "load"
-        self.state = state            # saved geostatic state for "load"
-        super().__init__(**kw)
 
     def add_user_options(self, group):
         scene_options(group)
@@ -89,7 +83,7 @@ class RetainingWall(GeoApplication):
     def create_scheme(self):
         return GeoScheme(soils=["soil"], walls=["wall"],
                          material=DruckerPrager(**TABLE1), dx=0.1,
-                         damping=0.1 if self.stage == "settle" else 0.0)
+                         damping=self.damping)
 
     # Material (Table 1) and geometry, checked before anything runs.
     def consume_user_options(self):
@@ -149,11 +143,16 @@ class RetainingWall(GeoApplication):
                           contact={"left": o.wall_friction})
         return soil, wall
 
+    def state_metadata(self):
+        o = self.options
+        return dict(scene="retaining_wall", material=TABLE1,
+                    length=o.length, height=o.height, dx=o.dx,
+                    hdx=self.scheme.hdx)
+
     def create_particles(self):
         o = self.options
         if self.stage == "load" and self.state:
-            arrays, meta = load_state(self.state)
-            check_state(meta, o)
+            arrays = self.load_saved_state()
             soil, wall = arrays["soil"], arrays["wall"]
         else:
             soil, wall = self.geometry()
@@ -164,28 +163,14 @@ class RetainingWall(GeoApplication):
             wall.vw[mobile] = 0.0
         return [soil, wall]
 
-    def create_tools(self):
-        if self.stage == "settle":
-            self.settling = KineticEnergySettling(
-                self, ["soil"], ke_ratio=self.options.ke_ratio)
-            self.solver.add_post_step_callback(self.settling)
-        return []
-
     # Results.
     def finish(self):
         stats = self.run_statistics()
         if self.rank != 0:
             return
         o = self.options
-        meta = dict(scene="retaining_wall", material=TABLE1,
-                    length=o.length, height=o.height, dx=o.dx,
-                    hdx=self.scheme.hdx)
         if self.stage == "settle":
-            self.settling.write_history(self.output_path("settling.csv"))
-            meta["settling"] = self.settling.report()
-            meta["settling"].update(stats)
-            save_state(self.output_files[-1],
-                       self.output_path("geostatic_state.hdf5"), meta)
+            self.save_settled_state(stats)
             return
         params = dict(mode=o.mode, dx=o.dx, hdx=self.scheme.hdx,
                       wall_velocity=o.wall_velocity,
@@ -224,69 +209,10 @@ def analyse(directory):
     return summary
 
 
-def check_state(meta, o):
-    """Refuse a saved state made for another scene or geometry."""
-    if not meta:
-        return
-    want = dict(scene="retaining_wall", length=o.length, height=o.height,
-                dx=o.dx)
-    for k, v in want.items():
-        if k in meta and meta[k] != v:
-            raise UserError("the geostatic state was made with %s = %r, this "
-                            "run has %s = %r" % (k, meta[k], k, v))
-    if meta.get("material") not in (None, TABLE1):
-        raise UserError("the geostatic state was made with material %r, this "
-                        "run uses %r" % (meta.get("material"), TABLE1))
-
-
-def _output_dir(argv):
-    p = argparse.ArgumentParser(add_help=False)
-    p.add_argument("-d", "--directory", dest="output_dir", default=None)
-    p.add_argument("--init-from", dest="init_from", default=None)
-    p.add_argument("--k0-start", dest="k0_start", action="store_true")
-    known, _ = p.parse_known_args(argv)
-    return known
-
-
-def _strip(argv, names):
-    """``argv`` without the options in ``names`` and their values."""
-    out, skip = [], False
-    for a in argv:
-        if skip:
-            skip = False
-            continue
-        key = a.split("=")[0]
-        if key in names:
-            skip = "=" not in a
-            continue
-        out.append(a)
-    return out
-
-
 def main(argv=None):
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if "-h" in argv or "--help" in argv:
-        RetainingWall("load", fname="retaining_wall").run(argv)
-        return
-    known = _output_dir(argv)
-    out = os.path.abspath(known.output_dir or "retaining_wall_output")
-    state = None
-    if known.init_from:
-        state = known.init_from
-        if os.path.isdir(state):
-            state = os.path.join(state, "geostatic_state.hdf5")
-        if not os.path.exists(state):
-            sys.stderr.write("geosph: error: no geostatic state at %s\n"
-                             % state)
-            sys.exit(2)
-    elif not known.k0_start:
-        settle_dir = os.path.join(out, "geostatic")
-        settle_argv = _strip(argv, ("--tf", "--pfreq", "--max-steps", "-d",
-                                    "--directory")) + ["-d", settle_dir]
-        RetainingWall("settle", fname="geostatic").run(settle_argv)
-        state = os.path.join(settle_dir, "geostatic_state.hdf5")
-    app = RetainingWall("load", state=state, fname="retaining_wall")
-    app.run(_strip(argv, ("-d", "--directory")) + ["-d", out])
+    argv = sys.argv[1:] if argv is None else argv
+    run_two_stage(RetainingWall, argv, fname="retaining_wall",
+                  default_dir="retaining_wall_output")
 
 
 if __name__ == "__main__":

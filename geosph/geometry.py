@@ -9,9 +9,9 @@ import math
 import numpy as np
 from pysph.base.utils import get_particle_array
 
-__all__ = ["rectangle", "box_walls", "soil_array", "wall_array",
-           "wall_layers_needed", "check_fits", "friction_coefficient",
-           "PART_CODES"]
+__all__ = ["rectangle", "box_walls", "fault_basement", "soil_array",
+           "wall_array", "wall_layers_needed", "check_fits",
+           "friction_coefficient", "marker_layers", "PART_CODES"]
 
 
 def wall_layers_needed(hdx, radius_scale=2.0):
@@ -89,8 +89,51 @@ def soil_array(name, x, y, material, dx, hdx=1.5, stress=None):
     return pa
 
 
+def fault_basement(length, dx, layers, x_tip, dip_deg, depth, side_height):
+    """Rigid basement under the soil ``[0, length] x [0, ...]`` split by a
+    blind fault, with a side wall on each block.
+
+    The fault plane passes through the tip ``(x_tip, 0)`` and dips at
+    ``dip_deg`` towards ``+x``: the hanging wall is the block above the
+    plane (right), the foot wall the block below it (left).  Each block
+    keeps the ``layers`` rows under its top surface, the ``layers`` rows
+    along its side of the fault plane down to ``depth`` below the soil
+    base (the face the soil meets once the blocks have slid past each
+    other), and its side wall up to ``side_height``.  Returns
+    ``{"footwall": (x, y), "hangingwall": (x, y)}``.
+    """
+    if not 0.0 < dip_deg < 90.0:
+        raise ValueError("fault dip %g deg is invalid; valid: 0 < dip < 90"
+                         % dip_deg)
+    if not 0.0 < x_tip < length:
+        raise ValueError("fault tip x = %g m lies outside the layer [0, %g] m"
+                         % (x_tip, length))
+    t = layers * dx
+    depth = max(depth, t)
+    x, y = rectangle(-t, length + t, -depth, side_height, dx)
+    a = math.radians(dip_deg)
+    # signed distance to the fault plane, positive on the hanging-wall side
+    s = (x - x_tip) * math.sin(a) + y * math.cos(a)
+    below = y < 0.0
+    side = (x < 0.0) | (x > length)
+    keep = (below & ((y > -t) | (np.abs(s) < t))) | (~below & side)
+    hanging = np.where(side, x > length, s > 0.0)
+    return {"footwall": (x[keep & ~hanging], y[keep & ~hanging]),
+            "hangingwall": (x[keep & hanging], y[keep & hanging])}
+
+
+def marker_layers(y0, height, n):
+    """Index ``0 .. n-1`` of the horizontal marker layer (``n`` layers of
+    equal thickness over ``height``, counted from the base) each particle
+    started in.  Markers only colour the plots; they have no mechanical
+    role."""
+    k = np.floor(np.asarray(y0) / (height / n))
+    return np.clip(k, 0, n - 1)
+
+
 #: codes of the ``part`` property of wall particles
-PART_CODES = {"base": 0, "left": 1, "right": 2, "top": 3}
+PART_CODES = {"base": 0, "left": 1, "right": 2, "top": 3, "footwall": 4,
+              "hangingwall": 5}
 #: unit normals into the soil of the parts :func:`box_walls` makes
 NORMALS = {"base": (0.0, 1.0), "left": (1.0, 0.0), "right": (-1.0, 0.0),
            "top": (0.0, -1.0)}

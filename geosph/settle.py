@@ -16,7 +16,7 @@ import numpy as np
 from pysph.solver.utils import dump, load
 
 __all__ = ["KineticEnergySettling", "save_state", "load_state",
-           "reset_accumulators"]
+           "reset_accumulators", "check_state"]
 
 
 class KineticEnergySettling:
@@ -124,3 +124,14 @@ def load_state(state_path):
         with open(meta_path) as f:
             meta = json.load(f)
     return data["arrays"], meta
+
+
+def check_state(meta, want):
+    """Refuse (``ValueError``) a saved state whose metadata differ from
+    ``want`` (scene, material, geometry of this run) in any key both have."""
+    if not meta:
+        return
+    for k, v in want.items():
+        if k in meta and meta[k] != v:
+            raise ValueError("the geostatic state was made with %s = %r, this "
+                             "run has %s = %r" % (k, meta[k], k, v))

@@ -1,0 +1,267 @@
+"""Fault propagation: a blind fault in rigid basement rupturing a weak layer.
+
+Section 5 and Table 2 of the paper.  A weak layer 40 m high and 150 m long
+rests on rigid basement rock split by a blind fault of dip ``--dip``
+whose tip is under the middle of the layer.  The foot wall (left block
+and its side wall) is fixed; the hanging wall (right block and its side
+wall) slides along the fault at ``--slip-velocity``: down-dip in
+extension (a normal fault), up-dip in contraction (a reverse fault),
+until it has slipped ``--slip``.  A shear band grows from the fault tip
+to the surface; its surface angle is compared with the Coulomb, Roscoe
+and Arthur angles, and the surface displacement profile is recorded.
+
+Stages: the layer first settles under gravity (saved, reusable with
+``--init-from DIR`` for any dip and regime of the same material and
+geometry), then the basement moves.  ``--k0-start`` replaces the
+settling by a K0 stress state.
+
+Outputs: PySPH files (stress, plastic and volumetric strain, velocity,
+displacement, marker ``layer``), ``summary.json``, ``surface_profile.csv``
+and figures (``layers.png``, ``fields.png``, ``stress.png``,
+``profiles.png``).  ``geosph analyse fault_propagation DIR`` recomputes
+them from the files.
+"""
+import json
+import math
+import os
+import sys
+
+import numpy as np
+
+from geosph import fault
+from geosph.app import UserError
+from geosph.geometry import (check_fits, fault_basement, marker_layers,
+                             rectangle, soil_array, wall_array,
+                             wall_layers_needed)
+from geosph.materials import DruckerPrager
+from geosph.scheme import GeoScheme
+from geosph.stages import StagedApplication, run_two_stage
+
+DESCRIPTION = ("blind fault through a weak layer (paper section 5): "
+               "shear band from the fault tip, critical slip, surface "
+               "rupture and displacement")
+
+#: Table 2 of the paper (cohesionless group; c and psi are options)
+TABLE2 = dict(E=20.16e6, nu=0.3, rho=1800.0, phi=30.0)
+HEIGHT, LENGTH = 40.0, 150.0
+G = 9.81
+
+
+def scene_options(parser):
+    """Options of the scene (shared by both stages)."""
+    parser.add_argument("--regime", choices=("extension", "contraction"),
+                        default="contraction", help="normal fault pulled "
+                        "down-dip (extension) or reverse fault pushed "
+                        "up-dip (contraction); default contraction")
+    parser.add_argument("--dip", type=float, default=30.0,
+                        help="blind fault dip theta [deg] (paper: 30, 45, "
+                        "60; default 30)")
+    parser.add_argument("--cohesion", type=float, default=0.0,
+                        help="cohesion c [kPa] (paper: 0 or 100)")
+    parser.add_argument("--dilation", type=float, default=0.0,
+                        help="dilation angle psi [deg] (paper: 0 or 11)")
+    parser.add_argument("--slip", type=float, default=None,
+                        help="final fault slip d [m] (default 12)")
+    parser.add_argument("--slip-velocity", type=float, default=0.01,
+                        dest="slip_velocity",
+                        help="hanging-wall speed V [m/s] (paper 0.01)")
+    parser.add_argument("--dx", type=float, default=1.0,
+                        help="particle spacing [m] (paper 1)")
+    parser.add_argument("--height", type=float, default=HEIGHT,
+                        help="layer height H [m] (default 40)")
+    parser.add_argument("--length", type=float, default=LENGTH,
+                        help="layer length [m] (default 150)")
+    parser.add_argument("--markers", type=int, default=8,
+                        help="number of coloured marker layers (default 8)")
+    parser.add_argument("--output-every", type=float, default=0.5,
+                        dest="output_every", help="slip between outputs "
+                        "[m] (default 0.5; five times finer up to "
+                        "--fine-until)")
+    parser.add_argument("--fine-until", type=float, default=3.0,
+                        dest="fine_until", help="slip [m] up to which "
+                        "outputs are five times finer (default 3)")
+    parser.add_argument("--init-from", default=None, dest="init_from",
+                        help="folder (or file) of a saved geostatic state")
+    parser.add_argument("--k0-start", action="store_true", dest="k0_start",
+                        default=False, help="start from a K0 (Jaky) stress "
+                        "state instead of settling")
+    parser.add_argument("--ke-ratio", type=float, default=1e-5,
+                        dest="ke_ratio", help="settling ends when KE < "
+                        "ke_ratio * peak KE (default 1e-5)")
+
+
+def material(o):
+    """Table 2 with the run's cohesion and dilation."""
+    return dict(TABLE2, c=o.cohesion * 1e3, psi=o.dilation)
+
+
+class FaultPropagation(StagedApplication):
+    description = DESCRIPTION
+
+    def add_user_options(self, group):
+        scene_options(group)
+
+    def create_scheme(self):
+        return GeoScheme(soils=["soil"], walls=["wall"],
+                         material=DruckerPrager(**TABLE2, c=0.0, psi=0.0),
+                         dx=1.0, damping=self.damping)
+
+    # Material (Table 2) and geometry, checked before anything runs.
+    def consume_user_options(self):
+        o = self.options
+        if o.slip is None:
+            o.slip = 12.0
+        for name, v in (("--slip", o.slip),
+                        ("--slip-velocity", o.slip_velocity),
+                        ("--output-every", o.output_every)):
+            if not v > 0:
+                raise UserError("%s %g is invalid; valid: > 0" % (name, v))
+        if not 0.0 < o.dip < 90.0:
+            raise UserError("--dip %g is invalid; valid: 0 < dip < 90 deg"
+                            % o.dip)
+        if o.fine_until < 0:
+            raise UserError("--fine-until %g is invalid; valid: >= 0"
+                            % o.fine_until)
+        if o.markers < 1:
+            raise UserError("--markers %d is invalid; valid: >= 1"
+                            % o.markers)
+        if o.init_from and o.k0_start:
+            raise UserError("--init-from and --k0-start exclude each other")
+        o.length = check_fits("--length", o.length, o.dx, minimum=20) * o.dx
+        o.height = check_fits("--height", o.height, o.dx, minimum=8) * o.dx
+        # the tip sits on a lattice line so each block owns whole columns
+        o.x_tip = round(0.5 * o.length / o.dx) * o.dx
+        p = o.height / math.tan(math.radians(o.dip))
+        if self.stage == "load" and o.regime == "contraction" and \
+                o.slip * math.cos(math.radians(o.dip)) > 0.8 * o.x_tip:
+            raise UserError(
+                "--slip %g m moves the hanging wall %.1f m towards the foot "
+                "wall side, more than 80 %% of its %.1f m; use --slip <= %.1f"
+                % (o.slip, o.slip * math.cos(math.radians(o.dip)), o.x_tip,
+                   0.8 * o.x_tip / math.cos(math.radians(o.dip))))
+        o.p = p
+        self.scheme.material = DruckerPrager(**material(o))
+        self.scheme.dx = o.dx
+
+    def configure_scheme(self):
+        super().configure_scheme()
+        o, s = self.options, self.scheme
+        if self.stage == "settle":
+            tf = max(40.0 * o.height / s.material.sound_speed, 1.0)
+            s.configure_solver(tf=tf, pfreq=10 ** 9)
+            return
+        slips = fault.output_slips(o.slip, o.output_every, o.fine_until)
+        s.configure_solver(tf=o.slip / o.slip_velocity, pfreq=10 ** 9,
+                           output_at_times=slips / o.slip_velocity)
+
+    def hanging_velocity(self):
+        """``(u, v)`` of the hanging wall: along the fault, down-dip in
+        extension, up-dip in contraction."""
+        o = self.options
+        a = math.radians(o.dip)
+        sign = 1.0 if o.regime == "extension" else -1.0
+        return (sign * o.slip_velocity * math.cos(a),
+                -sign * o.slip_velocity * math.sin(a))
+
+    def walls(self):
+        """The basement: deep enough (and side walls high enough) for the
+        whole slip of a loading run; a flat basement while settling."""
+        o, s = self.options, self.scheme
+        layers = wall_layers_needed(s.hdx)
+        t = layers * o.dx
+        rise = o.slip * math.sin(math.radians(o.dip))
+        depth = t if self.stage == "settle" else rise + t + o.dx
+        depth = math.ceil(depth / o.dx - 1e-9) * o.dx
+        top = math.ceil((o.height + rise + t) / o.dx) * o.dx
+        parts = fault_basement(o.length, o.dx, layers, o.x_tip, o.dip,
+                               depth, top)
+        vel = {}
+        if self.stage == "load":
+            vel["hangingwall"] = self.hanging_velocity()
+        return wall_array("wall", parts, s.material.rho, o.dx, s.hdx,
+                          velocity=vel)
+
+    def soil(self):
+        o, s = self.options, self.scheme
+        mat = s.material
+        x, y = rectangle(0.0, o.length, 0.0, o.height, o.dx)
+        stress = None
+        if o.k0_start:
+            k0 = mat.k0_jaky
+            sv = -mat.rho * G * (o.height - y)
+            stress = (k0 * sv, sv, k0 * sv, 0.0)
+        pa = soil_array("soil", x, y, mat, o.dx, s.hdx, stress=stress)
+        pa.add_property("layer", data=marker_layers(y, o.height, o.markers))
+        return pa
+
+    def state_metadata(self):
+        o = self.options
+        return dict(scene="fault_propagation", material=material(o),
+                    length=o.length, height=o.height, dx=o.dx,
+                    hdx=self.scheme.hdx, markers=o.markers)
+
+    def create_particles(self):
+        if self.stage == "load" and self.state:
+            soil = self.load_saved_state()["soil"]
+        else:
+            soil = self.soil()
+        return [soil, self.walls()]
+
+    def _create_particles(self, particle_factory, *args, **kw):
+        super()._create_particles(particle_factory, *args, **kw)
+        for pa in self.particles:
+            if pa.name == "soil":
+                pa.add_output_arrays(["layer"])
+
+    # Results.
+    def finish(self):
+        stats = self.run_statistics()
+        if self.rank != 0:
+            return
+        o = self.options
+        if self.stage == "settle":
+            self.save_settled_state(stats)
+            return
+        params = dict(regime=o.regime, dip=o.dip, cohesion_kPa=o.cohesion,
+                      dilation=o.dilation, slip=o.slip,
+                      slip_velocity=o.slip_velocity, dx=o.dx,
+                      hdx=self.scheme.hdx, length=o.length,
+                      height=o.height, x_tip=o.x_tip, markers=o.markers,
+                      material=material(o), cfl=self.scheme.cfl,
+                      kernel_correction=self.scheme.kernel_correction,
+                      artificial_stress=self.scheme.uses_artificial_stress(),
+                      start="k0" if o.k0_start else "settled",
+                      init_from=self.state)
+        fault.write_params(self.output_dir, params)
+        summary = fault.analyse(self.output_dir, params)
+        summary.update(stats)
+        self.write_summary(summary)
+        self._message("summary: %s" % self.output_path("summary.json"))
+
+
+def analyse(directory):
+    """``geosph analyse fault_propagation DIR``: metrics, profiles and
+    figures again from the output files; ``summary.json`` updated."""
+    summary = fault.analyse(directory)
+    path = os.path.join(directory, "summary.json")
+    if os.path.exists(path):
+        with open(path) as f:
+            old = json.load(f)
+        old.update(summary)
+        summary = old
+    with open(path, "w") as f:
+        json.dump(summary, f, indent=2)
+    m = summary["metrics"]
+    print("critical slip d_cr = %s m (d_cr/H = %s); final surface angle %s "
+          "deg" % (m["d_cr"], m["d_cr_over_H"], m["theta_final_deg"]))
+    return summary
+
+
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else argv
+    run_two_stage(FaultPropagation, argv, fname="fault_propagation",
+                  default_dir="fault_propagation_output")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

@@ -1,0 +1,384 @@
+"""Analysis of the fault-propagation scene (paper section 5), from the
+output files of a run.
+
+Geometry (``applications/fault_propagation.py``): the layer spans
+``[0, L] x [0, H]``; the blind fault's tip is at ``(x_tip, 0)`` and the
+fault dips at ``theta`` towards ``+x`` (hanging wall on the right).  The
+straight upward projection of the fault reaches the surface a distance
+``p = H / tan(theta)`` to the left of the fault axis ``x = x_tip``.
+
+Band (SPEC section 5)
+    The band is read from the plastic strain gained over the last
+    ``WINDOW_SLIP`` x H of slip (the zone deforming plastically now; the
+    accumulated strain keeps bands that have stopped, and the shallow
+    zone that yields diffusely at low confinement early in the loading):
+    particles whose increment exceeds ``BAND_FRACTION`` of the 99th
+    percentile of the increment field, farther than 3 dx from the side
+    walls.  Only band particles joined to
+    the fault tip (through neighbours closer than 1.5 dx) count.  The tip
+    is the corner of the block that protrudes into the layer: the foot
+    wall corner ``(x_tip, 0)`` in extension, the hanging wall corner
+    ``(x_tip - d cos(theta), d sin(theta))`` in contraction.
+Band origin
+    At the critical slip, the particle of largest accumulated plastic
+    strain in the lower half of the layer; its distance to the tip is
+    reported (small when the band grew from the tip).
+``d_cr``
+    The first output slip at which the band joined to the tip contains a
+    particle of the top row (the row that started at the surface).
+    Its resolution is the output spacing, recorded in the summary.
+Surface angle ``Theta`` and rupture position ``s``
+    In each horizontal slice (height dx) between 5 % and 35 % of H below
+    the surface, the centre of the synthetic band is the increment-weighted
+    mean x of the leftmost run of band particles (runs are split by gaps
+    wider than 2 dx; the antithetic band of extension lies to the right).
+    A straight line through these centres gives ``Theta`` (degrees from
+    the horizontal, measured on the foot-wall side; 90 is vertical) and,
+    extended to the surface, the rupture point ``x_s``; ``s = x_tip - x_s``
+    and ``s / p``.
+Surface profile
+    The top row of particles is followed (Lagrangian): ``dy / H`` against
+    ``x / H`` at every output slip.
+"""
+import csv
+import json
+import math
+import os
+
+import numpy as np
+from pysph.solver.utils import get_files, load
+from scipy.spatial import cKDTree
+
+from .materials import arthur_angle, coulomb_angle, roscoe_angle
+
+__all__ = ["output_slips", "write_params", "load_series", "tip_position",
+           "band_increment", "joined_to_tip", "surface_band",
+           "surface_profile", "marker_continuity", "analyse",
+           "BAND_FRACTION"]
+
+#: band particles: increment above this fraction of its 99th percentile
+BAND_FRACTION = 0.3
+#: slip window of the plastic strain increment, as a fraction of H
+WINDOW_SLIP = 0.0125
+#: near-surface window for the band angle, fractions of H below the surface
+WINDOW = (0.05, 0.35)
+
+
+def output_slips(slip, every, fine_until):
+    """Slips at which the loading writes output: every ``every / 5`` up to
+    ``fine_until`` (to resolve the critical slip), then every ``every``,
+    and the final slip."""
+    fine = every / 5.0
+    a = np.arange(1, int(np.floor(min(fine_until, slip) / fine + 1e-9)) + 1)
+    s = list(a * fine)
+    start = s[-1] if s else 0.0
+    n = int(np.floor((slip - start) / every + 1e-9))
+    s += list(start + every * np.arange(1, n + 1))
+    if not s or slip - s[-1] > 1e-9 * slip:
+        s.append(slip)
+    return np.array(s)
+
+
+def write_params(directory, params):
+    with open(os.path.join(directory, "params.json"), "w") as f:
+        json.dump(params, f, indent=2)
+
+
+def read_params(directory):
+    path = os.path.join(directory, "params.json")
+    if not os.path.exists(path):
+        raise ValueError("%s has no params.json: not a fault_propagation "
+                         "output folder" % directory)
+    with open(path) as f:
+        return json.load(f)
+
+
+def load_series(directory, params):
+    """``[(slip, soil, wall)]`` for every output file of the loading."""
+    files = get_files(directory, "fault_propagation")
+    if not files:
+        raise ValueError("no fault_propagation output files in %s"
+                         % directory)
+    out = []
+    for f in files:
+        data = load(f)
+        slip = float(data["solver_data"]["t"]) * params["slip_velocity"]
+        out.append((slip, data["arrays"]["soil"], data["arrays"]["wall"]))
+    return out
+
+
+def tip_position(params, slip):
+    """Corner of the basement block that protrudes into the layer."""
+    if params["regime"] == "extension":
+        return params["x_tip"], 0.0
+    a = math.radians(params["dip"])
+    return params["x_tip"] - slip * math.cos(a), slip * math.sin(a)
+
+
+def band_increment(soil, previous):
+    """Plastic strain gained since ``previous`` (an earlier soil array of
+    the same run, or ``None``: since the start)."""
+    e = np.asarray(soil.eps_acc_p, dtype=float)
+    if previous is None:
+        return e.copy()
+    return e - np.asarray(previous.eps_acc_p, dtype=float)
+
+
+def band_mask(soil, inc, params):
+    """Band particles: increment above ``BAND_FRACTION`` of its 99th
+    percentile, away from the side walls."""
+    dx, L = params["dx"], params["length"]
+    ref = np.percentile(inc, 99.0)
+    if not ref > 0:
+        return np.zeros(len(inc), dtype=bool)
+    inside = (soil.x0 > 3 * dx) & (soil.x0 < L - 3 * dx)
+    return (inc > BAND_FRACTION * ref) & inside
+
+
+def joined_to_tip(soil, mask, params, slip):
+    """Band particles connected to the fault tip (neighbours closer than
+    1.5 dx), as a boolean mask."""
+    dx = params["dx"]
+    idx = np.flatnonzero(mask)
+    out = np.zeros(len(mask), dtype=bool)
+    if len(idx) == 0:
+        return out
+    pts = np.column_stack([soil.x[idx], soil.y[idx]])
+    tx, ty = tip_position(params, slip)
+    seeds = np.flatnonzero(np.hypot(pts[:, 0] - tx, pts[:, 1] - ty)
+                           < 3.0 * dx)
+    if len(seeds) == 0:
+        return out
+    tree = cKDTree(pts)
+    seen = np.zeros(len(idx), dtype=bool)
+    seen[seeds] = True
+    stack = list(seeds)
+    while stack:
+        i = stack.pop()
+        for j in tree.query_ball_point(pts[i], 1.5 * dx):
+            if not seen[j]:
+                seen[j] = True
+                stack.append(j)
+    out[idx[seen]] = True
+    return out
+
+
+def top_row(soil, params):
+    return soil.y0 > params["height"] - params["dx"]
+
+
+def surface_height(soil, params):
+    """``f(x)``: the current surface, from the particles of the top row."""
+    top = top_row(soil, params)
+    order = np.argsort(soil.x[top])
+    xs, ys = soil.x[top][order], soil.y[top][order] + 0.5 * params["dx"]
+    return lambda x: np.interp(x, xs, ys)
+
+
+def surface_band(soil, inc, band, params):
+    """Centre line of the synthetic band near the surface.
+
+    Returns ``dict(theta, x_surface, centres)`` (``theta`` in degrees from
+    the horizontal on the foot-wall side, ``None`` if fewer than 3 slices
+    hold band particles)."""
+    dx, H = params["dx"], params["height"]
+    surf = surface_height(soil, params)
+    depth = surf(soil.x) - soil.y
+    lo, hi = WINDOW[0] * H, WINDOW[1] * H
+    centres = []
+    for z in np.arange(lo, hi, dx):
+        sel = np.flatnonzero(band & (depth >= z) & (depth < z + dx))
+        if len(sel) == 0:
+            continue
+        sel = sel[np.argsort(soil.x[sel])]
+        x = soil.x[sel]
+        cut = np.flatnonzero(np.diff(x) > 2.0 * dx)
+        run = sel[: cut[0] + 1] if len(cut) else sel
+        w = inc[run]
+        centres.append((float(np.sum(w * soil.x[run]) / np.sum(w)),
+                        float(np.mean(soil.y[run]))))
+    res = dict(theta=None, x_surface=None, centres=centres)
+    if len(centres) < 3:
+        return res
+    c = np.array(centres)
+    b, a = np.polyfit(c[:, 1], c[:, 0], 1)       # x = a + b y
+    res["theta"] = math.degrees(math.atan2(1.0, -b))
+    xs = c[np.argmax(c[:, 1]), 0]
+    for _ in range(3):
+        xs = a + b * float(surf(xs))
+    res["x_surface"] = float(xs)
+    return res
+
+
+def surface_profile(soil, params):
+    """``(x, dy)`` of the top row, ordered by ``x``."""
+    top = top_row(soil, params)
+    order = np.argsort(soil.x[top])
+    return (np.asarray(soil.x[top][order]),
+            np.asarray(soil.y[top][order] - soil.y0[top][order]))
+
+
+def marker_continuity(soil, params, band=None):
+    """Largest jump [m] of a marker-layer interface between neighbouring
+    columns (width 2 dx), over columns holding no band particle: small
+    (about dx) when the layers stay continuous away from the band."""
+    dx = params["dx"]
+    width = 2.0 * dx
+    col = np.floor(soil.x / width).astype(int)
+    skip = set(col[band]) if band is not None else set()
+    skip |= {c - 1 for c in skip} | {c + 1 for c in skip}
+    inside = (soil.x0 > 3 * dx) & (soil.x0 < params["length"] - 3 * dx)
+    worst = 0.0
+    for k in range(1, int(params["markers"])):
+        prev = None
+        for c in range(col.min(), col.max() + 1):
+            sel = (col == c) & inside
+            if c in skip or not np.any(sel):
+                prev = None
+                continue
+            below = sel & (soil.layer < k)
+            above = sel & (soil.layer >= k)
+            if not (np.any(below) and np.any(above)):
+                prev = None
+                continue
+            level = 0.5 * (soil.y[below].max() + soil.y[above].min())
+            if prev is not None:
+                worst = max(worst, abs(level - prev))
+            prev = level
+    return worst
+
+
+def references(params):
+    active = params["regime"] == "extension"
+    m = params["material"]
+    return dict(coulomb_angle=coulomb_angle(m["phi"], active),
+                roscoe_angle=roscoe_angle(m["psi"], active),
+                arthur_angle=arthur_angle(m["phi"], m["psi"], active),
+                p=params["height"] / math.tan(math.radians(params["dip"])))
+
+
+def far_field(soil, params, x, dy):
+    """Mean surface displacement over the outer quarter of each block."""
+    L, dx = params["length"], params["dx"]
+    top = top_row(soil, params)
+    order = np.argsort(soil.x[top])
+    x0 = soil.x0[top][order]
+    foot = (x0 > 3 * dx) & (x0 < 0.25 * L)
+    hang = (x0 > 0.75 * L) & (x0 < L - 3 * dx)
+    return float(np.mean(dy[foot])), float(np.mean(dy[hang]))
+
+
+def analyse(directory, params=None, figures=True):
+    """Metrics, ``surface_profile.csv`` and figures of a run; returns the
+    summary dict (``metrics``, ``per_output``, ``references``, ...)."""
+    params = params or read_params(directory)
+    series = load_series(directory, params)
+    H, dx = params["height"], params["dx"]
+    theta_f = params["dip"]
+    refs = references(params)
+    rows, prof = [], []
+    d_cr = None
+    start = None
+    for k, (slip, soil, wall) in enumerate(series):
+        if slip <= 0:
+            continue
+        prev = _window_start(series, k, WINDOW_SLIP * H)
+        inc = band_increment(soil, prev)
+        band = band_mask(soil, inc, params)
+        joined = joined_to_tip(soil, band, params, slip)
+        reached = bool(np.any(joined & top_row(soil, params)))
+        if reached and d_cr is None:
+            d_cr = slip
+            start = band_origin(soil, params, slip)
+        sb = surface_band(soil, inc, joined, params) if reached else {}
+        x, dy = surface_profile(soil, params)
+        foot, hang = far_field(soil, params, x, dy)
+        xs = sb.get("x_surface")
+        s = params["x_tip"] - xs if xs is not None else None
+        rows.append(dict(
+            slip=slip, U_over_H_pct=100 * slip *
+            math.sin(math.radians(theta_f)) / H,
+            reached_surface=reached, theta_deg=sb.get("theta"),
+            x_surface=xs, s=s, s_over_p=s / refs["p"] if s is not None
+            else None, dy_foot_far_over_H=foot / H,
+            dy_hanging_far_over_H=hang / H,
+            dy_min_over_H=float(dy.min() / H),
+            dy_max_over_H=float(dy.max() / H),
+            marker_jump=marker_continuity(soil, params, band)))
+        prof.append((slip, x, dy))
+    if start is None and rows:
+        start = band_origin(series[-1][1], params, series[-1][0])
+    write_profiles(os.path.join(directory, "surface_profile.csv"), prof,
+                   params)
+    last = rows[-1] if rows else {}
+    thetas = [r["theta_deg"] for r in rows if r["theta_deg"] is not None]
+    metrics = dict(
+        d_cr=d_cr, d_cr_over_H=d_cr / H if d_cr is not None else None,
+        d_cr_resolution=_resolution(rows, d_cr),
+        band_start=start, theta_final_deg=last.get("theta_deg"),
+        theta_first_deg=thetas[0] if thetas else None,
+        s_final=last.get("s"), s_over_p_final=last.get("s_over_p"),
+        dy_hanging_far_over_H=last.get("dy_hanging_far_over_H"),
+        dy_foot_far_over_H=last.get("dy_foot_far_over_H"),
+        dy_min_over_H=last.get("dy_min_over_H"),
+        dy_max_over_H=last.get("dy_max_over_H"),
+        marker_jump_final=last.get("marker_jump"))
+    summary = dict(scene="fault_propagation", params=params,
+                   references=refs, metrics=metrics, per_output=rows,
+                   rules=dict(band_fraction=BAND_FRACTION,
+                              window_fraction_of_H=list(WINDOW),
+                              cole_lade=COLE_LADE_NOTE))
+    if figures:
+        from . import fault_plots
+        summary["figures"] = fault_plots.all_figures(directory, params,
+                                                     series, prof, rows)
+    return summary
+
+
+#: why the Cole & Lade (1984) log-spiral overlay is absent
+COLE_LADE_NOTE = ("not drawn: the log-spiral equations of Cole and Lade "
+                  "(1984) are not reproduced in the paper and could not be "
+                  "found in the sources available to geosph")
+
+
+def band_origin(soil, params, slip):
+    """Where the band started: the largest accumulated plastic strain in
+    the lower half of the layer (away from the side walls), at ``slip``
+    (the critical slip).  Strain piles up longest where the band began."""
+    H, dx, L = params["height"], params["dx"], params["length"]
+    lower = (soil.y < 0.5 * H) & (soil.x0 > 3 * dx) & (soil.x0 < L - 3 * dx)
+    i = int(np.argmax(np.where(lower, soil.eps_acc_p, -1.0)))
+    tx, ty = tip_position(params, slip)
+    return dict(slip=slip, x=float(soil.x[i]), y=float(soil.y[i]),
+                distance_to_tip=float(math.hypot(soil.x[i] - tx,
+                                                 soil.y[i] - ty)))
+
+
+def _window_start(series, k, window):
+    """The soil of the latest output at least ``window`` of slip before
+    output ``k`` (``None``: the start of the loading)."""
+    slip = series[k][0]
+    for j in range(k - 1, -1, -1):
+        if series[j][0] <= slip - window + 1e-9:
+            return series[j][1]
+    return None
+
+
+def _resolution(rows, d_cr):
+    if d_cr is None:
+        return None
+    slips = [r["slip"] for r in rows]
+    i = slips.index(d_cr)
+    return d_cr - (slips[i - 1] if i > 0 else 0.0)
+
+
+def write_profiles(path, prof, params):
+    H, xt = params["height"], params["x_tip"]
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["slip_m", "x_m", "x_over_H", "x_from_axis_over_H",
+                    "dy_over_H"])
+        for slip, x, dy in prof:
+            for xi, di in zip(x, dy):
+                w.writerow(["%.6g" % slip, "%.6g" % xi, "%.6g" % (xi / H),
+                            "%.6g" % ((xi - xt) / H), "%.6g" % (di / H)])

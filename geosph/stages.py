@@ -1,0 +1,133 @@
+"""Two-stage runs: a geostatic (settling) stage, then the loading.
+
+A geosph scene is run by one command that first settles the soil under
+gravity (damped, ended on kinetic energy, saved to
+``DIR/geostatic/geostatic_state.hdf5``) and then loads it in ``DIR``.
+``--init-from DIR`` skips the settling and starts from a saved state;
+``--k0-start`` skips it and starts from a K0 stress state.  The scene
+class is built as ``cls(stage, state=..., fname=...)`` with ``stage`` one
+of ``"settle"`` and ``"load"``.
+"""
+import argparse
+import os
+import sys
+
+from .app import GeoApplication, UserError
+from .settle import KineticEnergySettling, check_state, load_state, save_state
+
+__all__ = ["StagedApplication", "run_two_stage", "strip_options",
+           "state_file"]
+
+#: options that belong to one stage only and are not passed to the other
+_SETTLE_DROPS = ("--tf", "--pfreq", "--max-steps", "-d", "--directory")
+
+
+def _known(argv):
+    p = argparse.ArgumentParser(add_help=False)
+    p.add_argument("-d", "--directory", dest="output_dir", default=None)
+    p.add_argument("--init-from", dest="init_from", default=None)
+    p.add_argument("--k0-start", dest="k0_start", action="store_true")
+    known, _ = p.parse_known_args(argv)
+    return known
+
+
+def strip_options(argv, names):
+    """``argv`` without the options in ``names`` and their values."""
+    out, skip = [], False
+    for a in argv:
+        if skip:
+            skip = False
+            continue
+        key = a.split("=")[0]
+        if key in names:
+            skip = "=" not in a
+            continue
+        out.append(a)
+    return out
+
+
+def state_file(path):
+    """The state file a ``--init-from`` argument names (a folder holding
+    ``geostatic_state.hdf5``, or the file itself)."""
+    if os.path.isdir(path):
+        path = os.path.join(path, "geostatic_state.hdf5")
+    return path
+
+
+def run_two_stage(cls, argv, fname, default_dir):
+    """Run scene ``cls``: settle (unless ``--init-from``/``--k0-start``),
+    then load; returns the loading application."""
+    argv = list(argv)
+    if "-h" in argv or "--help" in argv:
+        cls("load", fname=fname).run(argv)
+        return None
+    known = _known(argv)
+    out = os.path.abspath(known.output_dir or default_dir)
+    state = None
+    if known.init_from:
+        state = state_file(known.init_from)
+        if not os.path.exists(state):
+            sys.stderr.write("geosph: error: no geostatic state at %s\n"
+                             % state)
+            sys.exit(2)
+    elif not known.k0_start:
+        settle_dir = os.path.join(out, "geostatic")
+        cls("settle", fname="geostatic").run(
+            strip_options(argv, _SETTLE_DROPS) + ["-d", settle_dir])
+        state = os.path.join(settle_dir, "geostatic_state.hdf5")
+    app = cls("load", state=state, fname=fname)
+    app.run(strip_options(argv, ("-d", "--directory")) + ["-d", out])
+    return app
+
+
+class StagedApplication(GeoApplication):
+    """A scene run as a settling stage then a loading stage.
+
+    ``stage`` is ``"settle"`` or ``"load"``; ``state`` the saved geostatic
+    state a loading starts from (``None``: the scene builds its particles).
+    Subclasses give ``state_metadata()`` (what a state must match to be
+    reused) and read :attr:`damping` when they build their scheme.
+    """
+
+    #: damping factor ``xi`` of the settling stage (paper eq. 46)
+    settling_damping = 0.1
+
+    def __init__(self, stage, state=None, **kw):
+        if stage not in ("settle", "load"):
+            raise ValueError("stage %r is not 'settle' or 'load'" % stage)
+        self.stage = stage
+        self.state = state
+        super().__init__(**kw)
+
+    @property
+    def damping(self):
+        return self.settling_damping if self.stage == "settle" else 0.0
+
+    def state_metadata(self):
+        """Scene, material and geometry a saved state records."""
+        raise NotImplementedError
+
+    def load_saved_state(self):
+        """Particle arrays of :attr:`state`, refused (:class:`UserError`)
+        when it was made for another scene, material or geometry."""
+        arrays, meta = load_state(self.state)
+        try:
+            check_state(meta, self.state_metadata())
+        except ValueError as e:
+            raise UserError(str(e))
+        return arrays
+
+    def create_tools(self):
+        if self.stage == "settle":
+            self.settling = KineticEnergySettling(
+                self, self.scheme.soils, ke_ratio=self.options.ke_ratio)
+            self.solver.add_post_step_callback(self.settling)
+        return []
+
+    def save_settled_state(self, stats):
+        """End of the settling stage (rank 0): history and saved state."""
+        meta = self.state_metadata()
+        self.settling.write_history(self.output_path("settling.csv"))
+        meta["settling"] = dict(self.settling.report(), **stats)
+        save_state(self.output_files[-1],
+                   self.output_path("geostatic_state.hdf5"), meta)

@@ -1,0 +1,138 @@
+"""Fault propagation scene (paper section 5) at CI size.
+
+One settled layer (dx = 2.5 m, 16 rows) is loaded by a 60-degree fault in
+extension (2 m of slip) and in contraction (3 m), at 0.25 m/s.  The
+checks are kinematic and hold at any resolution: far from the fault the
+layer rides rigidly on its block, so the hanging-wall surface moves by the
+vertical slip ``U = d sin(dip)`` and the foot-wall surface stays put; the
+band grows from the fault tip; a reverse fault needs more slip to rupture
+the surface than a normal fault of the same dip (the paper's Figure 8);
+the marker layers stay continuous away from the band.
+"""
+import json
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+GEOSPH = [sys.executable, "-m", "geosph.cli"]
+DX = 2.5
+ENV = dict(os.environ, OMP_NUM_THREADS="1")
+
+
+def run(*args, check=True):
+    r = subprocess.run(GEOSPH + ["run", "fault_propagation"] + list(args),
+                       capture_output=True, text=True, env=ENV, timeout=900)
+    if check:
+        assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:]
+    return r
+
+
+@pytest.fixture(scope="module")
+def state(tmp_path_factory):
+    d = tmp_path_factory.mktemp("fault_state")
+    run("--dx", str(DX), "--slip", "0.1", "-d", str(d))
+    return str(d / "geostatic")
+
+
+def load(regime, slip, state, tmp_path_factory):
+    d = tmp_path_factory.mktemp(regime)
+    run("--dx", str(DX), "--regime", regime, "--dip", "60", "--slip",
+        str(slip), "--slip-velocity", "0.25", "--init-from", state,
+        "-d", str(d))
+    with open(d / "summary.json") as f:
+        return json.load(f), d
+
+
+@pytest.fixture(scope="module")
+def extension(state, tmp_path_factory):
+    return load("extension", 2.0, state, tmp_path_factory)
+
+
+@pytest.fixture(scope="module")
+def contraction(state, tmp_path_factory):
+    return load("contraction", 3.0, state, tmp_path_factory)
+
+
+def vertical_slip(summary):
+    p = summary["params"]
+    return p["slip"] * math.sin(math.radians(p["dip"])) / p["height"]
+
+
+def test_extension_hanging_wall_goes_down(extension):
+    s, _ = extension
+    m, u = s["metrics"], vertical_slip(s)
+    # the far hanging-wall surface drops with its block (U within 15 %)
+    assert m["dy_hanging_far_over_H"] == pytest.approx(-u, rel=0.15)
+    # the far foot-wall surface moves less than a tenth of that
+    assert abs(m["dy_foot_far_over_H"]) < 0.1 * u
+
+
+def test_contraction_hanging_wall_goes_up(contraction):
+    s, _ = contraction
+    m, u = s["metrics"], vertical_slip(s)
+    assert m["dy_hanging_far_over_H"] == pytest.approx(u, rel=0.15)
+    assert abs(m["dy_foot_far_over_H"]) < 0.1 * u
+
+
+@pytest.mark.parametrize("which", ["extension", "contraction"])
+def test_band_starts_at_fault_tip(which, request):
+    s, _ = request.getfixturevalue(which)
+    start = s["metrics"]["band_start"]
+    # the largest plastic strain of the lower half is within one smoothing
+    # length of the tip (h = 1.5 dx), not at a side wall or mid-layer
+    assert start["distance_to_tip"] < 1.5 * DX, start
+
+
+def test_reverse_fault_needs_more_slip_to_rupture(extension, contraction):
+    de = extension[0]["metrics"]["d_cr"]
+    dc = contraction[0]["metrics"]["d_cr"]
+    assert de is not None and dc is not None
+    # more than two output spacings apart, so not an artefact of sampling
+    assert dc > de + 2 * extension[0]["metrics"]["d_cr_resolution"]
+
+
+@pytest.mark.parametrize("which", ["extension", "contraction"])
+def test_marker_layers_continuous_away_from_band(which, request):
+    s, _ = request.getfixturevalue(which)
+    # neighbouring columns' layer interfaces differ by less than dx
+    assert s["metrics"]["marker_jump_final"] < DX
+
+
+@pytest.mark.parametrize("which", ["extension", "contraction"])
+def test_surface_angle_between_roscoe_and_coulomb_bounds(which, request):
+    s, _ = request.getfixturevalue(which)
+    r = s["references"]
+    lo = min(r["roscoe_angle"], r["coulomb_angle"]) - 10.0
+    hi = max(r["roscoe_angle"], r["coulomb_angle"]) + 10.0
+    assert lo <= s["metrics"]["theta_final_deg"] <= hi
+
+
+def test_outputs_and_profile(contraction):
+    s, d = contraction
+    for f in ("surface_profile.csv", "fields.png", "stress.png",
+              "profiles.png", "params.json"):
+        assert (d / f).exists(), f
+    rows = np.genfromtxt(d / "surface_profile.csv", delimiter=",",
+                         names=True)
+    last = rows[rows["slip_m"] == rows["slip_m"].max()]
+    # the CSV holds the same surface as the metrics
+    assert last["dy_over_H"].max() == pytest.approx(
+        s["metrics"]["dy_max_over_H"], rel=1e-4)
+    assert s["status"] == "completed"
+
+
+def test_bad_input(state, tmp_path):
+    r = run("--dip", "95", "-d", str(tmp_path / "a"), check=False)
+    assert r.returncode == 2 and "--dip 95" in r.stderr
+    r = run("--regime", "contraction", "--dip", "30", "--slip", "200",
+            "--dx", str(DX), "--init-from", state, "-d",
+            str(tmp_path / "b"), check=False)
+    assert r.returncode == 2 and "--slip" in r.stderr
+    # a state settled with c = 0 is refused for a cohesive layer
+    r = run("--dx", str(DX), "--cohesion", "100", "--init-from", state,
+            "-d", str(tmp_path / "c"), check=False)
+    assert r.returncode == 2 and "material" in r.stderr
