@@ -171,6 +171,14 @@ class RetainingWall(GeoApplication):
             self.solver.add_post_step_callback(self.settling)
         return []
 
+    def progress_quantity(self, t):
+        """Live quantity of :mod:`geosph.progress`: the wall's movement
+        while loading (the default, KE/KE_peak, while settling)."""
+        if self.stage != "load":
+            return None
+        d = self.options.wall_velocity * t
+        return "wall displacement [m]", d, d / self.options.wall_displacement
+
     # Results.
     def finish(self):
         stats = self.run_statistics()

@@ -15,6 +15,7 @@ from compyle.config import get_config
 from pysph.solver.application import Application
 
 from .guard import RunGuard, Unstable
+from .progress import add_progress_options, attach_progress
 
 __all__ = ["GeoApplication", "UserError"]
 
@@ -48,6 +49,7 @@ class GeoApplication(Application):
             "--allow-large-dt", action="store_true", dest="allow_large_dt",
             default=False,
             help="accept a --timestep above the CFL bound a h / c")
+        add_progress_options(self.arg_parse)
 
     def check_time_step(self):
         """Validate ``--timestep`` against the scheme's CFL bound."""
@@ -72,6 +74,7 @@ class GeoApplication(Application):
             self.wall_time = time.time() - self._wall_start
             self._stop_unstable(e)
         self.wall_time = time.time() - self._wall_start
+        self._progress.finish(self.solver)
         self.finish()
 
     def _stop_unstable(self, e):
@@ -98,6 +101,7 @@ class GeoApplication(Application):
             self._guard = RunGuard(self, self.guarded_arrays(),
                                    vmax=self.scheme.material.sound_speed)
             self.solver.add_post_step_callback(self._guard)
+            self._progress = attach_progress(self)
 
     def _fail(self, e):
         if self.rank == 0:
