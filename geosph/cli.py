@@ -2,21 +2,27 @@
 
 ``geosph run`` lists the scenes in ``applications/`` with a line each;
 ``geosph run NAME [PySPH and scene options]`` runs one (also under
-``mpirun -np N geosph run NAME``).
+``mpirun -np N geosph run NAME``); ``geosph analyse NAME DIR`` redoes a
+scene's analysis from its output files; ``geosph export DIR --format
+vtk|xdmf`` writes the output for ParaView (:mod:`geosph.export`).
 """
+import argparse
 import importlib.util
 import os
 import sys
 
 __all__ = ["main", "applications_dir", "list_applications"]
 
-USAGE = """usage: geosph run [NAME [options]] | geosph analyse NAME DIR
+USAGE = """usage: geosph run [NAME [options]] | geosph analyse NAME DIR |
+       geosph export DIR [--format vtk|xdmf] [-o OUTDIR]
 
   geosph run              list the scenes
   geosph run NAME -h      the options of scene NAME (PySPH's and its own)
   geosph run NAME [...]   run scene NAME
   geosph analyse NAME DIR recompute the metrics and figures of scene NAME
                           from the output files in DIR, without rerunning
+  geosph export DIR       write the output files in DIR for ParaView
+                          (stress tensor, p, q, displacement magnitude)
 """
 
 
@@ -66,6 +72,8 @@ def main(argv=None):
         return 0
     if argv[0] in ("analyse", "analyze"):
         return analyse(argv[1:])
+    if argv[0] == "export":
+        return export(argv[1:])
     if argv[0] != "run":
         sys.stderr.write("geosph: error: unknown command %r\n%s"
                          % (argv[0], USAGE))
@@ -105,6 +113,39 @@ def analyse(args):
     except (ValueError, OSError) as e:
         sys.stderr.write("geosph: error: %s\n" % e)
         return 2
+    return 0
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with geosph's one-line error and exit status 2."""
+
+    def error(self, message):
+        sys.stderr.write("geosph: error: %s\n" % message)
+        sys.exit(2)
+
+
+def export(args):
+    """``geosph export DIR [--format vtk|xdmf] [-o OUTDIR]``."""
+    p = _Parser(prog="geosph export", description="Write the PySPH output "
+                "files of a geosph run for ParaView: VTK XML (.vtu files "
+                "and a .pvd series per particle array) or XDMF with HDF5. "
+                "Adds the stress tensor with named components, p, "
+                "pressure = -p, q and the displacement magnitude.")
+    p.add_argument("directory", metavar="DIR",
+                   help="output folder of a run (or one output file)")
+    p.add_argument("--format", choices=("vtk", "xdmf"), default="vtk",
+                   help="vtk (default) or xdmf")
+    p.add_argument("-o", "--output", default=None, metavar="OUTDIR",
+                   help="where to write (default DIR/vtk or DIR/xdmf)")
+    o = p.parse_args(args)
+    from .export import export as run_export
+    try:
+        written = run_export(o.directory, o.format, o.output)
+    except (ValueError, OSError) as e:
+        sys.stderr.write("geosph: error: %s\n" % e)
+        return 2
+    for path in written:
+        print("wrote %s" % path)
     return 0
 
 

@@ -1,0 +1,278 @@
+"""Export geosph output files for ParaView (``geosph export DIR``).
+
+Two formats, both opened by ParaView's own readers (File > Open):
+
+``vtk``
+    VTK XML unstructured grids, one ``ARRAY_NNNNN.vtu`` per particle array
+    and output file (particles are vertex cells), and one ``ARRAY.pvd``
+    per particle array listing them with their times, so ParaView plays
+    the run as a time series.  Written here as plain ASCII XML (no VTK
+    library needed).
+``xdmf``
+    one HDF5 file per output file (``NAME_NNNNN.h5``, a group per particle
+    array) and one ``NAME.xdmf`` (XDMF 2, read by ParaView's "XDMF Reader")
+    describing the whole time series; needs ``h5py``, which geosph already
+    requires.
+
+Each particle array carries every quantity the output file stores, plus
+
+* ``stress``: the full 3 x 3 Cauchy stress (``sigma_zz`` from plane
+  strain), a tensor whose components are named ``xx, xy, xz, yx, yy, yz,
+  zx, zy, zz`` (ParaView shows them by those names);
+* ``sigma_xx, sigma_yy, sigma_zz, sigma_xy``: the same as scalars;
+* ``p = tr(sigma)/3`` (tension positive, SPEC section 1; negative in
+  compression) and ``pressure = -p``, the quantity the paper's pressure
+  plots show;
+* ``q = sqrt(3/2 s:s)`` (von Mises equivalent stress);
+* ``displacement`` (vector ``ux, uy, 0``) and ``displacement_magnitude``
+  where the array has a displacement, and ``velocity`` (``u, v, 0``).
+
+The derived fields are computed by :func:`point_data`, which the viewer
+configuration and the tests use as well.
+"""
+import os
+from types import SimpleNamespace
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+from pysph.solver.utils import get_files, load
+
+from .analysis import mean_stress, von_mises_q
+
+__all__ = ["point_data", "export", "export_vtk", "export_xdmf", "write_vtu",
+           "output_files", "FORMATS", "TENSOR_COMPONENTS"]
+
+FORMATS = ("vtk", "xdmf")
+#: component names of the stress tensor, row by row
+TENSOR_COMPONENTS = ("xx", "xy", "xz", "yx", "yy", "yz", "zx", "zy", "zz")
+#: stored stress components under their physical names
+STRESS_NAMES = {"s00": "sigma_xx", "s11": "sigma_yy", "s22": "sigma_zz",
+                "s01": "sigma_xy"}
+#: properties every array has that say nothing in a picture
+_SKIP = {"x", "y", "z"}
+
+
+def output_files(path):
+    """The PySPH output files of a run folder (by its ``.info`` file, in
+    step order), or ``[path]`` for a single file; ``ValueError`` if none."""
+    if os.path.isfile(path):
+        return [path]
+    if not os.path.isdir(path):
+        raise ValueError("%s is neither an output folder nor a file" % path)
+    files = get_files(path)
+    if not files:
+        raise ValueError("no PySPH output files in %s" % path)
+    return files
+
+
+def _stored(pa):
+    """Names of the properties the output file really holds."""
+    names = list(pa.output_property_arrays) or list(pa.properties)
+    return [n for n in names if n in pa.properties and pa.stride.get(n, 1)
+            == 1]
+
+
+def point_data(pa):
+    """Points and fields of a particle array (real particles only).
+
+    Returns ``(points, scalars, vectors, tensors)``: ``points`` is ``(n, 3)``;
+    ``scalars`` maps a name to an ``(n,)`` array, ``vectors`` to ``(n, 3)``
+    and ``tensors`` to ``(n, 9)`` (row-major, see
+    :data:`TENSOR_COMPONENTS`).
+    """
+    real = pa.tag == 0 if "tag" in pa.properties else slice(None)
+    get = lambda n: np.asarray(pa.get(n, only_real_particles=False),
+                               dtype=float)[real]
+    x, y = get("x"), get("y")
+    z = get("z") if "z" in pa.properties else np.zeros_like(x)
+    points = np.column_stack([x, y, z])
+    scalars = {}
+    for name in _stored(pa):
+        if name not in _SKIP:
+            scalars[name] = get(name)
+    vectors = {"velocity": np.column_stack(
+        [get("u"), get("v"), np.zeros_like(x)])}
+    tensors = {}
+    if all(k in pa.properties for k in STRESS_NAMES):
+        s = {k: get(k) for k in STRESS_NAMES}
+        for k, name in STRESS_NAMES.items():
+            scalars[name] = s[k]
+        zero = np.zeros_like(x)
+        tensors["stress"] = np.column_stack(
+            [s["s00"], s["s01"], zero, s["s01"], s["s11"], zero,
+             zero, zero, s["s22"]])
+        sub = SimpleNamespace(**s)     # the analysis reads pa.s00, ...
+        scalars["p"] = mean_stress(sub)
+        scalars["pressure"] = -scalars["p"]
+        scalars["q"] = von_mises_q(sub)
+    if "ux" in pa.properties and "uy" in pa.properties:
+        ux, uy = get("ux"), get("uy")
+        vectors["displacement"] = np.column_stack([ux, uy,
+                                                   np.zeros_like(x)])
+        scalars["displacement_magnitude"] = np.hypot(ux, uy)
+    return points, scalars, vectors, tensors
+
+
+def _arrays(fname):
+    data = load(fname)
+    return float(data["solver_data"].get("t", 0.0)), data["arrays"]
+
+
+def _stem(fname):
+    return os.path.splitext(os.path.basename(fname))[0]
+
+
+# -- VTK XML -----------------------------------------------------------------
+def _data_array(name, values, components=None):
+    values = np.asarray(values, dtype=float)
+    ncomp = 1 if values.ndim == 1 else values.shape[1]
+    attrs = 'type="Float64" Name=%s format="ascii"' % quoteattr(name)
+    if ncomp > 1:
+        attrs += ' NumberOfComponents="%d"' % ncomp
+        for i, c in enumerate(components or ()):
+            attrs += ' ComponentName%d=%s' % (i, quoteattr(c))
+    body = " ".join("%.17g" % v for v in values.ravel())
+    return '        <DataArray %s>\n          %s\n        </DataArray>\n' % (
+        attrs, body)
+
+
+def write_vtu(path, points, scalars, vectors, tensors):
+    """One VTK XML unstructured grid of vertex cells (ASCII)."""
+    n = len(points)
+    out = ['<?xml version="1.0"?>\n',
+           '<VTKFile type="UnstructuredGrid" version="1.0" '
+           'byte_order="LittleEndian" header_type="UInt64">\n',
+           '  <UnstructuredGrid>\n',
+           '    <Piece NumberOfPoints="%d" NumberOfCells="%d">\n' % (n, n)]
+    first = "pressure" if "pressure" in scalars else next(iter(scalars),
+                                                          None)
+    out.append('      <PointData%s%s%s>\n' % (
+        ' Scalars=%s' % quoteattr(first) if first else "",
+        ' Vectors="velocity"' if "velocity" in vectors else "",
+        ' Tensors="stress"' if "stress" in tensors else ""))
+    for name, v in scalars.items():
+        out.append(_data_array(name, v))
+    for name, v in vectors.items():
+        out.append(_data_array(name, v, ("x", "y", "z")))
+    for name, v in tensors.items():
+        out.append(_data_array(name, v, TENSOR_COMPONENTS))
+    out.append('      </PointData>\n      <Points>\n')
+    out.append(_data_array("Points", points))
+    out.append('      </Points>\n      <Cells>\n')
+    ints = lambda name, a: (
+        '        <DataArray type="Int64" Name="%s" format="ascii">\n'
+        '          %s\n        </DataArray>\n'
+        % (name, " ".join(str(int(i)) for i in a)))
+    out.append(ints("connectivity", np.arange(n)))
+    out.append(ints("offsets", np.arange(1, n + 1)))
+    out.append(ints("types", np.ones(n, dtype=int)).replace(
+        'type="Int64"', 'type="UInt8"'))       # 1 = VTK_VERTEX
+    out.append('      </Cells>\n    </Piece>\n  </UnstructuredGrid>\n'
+               '</VTKFile>\n')
+    with open(path, "w") as f:
+        f.writelines(out)
+    return path
+
+
+def export_vtk(files, outdir):
+    """Write ``.vtu`` files and one ``.pvd`` series per particle array.
+    Returns the ``.pvd`` paths."""
+    os.makedirs(outdir, exist_ok=True)
+    series = {}
+    for fname in files:
+        t, arrays = _arrays(fname)
+        step = _stem(fname).rsplit("_", 1)[-1]
+        for name, pa in arrays.items():
+            vtu = "%s_%s.vtu" % (name, step)
+            write_vtu(os.path.join(outdir, vtu), *point_data(pa))
+            series.setdefault(name, []).append((t, vtu))
+    paths = []
+    for name, items in series.items():
+        path = os.path.join(outdir, name + ".pvd")
+        with open(path, "w") as f:
+            f.write('<?xml version="1.0"?>\n<VTKFile type="Collection" '
+                    'version="0.1">\n  <Collection>\n')
+            for t, vtu in items:
+                f.write('    <DataSet timestep="%.17g" part="0" file=%s/>\n'
+                        % (t, quoteattr(vtu)))
+            f.write('  </Collection>\n</VTKFile>\n')
+        paths.append(path)
+    return paths
+
+
+# -- XDMF + HDF5 ---------------------------------------------------------------
+def _xdmf_item(h5, group, name, shape):
+    dims = " ".join(str(d) for d in shape)
+    return ('<DataItem Format="HDF" NumberType="Float" Precision="8" '
+            'Dimensions="%s">%s:/%s/%s</DataItem>' % (dims, h5, group, name))
+
+
+def export_xdmf(files, outdir, name=None):
+    """Write one HDF5 file per output file and one ``.xdmf`` time series
+    describing them; returns the ``.xdmf`` path."""
+    import h5py
+    os.makedirs(outdir, exist_ok=True)
+    name = name or _stem(files[0]).rsplit("_", 1)[0]
+    steps = []
+    for fname in files:
+        t, arrays = _arrays(fname)
+        h5 = _stem(fname) + ".h5"
+        grids = []
+        with h5py.File(os.path.join(outdir, h5), "w") as f:
+            f.attrs["time"] = t
+            f.attrs["source"] = os.path.abspath(fname)
+            for pname, pa in arrays.items():
+                points, scalars, vectors, tensors = point_data(pa)
+                g = f.create_group(pname)
+                g.create_dataset("points", data=points)
+                attrs = []
+                for kind, fields in (("Scalar", scalars),
+                                     ("Vector", vectors),
+                                     ("Tensor", tensors)):
+                    for k, v in fields.items():
+                        g.create_dataset(k, data=v)
+                        attrs.append(
+                            '        <Attribute Name=%s AttributeType="%s" '
+                            'Center="Node">\n          %s\n'
+                            '        </Attribute>\n'
+                            % (quoteattr(k), kind,
+                               _xdmf_item(h5, pname, k, v.shape)))
+                n = len(points)
+                grids.append(
+                    '      <Grid Name=%s GridType="Uniform">\n'
+                    '        <Topology TopologyType="Polyvertex" '
+                    'NumberOfElements="%d" NodesPerElement="1"/>\n'
+                    '        <Geometry GeometryType="XYZ">\n          %s\n'
+                    '        </Geometry>\n%s      </Grid>\n'
+                    % (quoteattr(pname), n,
+                       _xdmf_item(h5, pname, "points", points.shape),
+                       "".join(attrs)))
+        steps.append('    <Grid Name="step" GridType="Collection" '
+                     'CollectionType="Spatial">\n      <Time Value="%.17g"/>'
+                     '\n%s    </Grid>\n' % (t, "".join(grids)))
+    path = os.path.join(outdir, name + ".xdmf")
+    with open(path, "w") as f:
+        f.write('<?xml version="1.0" ?>\n<!DOCTYPE Xdmf SYSTEM "Xdmf.dtd" '
+                '[]>\n<Xdmf Version="2.0">\n <Domain>\n'
+                '  <Grid Name="run" GridType="Collection" '
+                'CollectionType="Temporal">\n%s  </Grid>\n </Domain>\n'
+                '</Xdmf>\n' % "".join(steps))
+    return path
+
+
+def export(path, fmt="vtk", outdir=None):
+    """Export the output files of a run folder (or one file) at ``path``
+    in ``fmt`` (``"vtk"`` or ``"xdmf"``) to ``outdir`` (default
+    ``PATH/vtk`` or ``PATH/xdmf``, beside a single file).  Returns the
+    files to open in ParaView."""
+    if fmt not in FORMATS:
+        raise ValueError("--format %s is invalid; valid: %s"
+                         % (fmt, " or ".join(FORMATS)))
+    files = output_files(path)
+    if outdir is None:
+        base = path if os.path.isdir(path) else os.path.dirname(
+            os.path.abspath(path))
+        outdir = os.path.join(base, fmt)
+    if fmt == "vtk":
+        return export_vtk(files, outdir)
+    return [export_xdmf(files, outdir)]
