@@ -11,6 +11,14 @@ setup(
         "pysph==1.0b2", "cyarray", "compyle", "numpy", "mpi4py", "h5py",
         "matplotlib",
     ],
-    extras_require={"test": ["pytest"]},
+    extras_require={
+        "test": ["pytest"],
+        # `pysph view DIR`: Mayavi (brings VTK wheels) with a Qt binding;
+        # on a server also `apt-get install xvfb` (docs/viewer.rst)
+        "viewer": ["mayavi>=4.8", "PyQt5>=5.15"],
+        # reading the `geosph export` files from Python (writing them
+        # needs only h5py, already required)
+        "export": ["meshio>=5", "vtk>=9"],
+    },
     entry_points={"console_scripts": ["geosph = geosph.cli:main"]},
 )

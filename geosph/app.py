@@ -116,6 +116,11 @@ class GeoApplication(Application):
         # properties and output arrays the scheme needs, on every rank
         self.scheme.setup_properties(self.particles)
 
+    def customize_output(self):
+        """Write the ``pysph view`` configuration (:mod:`geosph.viewer`)."""
+        from .viewer import write_config
+        write_config(self)
+
     def finish(self):
         """Called once after the solve on every rank (override)."""
 

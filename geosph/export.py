@@ -27,8 +27,8 @@ Each particle array carries every quantity the output file stores, plus
 * ``displacement`` (vector ``ux, uy, 0``) and ``displacement_magnitude``
   where the array has a displacement, and ``velocity`` (``u, v, 0``).
 
-The derived fields are computed by :func:`point_data`, which the viewer
-configuration and the tests use as well.
+The derived fields are computed by :func:`derived_fields`, which the
+viewer configuration (:mod:`geosph.viewer`) uses as well.
 """
 import os
 from types import SimpleNamespace
@@ -39,7 +39,7 @@ from pysph.solver.utils import get_files, load
 
 from .analysis import mean_stress, von_mises_q
 
-__all__ = ["point_data", "export", "export_vtk", "export_xdmf", "write_vtu",
+__all__ = ["point_data", "derived_fields", "export", "export_vtk", "export_xdmf", "write_vtu",
            "output_files", "FORMATS", "TENSOR_COMPONENTS"]
 
 FORMATS = ("vtk", "xdmf")
@@ -72,6 +72,23 @@ def _stored(pa):
             == 1]
 
 
+def derived_fields(pa, select=slice(None)):
+    """``p``, ``pressure``, ``q`` (where the array has a stress) and
+    ``displacement_magnitude`` (where it has ``ux, uy``) of the particles
+    ``select`` of a particle array, as ``{name: array}``."""
+    get = lambda n: np.asarray(pa.get(n, only_real_particles=False),
+                               dtype=float)[select]
+    out = {}
+    if all(k in pa.properties for k in STRESS_NAMES):
+        s = SimpleNamespace(**{k: get(k) for k in STRESS_NAMES})
+        out["p"] = mean_stress(s)          # the analysis reads s.s00, ...
+        out["pressure"] = -out["p"]
+        out["q"] = von_mises_q(s)
+    if "ux" in pa.properties and "uy" in pa.properties:
+        out["displacement_magnitude"] = np.hypot(get("ux"), get("uy"))
+    return out
+
+
 def point_data(pa):
     """Points and fields of a particle array (real particles only).
 
@@ -101,15 +118,10 @@ def point_data(pa):
         tensors["stress"] = np.column_stack(
             [s["s00"], s["s01"], zero, s["s01"], s["s11"], zero,
              zero, zero, s["s22"]])
-        sub = SimpleNamespace(**s)     # the analysis reads pa.s00, ...
-        scalars["p"] = mean_stress(sub)
-        scalars["pressure"] = -scalars["p"]
-        scalars["q"] = von_mises_q(sub)
-    if "ux" in pa.properties and "uy" in pa.properties:
-        ux, uy = get("ux"), get("uy")
-        vectors["displacement"] = np.column_stack([ux, uy,
-                                                   np.zeros_like(x)])
-        scalars["displacement_magnitude"] = np.hypot(ux, uy)
+    scalars.update(derived_fields(pa, real))
+    if "displacement_magnitude" in scalars:
+        vectors["displacement"] = np.column_stack(
+            [get("ux"), get("uy"), np.zeros_like(x)])
     return points, scalars, vectors, tensors
 
 
