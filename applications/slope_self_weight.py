@@ -1,0 +1,240 @@
+"""Slope under its own weight: a cut slope that fails, or stands.
+
+A soil body ``--height`` high with a flat crest ``--crest`` long on the
+left and a slope face at ``--angle`` degrees to the horizontal on the
+right rests on a rough base that runs on past the toe; a free-slip wall
+holds it on the left.  It starts from an at-rest (Jaky K0) stress under
+its local overburden and gravity acts from t = 0, with no damping.  For a
+cohesionless soil the infinite-slope factor of safety is
+``tan(phi) / tan(angle)``: below 1 (the default 45 deg slope, phi = 20
+deg) the face slides and the crest moves on; with cohesion
+(``--cohesion 20e3``) the same slope stands with only an elastic
+adjustment.  This is the example of ``docs/write_your_own_scene.rst``.
+
+Outputs: PySPH files, ``crest.csv`` (crest displacement against time),
+``summary.json`` and ``slope.png`` (final state coloured by displacement).
+``geosph run slope_self_weight`` or ``python applications/
+slope_self_weight.py``; ``geosph analyse slope_self_weight DIR``.
+"""
+import csv
+import json
+import math
+import os
+import sys
+
+import numpy as np
+
+from geosph.app import GeoApplication, UserError
+from geosph.geometry import (box_walls, check_fits, rectangle, soil_array,
+                             wall_array, wall_layers_needed)
+from geosph.materials import DruckerPrager
+from geosph.scheme import GeoScheme
+
+DESCRIPTION = ("cut slope under its own weight (example scene): a "
+               "cohesionless slope steeper than phi fails, a cohesive one "
+               "stands")
+G = 9.81
+#: crest particles: the top row within this many metres of the crest edge
+CREST_WIDTH = 0.5
+
+
+def slope_surface(x, height, crest, angle):
+    """Height of the ground surface above ``x`` (crest, face, then 0)."""
+    t = math.tan(math.radians(angle))
+    return np.clip(height - (np.asarray(x) - crest) * t, 0.0, height)
+
+
+class SlopeSelfWeight(GeoApplication):
+    description = DESCRIPTION
+    progress_stage = "self-weight"
+
+    # 1. Options: geometry, material, resolution.
+    def add_user_options(self, group):
+        add = group.add_argument
+        add("--height", type=float, default=2.0, help="slope height [m]")
+        add("--crest", type=float, default=2.0, help="crest length [m]")
+        add("--angle", type=float, default=45.0,
+            help="slope angle from the horizontal [deg] (default 45)")
+        add("--runout", type=float, default=3.0,
+            help="length of base beyond the toe [m] (default 3)")
+        add("--dx", type=float, default=0.1, help="particle spacing [m]")
+        add("--E", type=float, default=26e6, help="Young's modulus [Pa]")
+        add("--nu", type=float, default=0.3, help="Poisson's ratio")
+        add("--rho", type=float, default=2000.0, help="density [kg/m^3]")
+        add("--phi", type=float, default=20.0, help="friction angle [deg]")
+        add("--psi", type=float, default=0.0, help="dilation angle [deg]")
+        add("--cohesion", type=float, default=0.0, help="cohesion [Pa]")
+
+    def create_scheme(self):
+        # the material is replaced by the one the options give
+        return GeoScheme(soils=["soil"], walls=["wall"], dx=0.1,
+                         material=DruckerPrager(E=26e6, nu=0.3, rho=2000.0,
+                                                phi=20.0))
+
+    def consume_user_options(self):
+        o = self.options
+        if not 0.0 < o.angle < 90.0:
+            raise UserError("--angle %g is invalid; valid: 0 < angle < 90 "
+                            "degrees" % o.angle)
+        o.height = check_fits("--height", o.height, o.dx, minimum=5) * o.dx
+        o.crest = check_fits("--crest", o.crest, o.dx, minimum=5) * o.dx
+        o.runout = check_fits("--runout", o.runout, o.dx, minimum=3) * o.dx
+        self.scheme.material = DruckerPrager(E=o.E, nu=o.nu, rho=o.rho,
+                                             phi=o.phi, psi=o.psi,
+                                             c=o.cohesion)
+        self.scheme.dx = o.dx
+
+    def configure_scheme(self):
+        super().configure_scheme()
+        self.scheme.configure_solver(tf=1.0, pfreq=500)
+
+    # 2. Geometry: lattice cut by the surface, a base and a left wall.
+    def create_particles(self):
+        o, s = self.options, self.scheme
+        mat = s.material
+        toe = o.crest + o.height / math.tan(math.radians(o.angle))
+        x, y = rectangle(0.0, toe, 0.0, o.height, o.dx)
+        surface = slope_surface(x, o.height, o.crest, o.angle)
+        keep = y < surface
+        x, y, surface = x[keep], y[keep], surface[keep]
+        # at-rest stress under the local overburden
+        sv = -mat.rho * G * (surface - y)
+        k0 = mat.k0_jaky
+        soil = soil_array("soil", x, y, mat, o.dx, s.hdx,
+                          stress=(k0 * sv, sv, k0 * sv, 0.0))
+        layers = wall_layers_needed(s.hdx)
+        parts = box_walls(toe + o.runout, o.height, o.dx, layers,
+                          right=False, top_extra=0.5 * o.height)
+        wall = wall_array("wall", parts, mat.rho, o.dx, s.hdx,
+                          contact={"left": "free"})
+        return [soil, wall]
+
+    # 3. What the progress lines show: the crest's movement.
+    def soil(self):
+        return next(pa for pa in self.particles if pa.name == "soil")
+
+    def crest_displacement(self):
+        """Mean displacement magnitude of the crest particles [m] (every
+        rank calls it: it sums over ranks)."""
+        o, soil = self.options, self.soil()
+        sel = (soil.tag == 0) & is_crest(soil, o.height, o.crest, o.dx)
+        d = np.hypot(soil.ux[sel], soil.uy[sel])
+        total = self.allreduce_sum(float(d.sum()))
+        count = self.allreduce_sum(int(sel.sum()))
+        return total / max(count, 1)
+
+    def progress_quantity(self, t):
+        return "crest displacement [m]", self.crest_displacement(), None
+
+    # 4. Results, from the output files (rank 0).
+    def finish(self):
+        stats = self.run_statistics()
+        if self.rank != 0:
+            return
+        o = self.options
+        params = dict(height=o.height, crest=o.crest, angle=o.angle,
+                      runout=o.runout, dx=o.dx, hdx=self.scheme.hdx,
+                      material=self.scheme.material.as_dict())
+        with open(self.output_path("params.json"), "w") as f:
+            json.dump(params, f, indent=2)
+        summary = analyse(self.output_dir, quiet=True)
+        summary.update(stats)
+        self.write_summary(summary)
+        self._message("crest displacement %.4g m at t = %.3g s (factor of "
+                      "safety, infinite slope, c = 0: %.3g)"
+                      % (summary["crest_displacement_final"],
+                         summary["t_final"],
+                         summary["infinite_slope_fs_c0"]))
+
+
+def is_crest(soil, height, crest, dx):
+    """The crest particles: the top row (by reference position), within
+    ``CREST_WIDTH`` of the crest edge."""
+    return (soil.y0 > height - dx) & (soil.x0 > crest - CREST_WIDTH) & \
+        (soil.x0 < crest)
+
+
+def crest_history(files, params):
+    """``[(t, mean crest displacement)]`` from output files."""
+    from pysph.solver.utils import load
+    out = []
+    for f in files:
+        data = load(f)
+        soil = data["arrays"]["soil"]
+        sel = is_crest(soil, params["height"], params["crest"], params["dx"])
+        out.append((float(data["solver_data"]["t"]),
+                    float(np.hypot(soil.ux[sel], soil.uy[sel]).mean())))
+    return out
+
+
+def analyse(directory, quiet=False):
+    """``geosph analyse slope_self_weight DIR``: ``crest.csv``,
+    ``slope.png`` and the summary's metrics from the output files."""
+    from pysph.solver.utils import get_files, load
+    files = get_files(directory, "slope_self_weight")
+    if not files:
+        raise ValueError("no slope_self_weight output files in %s"
+                         % directory)
+    with open(os.path.join(directory, "params.json")) as f:
+        params = json.load(f)
+    hist = crest_history(files, params)
+    with open(os.path.join(directory, "crest.csv"), "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["time", "crest_displacement"])
+        w.writerows(hist)
+    last = load(files[-1])["arrays"]["soil"]
+    mat = params["material"]
+    toe = params["crest"] + params["height"] / math.tan(
+        math.radians(params["angle"]))
+    summary = dict(
+        scene="slope_self_weight", parameters=params,
+        t_final=hist[-1][0], crest_displacement_final=hist[-1][1],
+        crest_history=hist,
+        max_displacement=float(np.hypot(last.ux, last.uy).max()),
+        runout=float(last.x.max() + 0.5 * params["dx"] - toe),
+        infinite_slope_fs_c0=math.tan(math.radians(mat["phi"])) /
+        math.tan(math.radians(params["angle"])))
+    _plot(last, params, os.path.join(directory, "slope.png"), hist)
+    if not quiet:
+        print("crest displacement %.4g m at t = %.3g s"
+              % (hist[-1][1], hist[-1][0]))
+    return summary
+
+
+def _plot(soil, params, path, hist):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 3.6),
+                                 gridspec_kw=dict(width_ratios=[2, 1]))
+    d = np.hypot(soil.ux, soil.uy)
+    sc = ax.scatter(soil.x, soil.y, c=d, s=6, cmap="viridis")
+    xs = np.linspace(0, soil.x.max() + 1, 200)
+    ax.plot(xs, slope_surface(xs, params["height"], params["crest"],
+                              params["angle"]), "k--", lw=0.8,
+            label="initial surface")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(loc="upper right", fontsize=8)
+    fig.colorbar(sc, ax=ax, label="displacement [m]", shrink=0.8)
+    m = params["material"]
+    ax.set_title("slope %g deg, phi %g deg, c %g kPa, t = %.2f s"
+                 % (params["angle"], m["phi"], m["c"] / 1e3, hist[-1][0]),
+                 fontsize=9)
+    t, u = zip(*hist)
+    bx.plot(t, u, "o-", ms=3)
+    bx.set_xlabel("t [s]")
+    bx.set_ylabel("crest displacement [m]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv=None):
+    app = SlopeSelfWeight(fname="slope_self_weight")
+    app.run(argv)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
