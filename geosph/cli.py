@@ -66,6 +66,7 @@ def list_applications():
 
 
 def main(argv=None):
+    """The ``geosph`` command; returns the exit status."""
     argv = sys.argv[1:] if argv is None else list(argv)
     if not argv or argv[0] in ("-h", "--help"):
         sys.stdout.write(USAGE)
