@@ -213,6 +213,14 @@ class FaultPropagation(StagedApplication):
             if pa.name == "soil":
                 pa.add_output_arrays(["layer"])
 
+    def progress_quantity(self, t):
+        """Live quantity of :mod:`geosph.progress`: the fault slip while
+        loading (the default, KE/KE_peak, while settling)."""
+        if self.stage != "load":
+            return None
+        d = self.options.slip_velocity * t
+        return "fault slip [m]", d, d / self.options.slip
+
     # Results.
     def finish(self):
         stats = self.run_statistics()
