@@ -9,7 +9,9 @@ PY="${PYTHON:-python3}"
 say() { echo "[geosph install] $*"; }
 
 need_apt=()
-for pkg in libopenmpi-dev openmpi-bin libtrilinos-zoltan-dev; do
+# MPI and Zoltan; Xvfb and the xcb libraries Qt needs for the viewer test
+for pkg in libopenmpi-dev openmpi-bin libtrilinos-zoltan-dev xvfb \
+           libxcb-icccm4 libxcb-keysyms1 libxcb-xinerama0; do
     dpkg -s "$pkg" >/dev/null 2>&1 || need_apt+=("$pkg")
 done
 if [ ${#need_apt[@]} -gt 0 ]; then
@@ -22,9 +24,15 @@ fi
 pipq() { "$PY" -m pip install -q --disable-pip-version-check "$@"; }
 
 if ! "$PY" -c "import setuptools, sys; sys.exit(int(setuptools.__version__.split('.')[0]) < 77)" 2>/dev/null ||
-   ! "$PY" -c "import Cython, mako, mpi4py, h5py, matplotlib, pytest, cyarray, compyle, pytools, beaker" 2>/dev/null; then
+   ! "$PY" -c "import Cython, mako, mpi4py, h5py, matplotlib, scipy, pytest, cyarray, compyle, pytools, beaker" 2>/dev/null; then
     say "installing build tools and Python dependencies"
-    pipq "cython>=3" mako "setuptools>=77" wheel numpy mpi4py h5py matplotlib pytest cyarray compyle pytools Beaker
+    pipq "cython>=3" mako "setuptools>=77" wheel numpy scipy mpi4py h5py matplotlib pytest cyarray compyle pytools Beaker
+fi
+# the optional extras the tests exercise: the viewer (geosph[viewer]) and
+# readers for the exported files (geosph[export]); wheels, no build
+if ! "$PY" -c "import mayavi, PyQt5, meshio, vtk" 2>/dev/null; then
+    say "installing the viewer and export extras (mayavi, PyQt5, meshio, vtk)"
+    pipq mayavi PyQt5 meshio vtk
 fi
 
 # Zoltan as Debian ships it: headers under /usr/include/trilinos, library

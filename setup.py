@@ -8,8 +8,8 @@ setup(
     packages=find_packages(include=["geosph", "geosph.*"]),
     python_requires=">=3.9",
     install_requires=[
-        "pysph==1.0b2", "cyarray", "compyle", "numpy", "mpi4py", "h5py",
-        "matplotlib",
+        "pysph==1.0b2", "cyarray", "compyle", "numpy", "scipy", "mpi4py",
+        "h5py", "matplotlib",
     ],
     extras_require={
         "test": ["pytest"],
