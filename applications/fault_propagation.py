@@ -21,12 +21,9 @@ and figures (``layers.png``, ``fields.png``, ``stress.png``,
 ``profiles.png``).  ``geosph analyse fault_propagation DIR`` recomputes
 them from the files.
 """
-import json
 import math
-import os
 import sys
 
-import numpy as np
 
 from geosph import fault
 from geosph.app import UserError
@@ -35,7 +32,7 @@ from geosph.geometry import (check_fits, fault_basement, marker_layers,
                              wall_layers_needed)
 from geosph.materials import DruckerPrager
 from geosph.scheme import GeoScheme
-from geosph.stages import StagedApplication, run_two_stage
+from geosph.stages import StagedApplication, merge_summary, run_two_stage
 
 DESCRIPTION = ("blind fault through a weak layer (paper section 5): "
                "shear band from the fault tip, critical slip, surface "
@@ -250,15 +247,7 @@ class FaultPropagation(StagedApplication):
 def analyse(directory):
     """``geosph analyse fault_propagation DIR``: metrics, profiles and
     figures again from the output files; ``summary.json`` updated."""
-    summary = fault.analyse(directory)
-    path = os.path.join(directory, "summary.json")
-    if os.path.exists(path):
-        with open(path) as f:
-            old = json.load(f)
-        old.update(summary)
-        summary = old
-    with open(path, "w") as f:
-        json.dump(summary, f, indent=2)
+    summary = merge_summary(directory, fault.analyse(directory))
     m = summary["metrics"]
     print("critical slip d_cr = %s m (d_cr/H = %s); final surface angle %s "
           "deg" % (m["d_cr"], m["d_cr_over_H"], m["theta_final_deg"]))

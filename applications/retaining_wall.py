@@ -15,7 +15,6 @@ Outputs: PySPH files, ``wall_force.csv``, ``summary.json`` and figures
 (``fields.png``, ``wall_force.png``, ``band.png``).  ``geosph analyse
 retaining_wall DIR`` recomputes them from the files.
 """
-import os
 import sys
 
 import numpy as np
@@ -27,7 +26,7 @@ from geosph.geometry import (box_walls, check_fits, rectangle, soil_array,
                              friction_coefficient)
 from geosph.materials import DruckerPrager
 from geosph.scheme import GeoScheme
-from geosph.stages import StagedApplication, run_two_stage
+from geosph.stages import StagedApplication, merge_summary, run_two_stage
 
 DESCRIPTION = ("backfill behind a moving retaining wall (paper section 4): "
                "active/passive shear band, wall forces, band angle")
@@ -200,16 +199,7 @@ class RetainingWall(StagedApplication):
 def analyse(directory):
     """``geosph analyse retaining_wall DIR``: metrics, ``wall_force.csv``
     and figures again from the output files, ``summary.json`` updated."""
-    import json
-    summary = rw.analyse(directory)
-    path = os.path.join(directory, "summary.json")
-    if os.path.exists(path):
-        with open(path) as f:
-            old = json.load(f)
-        old.update(summary)
-        summary = old
-    with open(path, "w") as f:
-        json.dump(summary, f, indent=2)
+    summary = merge_summary(directory, rw.analyse(directory))
     m = summary["metrics"]
     print("band angle at the surface: %s deg (Arthur %.2f); P_n final %.4g "
           "N/m" % (m["band_angle_surface_deg"],

@@ -48,9 +48,9 @@ SLIP = {"extension": 12.0, "contraction": 12.0}
 #: trade-off case, settings and reference
 TRADE_CASE = dict(regime="contraction", dip=30, group="cohesionless",
                   slip=4.0)
-TRADE_REFERENCE = (1.0, 0.05)
-TRADE_SETTINGS = [(1.0, 0.05), (1.0, 0.1), (1.0, 0.2), (2.0, 0.05),
-                  (2.0, 0.1), (2.0, 0.2), (2.0, 0.5)]
+TRADE_REFERENCE = (1.0, 0.1)
+TRADE_SETTINGS = [(1.0, 0.1), (1.0, 0.2), (2.0, 0.1), (2.0, 0.2),
+                  (2.0, 0.5)]
 #: a setting is acceptable when d_cr is within max(0.25 m, 25 %) of the
 #: reference, the mean surface angle over the slips after rupture within
 #: 5 degrees, and the final surface profile within 1 % of H (RMS)
@@ -98,7 +98,8 @@ def ensure_state(group, dx, threads):
         g = GROUPS[group]
         rc, wall = _run(["--dx", str(dx), "--cohesion", str(g["cohesion"]),
                          "--dilation", str(g["dilation"]), "--slip", "0.1",
-                         "--output-every", "0.5"], d, threads)
+                         "--slip-velocity", "1", "--output-every", "0.5"],
+                        d, threads)
         if rc != 0 or not os.path.exists(st):
             raise RuntimeError("settling %s at dx %g failed; see %s/run.log"
                                % (group, dx, d))
@@ -205,8 +206,9 @@ def tradeoff(jobs):
     out = dict(case=c, reference=dict(dx=TRADE_REFERENCE[0],
                                       velocity=TRADE_REFERENCE[1]),
                tolerance=TOLERANCE, settings=rows, fastest_within=best,
-               note="paper setting (dx 1 m, V 0.01 m/s, ~1.2e6 steps) not "
-                    "run: about 1 h per 4 m of slip on this machine")
+               note="the paper's setting (dx 1 m, V 0.01 m/s: 280,000 steps "
+                    "of 6,500 particles per 4 m of slip) was not run; the "
+                    "reference is dx 1 m at 10x the paper's slip velocity")
     os.makedirs(RESULTS, exist_ok=True)
     with open(os.path.join(RESULTS, "fault_tradeoff.json"), "w") as f:
         json.dump(out, f, indent=2)

@@ -273,7 +273,7 @@ def analyse(directory, params=None, figures=True):
     summary dict (``metrics``, ``per_output``, ``references``, ...)."""
     params = params or read_params(directory)
     series = load_series(directory, params)
-    H, dx = params["height"], params["dx"]
+    H = params["height"]
     theta_f = params["dip"]
     refs = references(params)
     rows, prof = [], []

@@ -9,6 +9,7 @@ class is built as ``cls(stage, state=..., fname=...)`` with ``stage`` one
 of ``"settle"`` and ``"load"``.
 """
 import argparse
+import json
 import os
 import sys
 
@@ -16,7 +17,7 @@ from .app import GeoApplication, UserError
 from .settle import KineticEnergySettling, check_state, load_state, save_state
 
 __all__ = ["StagedApplication", "run_two_stage", "strip_options",
-           "state_file"]
+           "state_file", "merge_summary"]
 
 #: options that belong to one stage only and are not passed to the other
 _SETTLE_DROPS = ("--tf", "--pfreq", "--max-steps", "-d", "--directory")
@@ -131,3 +132,19 @@ class StagedApplication(GeoApplication):
         meta["settling"] = dict(self.settling.report(), **stats)
         save_state(self.output_files[-1],
                    self.output_path("geostatic_state.hdf5"), meta)
+
+
+def merge_summary(directory, summary):
+    """Update ``DIR/summary.json`` with ``summary`` (the run's counts and
+    timings are kept) after a re-analysis; returns the merged dict."""
+    path = os.path.join(directory, "summary.json")
+    if os.path.exists(path):
+        with open(path) as f:
+            old = json.load(f)
+        old.update(summary)
+        summary = old
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        json.dump(summary, f, indent=2)
+    os.replace(tmp, path)
+    return summary
