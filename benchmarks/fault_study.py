@@ -126,11 +126,11 @@ def run_case(regime, dip, group, dx, velocity, slip, threads):
     return name, s, "run"
 
 
-def run_many(cases, jobs):
-    threads = max(1, 2 // jobs)
+def run_many(cases, jobs, threads=None):
+    threads = threads or max(1, 2 // jobs)
     # settle first, one at a time (cases of a group share the state)
     for c in cases:
-        ensure_state(c[2], c[3], 2 if jobs == 1 else threads)
+        ensure_state(c[2], c[3], threads)
     out = {}
     with ThreadPoolExecutor(max_workers=jobs) as ex:
         futs = [ex.submit(run_case, *c, threads) for c in cases]
@@ -180,11 +180,11 @@ def compare(ref, ref_dir, s, d):
                 theta_error=e_t, profile_rms_over_H=rms, within=ok)
 
 
-def tradeoff(jobs):
+def tradeoff(jobs, threads=None):
     c = TRADE_CASE
     cases = [(c["regime"], c["dip"], c["group"], dx, v, c["slip"])
              for dx, v in TRADE_SETTINGS]
-    done = run_many(cases, jobs)
+    done = run_many(cases, jobs, threads)
     ref_name = case_name(c["regime"], c["dip"], c["group"],
                          *TRADE_REFERENCE, c["slip"])
     ref = done.get(ref_name)
@@ -219,10 +219,10 @@ def tradeoff(jobs):
 
 
 # -- study -------------------------------------------------------------------
-def study(dx, velocity, jobs):
+def study(dx, velocity, jobs, threads=None):
     cases = [(reg, dip, grp, dx, velocity, SLIP[reg])
              for grp in GROUPS for reg in REGIMES for dip in DIPS]
-    done = run_many(cases, jobs)
+    done = run_many(cases, jobs, threads)
     table = []
     for case in cases:
         s = done.get(case_name(*case))
@@ -327,11 +327,15 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("what", choices=("tradeoff", "study", "figures"))
     p.add_argument("--jobs", type=int, default=1)
+    p.add_argument("--threads", type=int, default=None,
+                   help="OpenMP threads per case (default 2 // jobs; use 1 "
+                   "on a busy machine: OpenMP barriers stall when the "
+                   "cores are oversubscribed)")
     p.add_argument("--dx", type=float, default=None)
     p.add_argument("--velocity", type=float, default=None)
     a = p.parse_args(argv)
     if a.what == "tradeoff":
-        tradeoff(a.jobs)
+        tradeoff(a.jobs, a.threads)
     elif a.what == "figures":
         figures()
     else:
@@ -345,7 +349,7 @@ def main(argv=None):
             if best is None:
                 sys.exit("no setting within tolerance; give --dx/--velocity")
             dx, v = dx or best["dx"], v or best["velocity"]
-        study(dx, v, a.jobs)
+        study(dx, v, a.jobs, a.threads)
 
 
 if __name__ == "__main__":

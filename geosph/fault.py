@@ -164,7 +164,15 @@ def joined_to_tip(soil, mask, params, slip):
 
 
 def top_row(soil, params):
-    return soil.y0 > params["height"] - params["dx"]
+    """The particles that started the loading at the surface: the highest
+    of each lattice column (positions at the start of loading, so after
+    the settling, which lowers a 40 m layer by about half a metre)."""
+    dx = params["dx"]
+    col = np.floor(soil.x0 / dx).astype(int)
+    col -= col.min()
+    top = np.full(col.max() + 1, -np.inf)
+    np.maximum.at(top, col, soil.y0)
+    return soil.y0 > top[col] - 0.5 * dx
 
 
 def surface_height(soil, params):
