@@ -19,8 +19,9 @@ import sys
 
 
 from geosph.app import GeoApplication
-from geosph.geometry import (box_walls, check_fits, rectangle, soil_array,
-                             wall_array, wall_layers_needed)
+from geosph import validate
+from geosph.geometry import (box_walls, rectangle, soil_array, wall_array,
+                             wall_layers_needed)
 from geosph.materials import DruckerPrager
 from geosph.scheme import GeoScheme
 from geosph.settle import KineticEnergySettling, save_state
@@ -75,8 +76,10 @@ class GeostaticColumn(GeoApplication):
     def consume_user_options(self):
         o = self.options
         # whole numbers of particles: the column is n dx wide and high
-        o.width = check_fits("--width", o.width, o.dx, minimum=3) * o.dx
-        o.height = check_fits("--height", o.height, o.dx, minimum=3) * o.dx
+        o.width = validate.particles_across("--width", o.width, o.dx) * o.dx
+        o.height = validate.particles_across("--height", o.height,
+                                             o.dx) * o.dx
+        validate.open_fraction("--ke-ratio", o.ke_ratio)
         self.scheme.material = self.material()
         self.scheme.dx = o.dx
 

@@ -22,10 +22,10 @@ import sys
 import numpy as np
 
 from geosph import retaining as rw
+from geosph import validate
 from geosph.app import GeoApplication, UserError
-from geosph.geometry import (box_walls, check_fits, rectangle, soil_array,
-                             wall_array, wall_layers_needed,
-                             friction_coefficient)
+from geosph.geometry import (box_walls, rectangle, soil_array, wall_array,
+                             wall_layers_needed)
 from geosph.materials import DruckerPrager
 from geosph.scheme import GeoScheme
 from geosph.settle import KineticEnergySettling, load_state, save_state
@@ -68,8 +68,9 @@ def scene_options(parser):
     parser.add_argument("--k0-start", action="store_true", dest="k0_start",
                         default=False, help="start loading from a K0 "
                         "stress state (Jaky) instead of settling")
-    parser.add_argument("--outputs", type=int, default=32,
-                        help="number of outputs along the wall movement")
+    parser.add_argument("--outputs", type=int, default=None,
+                        help="number of outputs along the wall movement "
+                        "(default 32)")
     parser.add_argument("--ke-ratio", type=float, default=1e-5,
                         dest="ke_ratio", help="settling ends when KE < "
                         "ke_ratio * peak KE (default 1e-5)")
@@ -94,23 +95,36 @@ class RetainingWall(GeoApplication):
     # Material (Table 1) and geometry, checked before anything runs.
     def consume_user_options(self):
         o = self.options
-        o.length = o.length or (10.0 if o.mode == "active" else 20.0)
+        validate.exclusive(o, "--init-from", "--k0-start")
+        if o.final_time is not None:
+            raise UserError("--tf conflicts with --wall-displacement and "
+                            "--wall-velocity, which set the duration; give "
+                            "those instead")
+        if o.freq is not None and o.outputs is not None:
+            raise UserError("--pfreq and --outputs both set the output "
+                            "interval; give only one")
+        if o.outputs is None:
+            o.outputs = 32
+        if o.length is None:
+            o.length = 10.0 if o.mode == "active" else 20.0
         if o.wall_displacement is None:
             o.wall_displacement = 0.16 if o.mode == "active" else 0.8
-        if not o.wall_displacement > 0:
-            raise UserError("--wall-displacement %g is invalid; valid: > 0 m"
-                            % o.wall_displacement)
-        if not o.wall_velocity > 0:
-            raise UserError("--wall-velocity %g is invalid; valid: > 0 m/s"
-                            % o.wall_velocity)
-        if o.outputs < 2:
-            raise UserError("--outputs %d is invalid; valid: >= 2" % o.outputs)
-        friction_coefficient(o.wall_friction)
+        validate.positive("--wall-displacement", o.wall_displacement, "m")
+        validate.wall_speed("--wall-velocity", o.wall_velocity,
+                            DruckerPrager(**TABLE1))
+        validate.at_least("--outputs", o.outputs, 2)
+        validate.open_fraction("--ke-ratio", o.ke_ratio)
+        validate.contact("--wall-friction", o.wall_friction)
         # whole numbers of particles (dx = 0.15 gives 10.05 m x 4.95 m)
-        o.length = check_fits("--length", o.length, o.dx, minimum=10) * o.dx
-        o.height = check_fits("--height", o.height, o.dx, minimum=5) * o.dx
-        if o.init_from and o.k0_start:
-            raise UserError("--init-from and --k0-start exclude each other")
+        o.length = validate.particles_across("--length", o.length, o.dx,
+                                             minimum=10) * o.dx
+        o.height = validate.particles_across("--height", o.height, o.dx,
+                                             minimum=5) * o.dx
+        if o.mode == "passive" and o.wall_displacement >= 0.5 * o.length:
+            raise UserError("--wall-displacement %g m pushes the wall more "
+                            "than half the backfill length %g m; use a "
+                            "longer --length or a smaller displacement"
+                            % (o.wall_displacement, o.length))
         self.scheme.material = DruckerPrager(**TABLE1)
         self.scheme.dx = o.dx
 
@@ -270,6 +284,9 @@ def main(argv=None):
         return
     known = _output_dir(argv)
     out = os.path.abspath(known.output_dir or "retaining_wall_output")
+    load_argv = _strip(argv, ("-d", "--directory")) + ["-d", out]
+    # every option is checked (as the loading stage sees it) before settling
+    RetainingWall("load", fname="retaining_wall").check_options(load_argv)
     state = None
     if known.init_from:
         state = known.init_from
@@ -286,7 +303,7 @@ def main(argv=None):
         RetainingWall("settle", fname="geostatic").run(settle_argv)
         state = os.path.join(settle_dir, "geostatic_state.hdf5")
     app = RetainingWall("load", state=state, fname="retaining_wall")
-    app.run(_strip(argv, ("-d", "--directory")) + ["-d", out])
+    app.run(load_argv)
 
 
 if __name__ == "__main__":

@@ -14,13 +14,11 @@ import numpy as np
 from compyle.config import get_config
 from pysph.solver.application import Application
 
+from . import validate
 from .guard import RunGuard, Unstable
+from .validate import UserError
 
 __all__ = ["GeoApplication", "UserError"]
-
-
-class UserError(ValueError):
-    """Bad input: reported as one line, no traceback, exit status 2."""
 
 
 class GeoApplication(Application):
@@ -48,6 +46,32 @@ class GeoApplication(Application):
             "--allow-large-dt", action="store_true", dest="allow_large_dt",
             default=False,
             help="accept a --timestep above the CFL bound a h / c")
+        parser = self.arg_parse
+
+        def error(message):
+            # argparse's own errors (unknown option, bad number): one line
+            if self.rank == 0:
+                sys.stderr.write("geosph: error: %s (-h lists the options)\n"
+                                 % message)
+            sys.exit(2)
+        parser.error = error
+
+    def _process_command_line(self):
+        """Checks common to every scene, before the scene's own."""
+        self.check_run_options(self.options)
+        super()._process_command_line()
+
+    def check_run_options(self, o):
+        """PySPH's run options and the output folder (before any work)."""
+        if o.final_time is not None:
+            validate.positive("--tf", o.final_time, "s")
+        if o.freq is not None:
+            validate.at_least("--pfreq", o.freq, 1)
+        if o.max_steps is not None:
+            validate.at_least("--max-steps", o.max_steps, 0)
+        if getattr(o, "cfl", None) is not None:
+            validate.cfl_factor(o.cfl)
+        validate.writable_dir(o.output_dir)
 
     def check_time_step(self):
         """Validate ``--timestep`` against the scheme's CFL bound."""
@@ -73,6 +97,17 @@ class GeoApplication(Application):
             self._stop_unstable(e)
         self.wall_time = time.time() - self._wall_start
         self.finish()
+
+    def check_options(self, argv):
+        """Parse and check ``argv`` as :meth:`run` would, without making
+        particles (for a driver that runs several stages: all options are
+        checked before the first stage starts)."""
+        self.set_args(argv)
+        try:
+            self._parse_command_line(force=True)
+            self._process_command_line()
+        except (UserError, ValueError) as e:
+            self._fail(e)
 
     def _stop_unstable(self, e):
         """Report, record how the run ended, keep the files, exit 3."""

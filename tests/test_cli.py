@@ -35,7 +35,7 @@ def test_unknown_scene():
     (["--timestep", "1e-3"], "exceeds the CFL bound"),
     (["--dx", "0.4"], "--width = 1 m holds only 2 particles"),
     (["--width", "0.2"], "holds only 2 particles"),
-    (["--dx", "-0.1"], "both must be > 0"),
+    (["--dx", "-0.1"], "--dx -0.1 is invalid; valid: > 0 m"),
     (["--cfl", "3"], "--cfl 3 is invalid"),
 ])
 def test_bad_input_stops_before_any_step(tmp_path, args, needle):

@@ -1,0 +1,176 @@
+"""Checks of user input, shared by every scene.
+
+Each check either returns the (possibly converted) value or raises
+:class:`UserError` with one line that names the option, the value, the
+valid range and, where there is one, what would work.  Scenes call these
+from ``consume_user_options`` so that bad input stops the run before any
+particle is made or any step is taken; :class:`geosph.app.GeoApplication`
+reports the error as ``geosph: error: ...`` and exits with status 2.
+
+Limits that come from the scheme rather than from the meaning of an
+option (stated here once, quoted in ``docs/robustness.rst``):
+
+* :data:`MIN_ACROSS` -- fewest particles across any soil layer;
+* :data:`MAX_WALL_MACH` -- fastest wall or fault movement, as a fraction of
+  the material's sound speed (weakly compressible SPH);
+* :data:`MAX_CFL` -- largest CFL factor ``a`` in ``dt = a h / c``.
+"""
+import math
+import os
+import tempfile
+
+__all__ = ["UserError", "MIN_ACROSS", "MAX_WALL_MACH", "MAX_CFL",
+           "positive", "non_negative", "at_least", "open_fraction",
+           "particles_across", "exclusive", "writable_dir", "wall_speed",
+           "cfl_factor", "contact"]
+
+
+class UserError(ValueError):
+    """Bad input: reported as one line, no traceback, exit status 2."""
+
+
+#: fewest particles across a soil layer: the kernel support is
+#: 2 h = 3 dx wide for k_h = 1.5, and a layer that does not hold one full
+#: support (plus its centre particle) has no particle with a complete
+#: neighbourhood -- every particle is a boundary particle.
+MIN_ACROSS = 4
+
+#: fastest wall (or fault) speed as a fraction of the sound speed: weakly
+#: compressible SPH assumes the loading is slow against the sound speed
+#: (the usual Mach 0.1 rule).  Faster loading is an impact problem.
+MAX_WALL_MACH = 0.1
+
+#: largest CFL factor ``a`` accepted for ``dt = a h / c``: measured in
+#: ``tests/test_extremes.py`` (an elastic block stays bounded up to it; see
+#: ``docs/robustness.rst``).
+MAX_CFL = 0.4
+
+
+def _number(name, value):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise UserError("%s %r is not a number" % (name, value))
+    if not math.isfinite(v):
+        raise UserError("%s %r is not a finite number" % (name, value))
+    return v
+
+
+def _fmt(unit):
+    return (" " + unit) if unit else ""
+
+
+def positive(name, value, unit=""):
+    """``value > 0``."""
+    v = _number(name, value)
+    if not v > 0:
+        raise UserError("%s %g is invalid; valid: > 0%s" % (name, v, _fmt(unit)))
+    return v
+
+
+def non_negative(name, value, unit=""):
+    """``value >= 0``."""
+    v = _number(name, value)
+    if not v >= 0:
+        raise UserError("%s %g is invalid; valid: >= 0%s"
+                        % (name, v, _fmt(unit)))
+    return v
+
+
+def at_least(name, value, minimum, unit=""):
+    """``value >= minimum`` (integers are kept integers)."""
+    v = _number(name, value)
+    if not v >= minimum:
+        raise UserError("%s %g is invalid; valid: >= %g%s"
+                        % (name, v, minimum, _fmt(unit)))
+    return value
+
+
+def open_fraction(name, value):
+    """``0 < value < 1``."""
+    v = _number(name, value)
+    if not 0 < v < 1:
+        raise UserError("%s %g is invalid; valid: 0 < %s < 1"
+                        % (name, v, name.lstrip("-")))
+    return v
+
+
+def particles_across(name, length, dx, minimum=MIN_ACROSS):
+    """Number of particles ``round(length / dx)`` across a layer; a layer
+    with fewer than ``max(minimum, MIN_ACROSS)`` is refused with the
+    coarsest ``dx`` that would do."""
+    length = positive(name, length, "m")
+    dx = positive("--dx", dx, "m")
+    minimum = max(int(minimum), MIN_ACROSS)
+    n = int(round(length / dx))
+    if n < minimum:
+        raise UserError(
+            "%s = %g m holds only %d particles at dx = %g m; at least %d "
+            "are needed across a layer (use dx <= %g m)"
+            % (name, length, n, dx, minimum, length / minimum))
+    return n
+
+
+def exclusive(options, *names):
+    """At most one of the options ``names`` (``"--init-from"`` style) is
+    set (not ``None``/``False``) in ``options``."""
+    given = [n for n in names
+             if getattr(options, n.lstrip("-").replace("-", "_"), None)
+             not in (None, False)]
+    if len(given) > 1:
+        raise UserError("%s exclude each other; give only one"
+                        % " and ".join(given))
+
+
+def writable_dir(path, what="output folder"):
+    """Create ``path`` if needed and check a file can be written in it."""
+    path = os.path.abspath(path)
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise UserError("%s %s is a file, not a folder" % (what, path))
+    try:
+        os.makedirs(path, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".geosph_probe_", dir=path)
+        os.close(fd)
+        os.remove(probe)
+    except OSError as e:
+        raise UserError("%s %s cannot be written (%s); choose another "
+                        "with -d DIR" % (what, path, e.strerror or e))
+    return path
+
+
+def wall_speed(name, speed, material, allow_zero=False):
+    """A wall or fault speed: ``> 0`` and at most :data:`MAX_WALL_MACH`
+    times the material's sound speed."""
+    v = (non_negative if allow_zero else positive)(name, speed, "m/s")
+    c = material.sound_speed
+    if v > MAX_WALL_MACH * c:
+        raise UserError(
+            "%s %g m/s is above %g x the sound speed %.4g m/s of this "
+            "material (the scheme is weakly compressible); use <= %.4g m/s, "
+            "or a stiffer material" % (name, v, MAX_WALL_MACH, c,
+                                       MAX_WALL_MACH * c))
+    return v
+
+
+def cfl_factor(value):
+    """The CFL factor ``a``: ``0 < a <= MAX_CFL``."""
+    v = _number("--cfl", value)
+    if not 0 < v <= MAX_CFL:
+        raise UserError("--cfl %g is invalid; valid: 0 < cfl <= %g (the "
+                        "largest factor measured stable; the default 0.1 "
+                        "is the paper's)" % (v, MAX_CFL))
+    return v
+
+
+def contact(name, value):
+    """A wall contact: ``rough``, ``free`` or a friction angle in degrees
+    (``0 <= delta < 90``); returns the friction coefficient."""
+    from .geometry import friction_coefficient
+    try:
+        return friction_coefficient(value)
+    except ValueError as e:
+        if "invalid" in str(e):
+            raise UserError("%s: %s" % (name, e))
+        raise UserError("%s %r is invalid; valid: 'rough', 'free' or a "
+                        "wall friction angle 0 <= delta < 90 degrees"
+                        % (name, value))
