@@ -15,7 +15,9 @@ from compyle.config import get_config
 from pysph.solver.application import Application
 
 from . import validate
-from .guard import RunGuard, Unstable
+from .guard import RunGuard, Unstable, padded_box
+from .restart import (PARTIAL, Interrupted, Interrupter, Snapshot,
+                      install_atomic_output, latest_output, read_extra_state)
 from .validate import UserError
 
 __all__ = ["GeoApplication", "UserError"]
@@ -27,7 +29,12 @@ class GeoApplication(Application):
     * the neighbour-list cache is on (SPEC section 8: 1.25-1.4x);
     * a requested ``--timestep`` above the CFL bound is refused unless
       ``--allow-large-dt`` is given;
-    * invalid input ends the run with a one-line message before any step.
+    * invalid input ends the run with a one-line message before any step;
+    * output files are written atomically; the run guard stops an unstable
+      run (exit 3) and writes the last good state; SIGTERM/Ctrl-C stop at a
+      step boundary with a final output (exit 128 + signal number), and
+      ``--resume DIR`` continues from the last output in ``DIR``;
+    * ``summary.json`` says how the run ended (``status``).
     """
 
     #: one-line description shown by ``geosph run``
@@ -46,6 +53,11 @@ class GeoApplication(Application):
             "--allow-large-dt", action="store_true", dest="allow_large_dt",
             default=False,
             help="accept a --timestep above the CFL bound a h / c")
+        self.arg_parse.add_argument(
+            "--resume", default=None, dest="resume", metavar="DIR",
+            help="continue the run whose output is in DIR from its last "
+            "output file (written into DIR unless -d is given)")
+        self._default_output_dir = self.output_dir
         parser = self.arg_parse
 
         def error(message):
@@ -71,7 +83,24 @@ class GeoApplication(Application):
             validate.at_least("--max-steps", o.max_steps, 0)
         if getattr(o, "cfl", None) is not None:
             validate.cfl_factor(o.cfl)
+        validate.exclusive(o, "--resume", "--restart-file")
+        if o.resume:
+            self._find_resume_file(o)
+        if o.restart_file and not os.path.isfile(o.restart_file):
+            raise UserError("--restart-file %s does not exist"
+                            % o.restart_file)
         validate.writable_dir(o.output_dir)
+
+    def _find_resume_file(self, o):
+        d = os.path.abspath(o.resume)
+        last = latest_output(d, self.fname)
+        if last is None:
+            raise UserError("--resume %s: no output file %s_<step> there to "
+                            "continue from" % (d, self.fname))
+        o.restart_file = last
+        if os.path.abspath(o.output_dir) == os.path.abspath(
+                self._default_output_dir):
+            o.output_dir = d
 
     def check_time_step(self):
         """Validate ``--timestep`` against the scheme's CFL bound."""
@@ -87,16 +116,88 @@ class GeoApplication(Application):
         """Set up and solve; bad input ends with one line and status 2."""
         try:
             self.setup(argv)
+            self._prepare_safe_run()
         except (UserError, ValueError) as e:
             self._fail(e)
         self._wall_start = time.time()
+        self._interrupter.install()
         try:
             self.solve()
         except Unstable as e:
             self.wall_time = time.time() - self._wall_start
             self._stop_unstable(e)
+        except Interrupted as e:
+            self.wall_time = time.time() - self._wall_start
+            self._stop_interrupted(e)
+        finally:
+            self._interrupter.restore()
         self.wall_time = time.time() - self._wall_start
         self.finish()
+        self._tidy()
+
+    def _tidy(self):
+        """Remove the (empty) folder of partial files."""
+        if self.rank == 0:
+            try:
+                os.rmdir(os.path.join(self.output_dir, PARTIAL))
+            except OSError:
+                pass
+
+    # -- nothing lost ------------------------------------------------------
+    def _stateful_callbacks(self):
+        """Callbacks carrying memory between steps (``get_state`` and
+        ``set_state``), keyed by class name and position."""
+        s = self.solver
+        cbs = [c for c in s.pre_step_callbacks + s.post_step_callbacks
+               if hasattr(c, "get_state") and hasattr(c, "set_state")]
+        return {"%s_%d" % (type(c).__name__, i): c for i, c in enumerate(cbs)}
+
+    def _extra_state(self):
+        return dict(scene=type(self).__name__, callbacks={
+            k: c.get_state() for k, c in self._stateful_callbacks().items()})
+
+    def _prepare_safe_run(self):
+        """Atomic output, callback state from a restart file, the snapshot
+        of the last good state and the signal handling."""
+        solver = self.solver
+        install_atomic_output(solver, self._extra_state)
+        restart = self.options.restart_file
+        if restart:
+            state = read_extra_state(restart) if self.rank == 0 else None
+            if self.comm is not None:
+                state = self.comm.bcast(state, root=0)
+            scene = state.get("scene")
+            if scene not in (None, type(self).__name__):
+                raise UserError("%s was written by scene %s, not %s; resume "
+                                "it with that scene" % (restart, scene,
+                                                        type(self).__name__))
+            cbs = self._stateful_callbacks()
+            for k, v in state.get("callbacks", {}).items():
+                if k in cbs:
+                    cbs[k].set_state(v)
+            self._message("continuing from %s (t = %g s, step %d)"
+                          % (restart, solver.t, solver.count))
+        self._interrupter = Interrupter(self.comm)
+        self._snapshot = Snapshot(self)
+        solver.add_pre_step_callback(self._interrupter)
+        solver.add_pre_step_callback(self._snapshot)
+
+    def _stop_interrupted(self, e):
+        """Write the current (step-boundary) state, record, exit 128+sig."""
+        self.solver.dump_output()
+        stats = self.run_statistics()
+        if self.rank == 0:
+            last = latest_output(self.output_dir, self.fname)
+            sys.stderr.write("geosph: %s at t = %g s, step %d; state written "
+                             "to %s; continue with --resume %s\n"
+                             % (e, self.solver.t, self.solver.count, last,
+                                self.output_dir))
+            stats.update(scene=type(self).__name__, status="interrupted",
+                         signal=signal_name(e.signum), last_output=last,
+                         resume="--resume %s" % self.output_dir)
+            self.write_summary(stats)
+        self._tidy()
+        sys.exit(128 + e.signum)
 
     def check_options(self, argv):
         """Parse and check ``argv`` as :meth:`run` would, without making
@@ -110,28 +211,36 @@ class GeoApplication(Application):
             self._fail(e)
 
     def _stop_unstable(self, e):
-        """Report, record how the run ended, keep the files, exit 3."""
+        """Report, write the last good state (the start of the failing
+        step), record how the run ended, exit 3."""
+        self._snapshot.write(self.solver, self._extra_state())
         stats = self.run_statistics()
         if self.rank == 0:
-            files = self.output_files
+            last = latest_output(self.output_dir, self.fname)
             sys.stderr.write("geosph: error: %s\n" % e)
-            sys.stderr.write("geosph: last good output: %s\n"
-                             % (files[-1] if files else "none"))
+            sys.stderr.write("geosph: last good state: %s\n" % last)
             stats.update(scene=type(self).__name__, status="unstable",
-                         unstable=e.info,
-                         last_good_output=files[-1] if files else None)
+                         unstable=e.info, last_good_output=last)
             self.write_summary(stats)
+        self._tidy()
         sys.exit(3)
 
     def guarded_arrays(self):
         """Names of the arrays the run guard watches (the scheme's soils)."""
         return list(self.scheme.soils)
 
+    def domain_box(self):
+        """``(xmin, xmax, ymin, ymax)`` no soil particle may leave: by
+        default the box of all particles widened by its larger side on
+        every side (scenes with far-moving parts override)."""
+        return padded_box(self.particles, pad=1.0, comm=self.comm)
+
     def _setup_solver_callbacks(self, obj):
         super()._setup_solver_callbacks(obj)
         if obj is self and getattr(self, "_guard", None) is None:
             self._guard = RunGuard(self, self.guarded_arrays(),
-                                   vmax=self.scheme.material.sound_speed)
+                                   vmax=self.scheme.material.sound_speed,
+                                   box=self.domain_box())
             self.solver.add_post_step_callback(self._guard)
 
     def _fail(self, e):
@@ -196,6 +305,11 @@ class GeoApplication(Application):
                     omp_threads=(int(os.environ.get("OMP_NUM_THREADS", 0))
                                  or os.cpu_count()) if get_config().use_openmp
                     else 1)
+
+
+def signal_name(signum):
+    import signal
+    return signal.Signals(signum).name
 
 
 def _jsonable(x):

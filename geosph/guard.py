@@ -2,14 +2,35 @@
 
 Every step (it costs a few vectorised checks against a step's neighbour
 loops) the guard looks at the real particles of the watched arrays for
-NaN/Inf in positions, velocities and stresses, and for a speed above
+NaN/Inf in positions, velocities and stresses, for a speed above
 ``vmax`` (default: the material's sound speed -- a soil particle moving at
-the speed of sound is a run that has gone wrong).  It runs before PySPH
-writes that step's output, so the files on disk are all from good states.
+the speed of sound is a run that has gone wrong), and for a particle
+outside ``box`` (the scene's domain, generously padded: a particle that
+has left it has passed through a wall or been flung off).  It runs before
+PySPH writes that step's output, so the files on disk are all from good
+states.
 """
 import numpy as np
 
-__all__ = ["RunGuard", "Unstable"]
+__all__ = ["RunGuard", "Unstable", "padded_box"]
+
+
+def padded_box(particles, pad=1.0, comm=None):
+    """The bounding box ``(xmin, xmax, ymin, ymax)`` of all particles in
+    ``particles``, widened on each side by ``pad`` times its larger side
+    (the default domain of the escape check)."""
+    lo, hi = [np.inf, np.inf], [-np.inf, -np.inf]
+    for pa in particles:
+        if len(pa.x):
+            lo = [min(lo[0], pa.x.min()), min(lo[1], pa.y.min())]
+            hi = [max(hi[0], pa.x.max()), max(hi[1], pa.y.max())]
+    if comm is not None:
+        from mpi4py import MPI
+        lo = [comm.allreduce(float(v), op=MPI.MIN) for v in lo]
+        hi = [comm.allreduce(float(v), op=MPI.MAX) for v in hi]
+    size = max(hi[0] - lo[0], hi[1] - lo[1])
+    return (lo[0] - pad * size, hi[0] + pad * size,
+            lo[1] - pad * size, hi[1] + pad * size)
 
 
 class Unstable(RuntimeError):
@@ -26,10 +47,11 @@ class Unstable(RuntimeError):
 class RunGuard:
     props = ("x", "y", "u", "v", "s00", "s01", "s11", "s22")
 
-    def __init__(self, app, arrays, vmax):
+    def __init__(self, app, arrays, vmax, box=None):
         self.app = app
         self.arrays = list(arrays)
         self.vmax = float(vmax)
+        self.box = box
 
     def _where(self, pa, i):
         """Index (global id under MPI), position of local particle ``i``."""
@@ -56,6 +78,16 @@ class RunGuard:
                 return (pa.name,) + self._where(pa, real[k]) + (
                     "speed (limit %.4g m/s)" % self.vmax,
                     "%.4g m/s" % np.sqrt(speed2[k]))
+            if self.box is not None and len(real):
+                x0, x1, y0, y1 = self.box
+                x, y = pa.x[real], pa.y[real]
+                out = (x < x0) | (x > x1) | (y < y0) | (y > y1)
+                if out.any():
+                    k = int(np.argmax(out))
+                    return (pa.name,) + self._where(pa, real[k]) + (
+                        "position (outside the domain x in [%.4g, %.4g], "
+                        "y in [%.4g, %.4g] m)" % tuple(self.box),
+                        "(%.4g, %.4g) m" % (x[k], y[k]))
         return None
 
     def __call__(self, solver):

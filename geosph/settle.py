@@ -72,6 +72,18 @@ class KineticEnergySettling:
             self.settled_time = t
             solver.tf = t  # the solver stops after this step
 
+    # what a restarted run needs to continue the same criterion
+    def get_state(self):
+        return dict(history=self.history, peak=self.peak, below=self.below,
+                    settled=self.settled, settled_time=self.settled_time)
+
+    def set_state(self, state):
+        self.history = [tuple(h) for h in state["history"]]
+        self.peak = state["peak"]
+        self.below = state["below"]
+        self.settled = state["settled"]
+        self.settled_time = state["settled_time"]
+
     def write_history(self, path):
         with open(path, "w") as f:
             f.write("step,time,kinetic_energy\n")

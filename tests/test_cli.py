@@ -78,3 +78,67 @@ def test_unstable_run_stops_with_where_and_when_and_keeps_good_output(tmp_path):
         soil = load(f)["arrays"]["soil"]
         assert np.isfinite(soil.s11).all()
         assert np.sqrt(soil.u ** 2 + soil.v ** 2).max() < 114.1
+
+
+ESCAPE = '''
+import sys
+sys.path.insert(0, %(apps)r)
+import geostatic_column as gc
+
+
+class Thrown(gc.GeostaticColumn):
+    """The column thrown upwards at 50 m/s (below the 114 m/s sound
+    speed), undamped: it leaves the padded domain box before anything
+    else fails."""
+
+    def create_scheme(self):
+        s = super().create_scheme()
+        s.damping = 0.0
+        return s
+
+    def create_particles(self):
+        soil, wall = super().create_particles()
+        soil.v[:] = 50.0
+        return [soil, wall]
+
+
+Thrown(fname="geostatic_column").run(sys.argv[1:])
+'''
+
+
+def test_particle_escaping_the_domain_stops_the_run(tmp_path):
+    """The escape check: exit 3, the message names time, step, array,
+    particle and the box; summary.json says how the run ended; the last
+    good state (the start of the failing step) is written and is inside
+    the box."""
+    import json
+    import glob
+    from pysph.solver.utils import load
+    script = tmp_path / "thrown.py"
+    apps = os.path.join(os.path.dirname(os.path.dirname(
+        os.path.abspath(__file__))), "applications")
+    script.write_text(ESCAPE % dict(apps=apps))
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, str(script), "-d", str(out), "-q",
+                        "--dx", "0.2", "--height", "2", "--pfreq", "100000"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 3, r.stderr[-2000:]
+    assert "Traceback" not in r.stderr
+    assert "soil particle" in r.stderr
+    assert "position (outside the domain" in r.stderr
+    s = json.load(open(out / "summary.json"))
+    info = s["unstable"]
+    assert s["status"] == "unstable" and info["array"] == "soil"
+    assert info["quantity"].startswith("position")
+    # box: the particles' bounding box [-0.3, 1.3] x [-0.3, 1.9] m (cell
+    # centres) widened by its larger side 2.2 m -> top at 4.1 m; the top row
+    # starts at 1.9 m and moves at 47-50 m/s (the tie to the base slows it
+    # a little), so it crosses after 2.2 / (47..50) = 0.044-0.047 s: the
+    # stop must come then, at the box edge
+    assert 0.04 < info["t"] < 0.05 and 4.1 < info["y"] < 4.2
+    assert "y in [-2.5, 4.1] m" in info["quantity"]
+    files = sorted(glob.glob(str(out / "geostatic_column_*.hdf5")))
+    assert s["last_good_output"] == files[-1]
+    last = load(files[-1])
+    assert int(last["solver_data"]["count"]) == info["step"] - 1
+    assert last["arrays"]["soil"].y.max() <= 4.1 + 1e-9

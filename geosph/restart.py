@@ -1,0 +1,220 @@
+"""Nothing lost: atomic output files, a last good state, interruption and
+restart.
+
+* :func:`atomic_dump` writes a PySPH output file under a temporary name in
+  ``<output>/.partial/`` and moves it into place with :func:`os.replace`
+  only once it is complete (and flushed to disk), so a run killed at any
+  moment leaves only complete files under the names PySPH lists.
+* :func:`install_atomic_output` makes a solver write all its files so.
+* The state of callbacks that carry memory between steps (for instance
+  the settling criterion's peak kinetic energy) travels inside each output
+  file, in an HDF5 group ``geosph`` that PySPH's ``load`` ignores; a
+  restarted run gets it back (:func:`read_extra_state`).
+* :class:`Snapshot` keeps a copy of the state at the start of each step, so
+  a run stopped by the guard can write the last good state.
+* :class:`Interrupter` turns SIGTERM and SIGINT (Ctrl-C) into a clean stop
+  at the next step boundary: a final output is written and the run can be
+  continued from it (``--resume DIR``).
+"""
+import glob
+import json
+import os
+import signal
+
+import numpy as np
+from pysph.solver.utils import dump
+
+__all__ = ["atomic_dump", "install_atomic_output", "read_extra_state",
+           "latest_output", "output_count", "Snapshot", "Interrupter",
+           "Interrupted"]
+
+PARTIAL = ".partial"
+STATE_GROUP = "geosph"
+
+
+def _with_ext(filename):
+    """PySPH's naming rule: keep a given ``.hdf5``/``.npz``, else hdf5."""
+    if filename.endswith((".hdf5", ".npz")):
+        return filename
+    return filename + ".hdf5"
+
+
+def atomic_dump(filename, particles, solver_data, extra_state=None,
+                mpi_comm=None, **kw):
+    """:func:`pysph.solver.utils.dump` that never leaves a partial file.
+
+    ``extra_state`` (a JSON-able dict) is stored in the file's ``geosph``
+    group (HDF5 only).  Collective when ``mpi_comm`` is given; rank 0
+    writes.  Returns the final path.
+    """
+    final = _with_ext(filename)
+    folder, base = os.path.split(final)
+    tmp_dir = os.path.join(folder, PARTIAL)
+    rank = 0 if mpi_comm is None else mpi_comm.Get_rank()
+    tmp = os.path.join(tmp_dir, "%d_%s" % (os.getpid(), base))
+    if rank == 0:
+        os.makedirs(tmp_dir, exist_ok=True)
+    dump(tmp, particles, solver_data, mpi_comm=mpi_comm, **kw)
+    if rank == 0:
+        if extra_state is not None and tmp.endswith(".hdf5"):
+            import h5py
+            with h5py.File(tmp, "a") as f:
+                g = f.require_group(STATE_GROUP)
+                g.create_dataset("state", data=json.dumps(
+                    extra_state, default=_plain))
+        fd = os.open(tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        os.replace(tmp, final)
+    return final
+
+
+def _plain(x):
+    """numpy scalars and arrays as plain JSON values."""
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    raise TypeError("cannot store %r in an output file" % (x,))
+
+
+def read_extra_state(path):
+    """The ``extra_state`` stored by :func:`atomic_dump` (``{}`` if none)."""
+    if not path.endswith(".hdf5"):
+        return {}
+    import h5py
+    with h5py.File(path, "r") as f:
+        if STATE_GROUP in f and "state" in f[STATE_GROUP]:
+            raw = f[STATE_GROUP]["state"][()]
+            if isinstance(raw, bytes):
+                raw = raw.decode()
+            return json.loads(raw)
+    return {}
+
+
+def install_atomic_output(solver, extra_state=None):
+    """Make ``solver.dump_output`` write atomically (same names, same
+    contents as PySPH's, plus ``extra_state()`` when given)."""
+
+    def dump_output():
+        if solver.disable_output:
+            return
+        fname = os.path.join(solver.output_directory,
+                             "%s_%05d" % (solver.fname, solver.count))
+        comm = None
+        if solver.parallel_output_mode == "collected" and solver.in_parallel:
+            comm = solver.comm
+        atomic_dump(fname, solver.particles, solver._get_solver_data(),
+                    extra_state=extra_state() if extra_state else None,
+                    detailed_output=solver.detailed_output,
+                    only_real=solver.output_only_real, mpi_comm=comm,
+                    compress=solver.compress_output)
+
+    solver.dump_output = dump_output
+    return solver
+
+
+def output_count(path):
+    """The step number in a PySPH output name ``<fname>_<count>.<ext>``,
+    or ``None`` for another file (``geostatic_state.hdf5``)."""
+    stem = os.path.splitext(os.path.basename(path))[0]
+    tail = stem.rsplit("_", 1)[-1]
+    return int(tail) if tail.isdigit() else None
+
+
+def latest_output(directory, fname):
+    """The output file of ``fname`` with the highest step in
+    ``directory``, or ``None``."""
+    files = [f for f in glob.glob(os.path.join(directory, fname + "_*"))
+             if f.endswith((".hdf5", ".npz")) and output_count(f) is not None]
+    if not files:
+        return None
+    return max(files, key=output_count)
+
+
+class Snapshot:
+    """Pre-step callback: a copy of every array's output properties (real
+    particles) and of ``t``, ``dt``, ``count`` -- the last state the guard
+    passed, written by :meth:`write` if the next step goes wrong."""
+
+    def __init__(self, app):
+        self.app = app
+        self.arrays = None
+        self.solver_data = None
+
+    def __call__(self, solver):
+        arrays = []
+        for pa in self.app.particles:
+            real = np.flatnonzero(pa.tag == 0)
+            props = list(pa.output_property_arrays) or None
+            copy = pa.extract_particles(real, props=props)
+            if props:
+                copy.set_output_arrays(props)
+            arrays.append(copy)
+        self.arrays = arrays
+        self.solver_data = dict(t=solver.t, dt=solver.dt, count=solver.count)
+
+    def write(self, solver, extra_state=None):
+        """Write the snapshot as the regular output of its step; returns
+        the path (rank 0) or ``None`` if there is no snapshot."""
+        if self.arrays is None:
+            return None
+        fname = os.path.join(solver.output_directory, "%s_%05d" % (
+            solver.fname, self.solver_data["count"]))
+        comm = solver.comm if solver.in_parallel else None
+        return atomic_dump(fname, self.arrays, self.solver_data,
+                           extra_state=extra_state, mpi_comm=comm,
+                           only_real=True)
+
+
+class Interrupted(RuntimeError):
+    """A stop asked for by a signal; ``signum`` says which."""
+
+    def __init__(self, signum):
+        self.signum = signum
+        super().__init__("run interrupted by %s"
+                         % signal.Signals(signum).name)
+
+
+class Interrupter:
+    """SIGTERM/SIGINT set a flag; the pre-step callback (every rank agrees
+    through one reduction) raises :class:`Interrupted` at the next step
+    boundary, where ``t`` and ``count`` match the particles.  A second
+    signal stops at once (the default action)."""
+
+    SIGNALS = (signal.SIGTERM, signal.SIGINT)
+
+    def __init__(self, comm=None):
+        self.comm = comm
+        self.signum = 0
+        self._old = {}
+
+    def _handler(self, signum, frame):
+        if self.signum:  # second signal: give up waiting
+            self.restore()
+            os.kill(os.getpid(), signum)
+            return
+        self.signum = signum
+
+    def install(self):
+        for s in self.SIGNALS:
+            try:
+                self._old[s] = signal.signal(s, self._handler)
+            except ValueError:  # not the main thread
+                pass
+        return self
+
+    def restore(self):
+        for s, h in self._old.items():
+            signal.signal(s, h)
+        self._old = {}
+
+    def __call__(self, solver):
+        signum = self.signum
+        if self.comm is not None:
+            from mpi4py import MPI
+            signum = self.comm.allreduce(signum, op=MPI.MAX)
+        if signum:
+            raise Interrupted(signum)
