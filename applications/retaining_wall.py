@@ -28,6 +28,7 @@ from geosph.geometry import (box_walls, rectangle, soil_array, wall_array,
                              wall_layers_needed)
 from geosph.materials import DruckerPrager
 from geosph.scheme import GeoScheme
+from geosph.restart import latest_output
 from geosph.settle import KineticEnergySettling, load_state, save_state
 
 DESCRIPTION = ("backfill behind a moving retaining wall (paper section 4): "
@@ -258,6 +259,7 @@ def _output_dir(argv):
     p.add_argument("-d", "--directory", dest="output_dir", default=None)
     p.add_argument("--init-from", dest="init_from", default=None)
     p.add_argument("--k0-start", dest="k0_start", action="store_true")
+    p.add_argument("--resume", dest="resume", default=None)
     known, _ = p.parse_known_args(argv)
     return known
 
@@ -283,10 +285,13 @@ def main(argv=None):
         RetainingWall("load", fname="retaining_wall").run(argv)
         return
     known = _output_dir(argv)
-    out = os.path.abspath(known.output_dir or "retaining_wall_output")
-    load_argv = _strip(argv, ("-d", "--directory")) + ["-d", out]
+    out = os.path.abspath(known.output_dir or known.resume
+                          or "retaining_wall_output")
+    base_argv = _strip(argv, ("-d", "--directory", "--resume"))
+    load_argv = base_argv + ["-d", out]
     # every option is checked (as the loading stage sees it) before settling
     RetainingWall("load", fname="retaining_wall").check_options(load_argv)
+    settle_dir = os.path.join(out, "geostatic")
     state = None
     if known.init_from:
         state = known.init_from
@@ -297,11 +302,17 @@ def main(argv=None):
                              % state)
             sys.exit(2)
     elif not known.k0_start:
-        settle_dir = os.path.join(out, "geostatic")
-        settle_argv = _strip(argv, ("--tf", "--pfreq", "--max-steps", "-d",
-                                    "--directory")) + ["-d", settle_dir]
-        RetainingWall("settle", fname="geostatic").run(settle_argv)
         state = os.path.join(settle_dir, "geostatic_state.hdf5")
+        if not (known.resume and os.path.exists(state)):
+            # settle (or, resuming, continue the interrupted settling)
+            settle_argv = _strip(base_argv, ("--tf", "--pfreq",
+                                             "--max-steps")) + [
+                "-d", settle_dir]
+            if known.resume and latest_output(settle_dir, "geostatic"):
+                settle_argv += ["--resume", settle_dir]
+            RetainingWall("settle", fname="geostatic").run(settle_argv)
+    if known.resume and latest_output(out, "retaining_wall"):
+        load_argv += ["--resume", out]
     app = RetainingWall("load", state=state, fname="retaining_wall")
     app.run(load_argv)
 

@@ -253,6 +253,12 @@ class GeoApplication(Application):
 
     def _create_particles(self, particle_factory, *args, **kw):
         super()._create_particles(particle_factory, *args, **kw)
+        if self.options.restart_file and self.comm is not None:
+            # PySPH sets the restart time and step on rank 0 only; every
+            # rank must take the same steps
+            s = self.solver
+            s.t, s.dt, s.count = self.comm.bcast(
+                (float(s.t), float(s.dt), int(s.count)), root=0)
         # properties and output arrays the scheme needs, on every rank
         self.scheme.setup_properties(self.particles)
 

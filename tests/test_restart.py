@@ -1,0 +1,176 @@
+"""Restart and nothing lost.
+
+* A run continued from one of its output files (``--restart-file``) or
+  after a SIGTERM (``--resume DIR``) matches the uninterrupted run over the
+  next 40 steps: bit for bit in serial (same particle order, same sums),
+  to round-off (1e-11 of each field's largest value; measured 1.2e-14) on 2
+  MPI ranks, where
+  the restarted run partitions the particles afresh and sums in another
+  order.
+* Output files are never half-written: a write that dies midway leaves no
+  file under an output name, and a run killed with SIGKILL while writing
+  every step leaves every listed file loadable.
+"""
+import glob
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from pysph.solver.utils import get_files, load
+
+GEOSPH = [sys.executable, "-m", "geosph.cli", "run", "geostatic_column"]
+#: a coarse column: 5 x 10 soil particles, ~1 ms a step
+SMALL = ["--dx", "0.2", "--height", "2", "-q"]
+FIELDS = ("x", "y", "u", "v", "rho", "s00", "s01", "s11", "s22", "ux", "uy")
+
+
+def env():
+    e = dict(os.environ)
+    e["OMP_NUM_THREADS"] = "1"
+    return e
+
+
+def run(args, mpi=0, timeout=600):
+    cmd = GEOSPH + SMALL + list(args)
+    if mpi:
+        cmd = ["mpirun", "--allow-run-as-root", "--oversubscribe", "-np",
+               str(mpi)] + cmd
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env(),
+                       timeout=timeout)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return r
+
+
+def soil(path):
+    """Soil fields ordered by reference position (rank-independent)."""
+    pa = load(path)["arrays"]["soil"]
+    order = np.lexsort((pa.y0, pa.x0))
+    return {p: pa.get(p)[order] for p in FIELDS}
+
+
+def max_rel_diff(a, b):
+    """Largest difference of each field over its largest magnitude."""
+    fa, fb = soil(a), soil(b)
+    return max(np.abs(fa[p] - fb[p]).max() / max(np.abs(fa[p]).max(), 1e-300)
+               for p in FIELDS)
+
+
+def out_file(d, count):
+    """The output of step ``count`` (``geostatic_column_0_<count>`` under
+    MPI: PySPH puts the rank in the name)."""
+    found = glob.glob(os.path.join(str(d), "geostatic_column_*%05d.hdf5"
+                                   % count))
+    return found[0] if len(found) == 1 else os.path.join(
+        str(d), "geostatic_column_%05d.hdf5" % count)
+
+
+@pytest.mark.parametrize("mpi,tol", [(0, 0.0), (2, 1e-11)])
+def test_restart_file_matches_uninterrupted_run(tmp_path, mpi, tol):
+    full, cont = tmp_path / "full", tmp_path / "cont"
+    run(["-d", str(full), "--max-steps", "60", "--pfreq", "20"], mpi=mpi)
+    run(["-d", str(cont), "--max-steps", "60", "--pfreq", "20",
+         "--restart-file", out_file(full, 20)], mpi=mpi)
+    sd = load(out_file(cont, 60))["solver_data"]
+    assert int(sd["count"]) == 60
+    assert float(sd["t"]) == pytest.approx(
+        float(load(out_file(full, 60))["solver_data"]["t"]), rel=1e-14)
+    d = max_rel_diff(out_file(full, 60), out_file(cont, 60))
+    assert d <= tol, d
+    # the motion over these 40 steps is real (the check is not vacuous)
+    assert max_rel_diff(out_file(full, 20), out_file(full, 60)) > 1e-3
+    # the settling criterion's memory came back with the file
+    s_full = json.load(open(full / "summary.json"))["settling"]
+    s_cont = json.load(open(cont / "summary.json"))["settling"]
+    assert s_cont["ke_peak"] == pytest.approx(s_full["ke_peak"], rel=1e-9)
+    assert s_cont["checks"] == s_full["checks"]
+
+
+def test_sigterm_writes_final_state_and_resume_matches(tmp_path):
+    """SIGTERM mid-run: exit 143, a final output at the step where it
+    stopped, summary status 'interrupted'; --resume continues it and after
+    40 more steps it equals a run never interrupted."""
+    d = tmp_path / "run"
+    long_run = ["-d", str(d), "--tf", "100", "--ke-ratio", "1e-15",
+                "--pfreq", "100000"]
+    p = subprocess.Popen(GEOSPH + SMALL + long_run, env=env(),
+                         stderr=subprocess.PIPE, text=True)
+    t0 = time.time()
+    while not os.path.exists(out_file(d, 0)) and time.time() - t0 < 300:
+        time.sleep(0.05)
+    time.sleep(0.3)
+    p.send_signal(signal.SIGTERM)
+    err = p.communicate(timeout=300)[1]
+    assert p.returncode == 128 + signal.SIGTERM, err[-2000:]
+    assert "interrupted by SIGTERM" in err and "Traceback" not in err
+    s = json.load(open(d / "summary.json"))
+    assert s["status"] == "interrupted" and s["signal"] == "SIGTERM"
+    stop = s["steps"]
+    assert stop > 0 and s["last_output"] == out_file(d, stop)
+    assert int(load(out_file(d, stop))["solver_data"]["count"]) == stop
+
+    end = stop + 40
+    run(long_run + ["--resume", str(d), "--max-steps", str(end)])
+    ref = tmp_path / "ref"
+    run(["-d", str(ref), "--tf", "100", "--ke-ratio", "1e-15", "--pfreq",
+         "100000", "--max-steps", str(end)])
+    assert max_rel_diff(out_file(ref, end), out_file(d, end)) == 0.0
+    assert json.load(open(d / "summary.json"))["status"] == "completed"
+
+
+def test_resume_without_output_is_refused(tmp_path):
+    r = subprocess.run(GEOSPH + SMALL + ["--resume", str(tmp_path)],
+                       capture_output=True, text=True, env=env(),
+                       timeout=120)
+    assert r.returncode == 2
+    assert r.stderr.startswith("geosph: error: --resume ")
+    assert "no output file geostatic_column_<step>" in r.stderr
+
+
+def test_a_write_that_dies_leaves_no_output_file(tmp_path, monkeypatch):
+    """The HDF5 writer fails after the first array group: the output name
+    never appears, the file already there stays intact."""
+    from pysph.base.utils import get_particle_array
+    from pysph.solver import output
+    from geosph.restart import atomic_dump
+    pa = get_particle_array(name="soil", x=np.arange(10.0), y=np.ones(10))
+    good = atomic_dump(str(tmp_path / "run_00000"), [pa], dict(t=0.0))
+    real = output.HDFOutput._set_properties
+
+    def dies(self, *a, **kw):
+        real(self, *a, **kw)
+        raise KeyboardInterrupt("killed while writing")
+
+    monkeypatch.setattr(output.HDFOutput, "_set_properties", dies)
+    for name in ("run_00010", "run_00000"):
+        with pytest.raises(KeyboardInterrupt):
+            atomic_dump(str(tmp_path / name), [pa], dict(t=1.0))
+    assert not (tmp_path / "run_00010.hdf5").exists()
+    assert float(load(good)["solver_data"]["t"]) == 0.0
+    # the control: PySPH's own writer leaves an incomplete file under the
+    # output name in this case (it loads, but has lost its time)
+    from pysph.solver.utils import dump
+    with pytest.raises(KeyboardInterrupt):
+        dump(str(tmp_path / "plain_00010"), [pa], dict(t=1.0))
+    assert "t" not in load(str(tmp_path / "plain_00010.hdf5"))["solver_data"]
+
+
+def test_sigkill_while_writing_leaves_every_listed_file_loadable(tmp_path):
+    d = tmp_path / "run"
+    p = subprocess.Popen(GEOSPH + SMALL + ["-d", str(d), "--pfreq", "1",
+                                           "--tf", "100"], env=env(),
+                         stderr=subprocess.DEVNULL)
+    t0 = time.time()
+    while len(glob.glob(str(d / "*_*.hdf5"))) < 30 and time.time() - t0 < 300:
+        time.sleep(0.02)
+    p.send_signal(signal.SIGKILL)
+    p.wait(timeout=60)
+    files = get_files(str(d), "geostatic_column")
+    assert len(files) >= 30
+    for f in files:
+        data = load(f)
+        assert len(data["arrays"]["soil"].x) == 50
