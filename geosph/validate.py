@@ -40,10 +40,11 @@ MIN_ACROSS = 4
 #: (the usual Mach 0.1 rule).  Faster loading is an impact problem.
 MAX_WALL_MACH = 0.1
 
-#: largest CFL factor ``a`` accepted for ``dt = a h / c``: measured in
-#: ``tests/test_extremes.py`` (an elastic block stays bounded up to it; see
+#: largest CFL factor ``a`` accepted for ``dt = a h / c``, measured in
+#: ``tests/test_extremes.py`` (an elastic block keeps its energy bounded
+#: up to 0.8 and gains energy at 1.0; 0.5 keeps a margin; see
 #: ``docs/robustness.rst``).
-MAX_CFL = 0.4
+MAX_CFL = 0.5
 
 
 def _number(name, value):
