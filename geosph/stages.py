@@ -14,6 +14,7 @@ import os
 import sys
 
 from .app import GeoApplication, UserError
+from .restart import latest_output
 from .settle import KineticEnergySettling, check_state, load_state, save_state
 
 __all__ = ["StagedApplication", "run_two_stage", "strip_options",
@@ -28,6 +29,7 @@ def _known(argv):
     p.add_argument("-d", "--directory", dest="output_dir", default=None)
     p.add_argument("--init-from", dest="init_from", default=None)
     p.add_argument("--k0-start", dest="k0_start", action="store_true")
+    p.add_argument("--resume", dest="resume", default=None)
     known, _ = p.parse_known_args(argv)
     return known
 
@@ -57,13 +59,22 @@ def state_file(path):
 
 def run_two_stage(cls, argv, fname, default_dir):
     """Run scene ``cls``: settle (unless ``--init-from``/``--k0-start``),
-    then load; returns the loading application."""
+    then load; returns the loading application.
+
+    Every option is checked, as the loading stage will see it, before the
+    settling starts.  ``--resume DIR`` continues an interrupted run:
+    the settling if it had not finished, then the loading.
+    """
     argv = list(argv)
     if "-h" in argv or "--help" in argv:
         cls("load", fname=fname).run(argv)
         return None
     known = _known(argv)
-    out = os.path.abspath(known.output_dir or default_dir)
+    out = os.path.abspath(known.output_dir or known.resume or default_dir)
+    base_argv = strip_options(argv, ("-d", "--directory", "--resume"))
+    load_argv = base_argv + ["-d", out]
+    cls("load", fname=fname).check_options(load_argv)
+    settle_dir = os.path.join(out, "geostatic")
     state = None
     if known.init_from:
         state = state_file(known.init_from)
@@ -72,12 +83,17 @@ def run_two_stage(cls, argv, fname, default_dir):
                              % state)
             sys.exit(2)
     elif not known.k0_start:
-        settle_dir = os.path.join(out, "geostatic")
-        cls("settle", fname="geostatic").run(
-            strip_options(argv, _SETTLE_DROPS) + ["-d", settle_dir])
         state = os.path.join(settle_dir, "geostatic_state.hdf5")
+        if not (known.resume and os.path.exists(state)):
+            settle_argv = strip_options(base_argv, _SETTLE_DROPS) + [
+                "-d", settle_dir]
+            if known.resume and latest_output(settle_dir, "geostatic"):
+                settle_argv += ["--resume", settle_dir]
+            cls("settle", fname="geostatic").run(settle_argv)
+    if known.resume and latest_output(out, fname):
+        load_argv += ["--resume", out]
     app = cls("load", state=state, fname=fname)
-    app.run(strip_options(argv, ("-d", "--directory")) + ["-d", out])
+    app.run(load_argv)
     return app
 
 
