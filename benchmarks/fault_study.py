@@ -259,7 +259,7 @@ def figures(out=None):
     cases = [c for c in out["cases"] if "d_cr" in c]
     marks = {"cohesionless": "o", "cohesive": "s", "dilational": "^"}
     # Figure 8: d_cr / H against dip
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = plt.subplots(figsize=(8.5, 4))
     for reg, col in (("extension", "C0"), ("contraction", "C3")):
         for grp, mk in marks.items():
             sel = [c for c in cases if c["regime"] == reg and
@@ -270,7 +270,7 @@ def figures(out=None):
             "cohesionless")
     ax.set_xlabel("fault dip [deg]")
     ax.set_ylabel("d_cr / H")
-    ax.legend(fontsize=6)
+    ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     ax.grid(alpha=0.3)
     ax.set_title("critical slip (dx %g m, V %g m/s)" % (out["dx"],
                                                          out["velocity"]),

@@ -35,7 +35,8 @@ Surface angle ``Theta`` and rupture position ``s``
     A straight line through these centres gives ``Theta`` (degrees from
     the horizontal, measured on the foot-wall side; 90 is vertical) and,
     extended to the surface, the rupture point ``x_s``; ``s = x_tip - x_s``
-    and ``s / p``.
+    and ``s / p``.  The ``*_final`` metrics are those of the latest output
+    that has a band at the surface (``band_final_slip``).
 Surface profile
     The top row of particles is followed (Lagrangian): ``dy / H`` against
     ``x / H`` at every output slip.
@@ -319,13 +320,19 @@ def analyse(directory, params=None, figures=True):
     write_profiles(os.path.join(directory, "surface_profile.csv"), prof,
                    params)
     last = rows[-1] if rows else {}
-    thetas = [r["theta_deg"] for r in rows if r["theta_deg"] is not None]
+    measured = [r for r in rows if r["theta_deg"] is not None]
+    # the latest output with a band at the surface (a cohesive layer can
+    # open a tension crack there that carries no plastic strain)
+    band_last = measured[-1] if measured else {}
+    thetas = [r["theta_deg"] for r in measured]
     metrics = dict(
         d_cr=d_cr, d_cr_over_H=d_cr / H if d_cr is not None else None,
         d_cr_resolution=_resolution(rows, d_cr),
-        band_start=start, theta_final_deg=last.get("theta_deg"),
+        band_start=start, theta_final_deg=band_last.get("theta_deg"),
         theta_first_deg=thetas[0] if thetas else None,
-        s_final=last.get("s"), s_over_p_final=last.get("s_over_p"),
+        s_final=band_last.get("s"),
+        s_over_p_final=band_last.get("s_over_p"),
+        band_final_slip=band_last.get("slip"),
         dy_hanging_far_over_H=last.get("dy_hanging_far_over_H"),
         dy_foot_far_over_H=last.get("dy_foot_far_over_H"),
         dy_min_over_H=last.get("dy_min_over_H"),

@@ -40,10 +40,13 @@ def test_active_retaining_wall_paper_resolution(tmp_path):
 # about 45 % H (extension), rise about 39 % H (contraction).
 
 def _fault(tmp, *args):
-    env = dict(os.environ, OMP_NUM_THREADS="2")
+    # GEOSPH_THREADS=1 on a busy machine (oversubscribed OpenMP stalls)
+    threads = os.environ.get("GEOSPH_THREADS", "2")
+    env = dict(os.environ, OMP_NUM_THREADS=threads)
+    omp = ["--openmp"] if int(threads) > 1 else []
     r = subprocess.run([sys.executable, "-m", "geosph.cli", "run",
-                        "fault_propagation", "--openmp", "-q", "--dx", "1",
-                        "--slip-velocity", "0.1"] + list(args) +
+                        "fault_propagation", "-q", "--dx", "1",
+                        "--slip-velocity", "0.1"] + omp + list(args) +
                        ["-d", str(tmp)], capture_output=True, text=True,
                        env=env, timeout=7200)
     assert r.returncode == 0, r.stderr[-3000:]
