@@ -25,7 +25,11 @@ from pysph.sph.scheme import Scheme, add_bool_argument
 from . import equations as eq
 
 __all__ = ["GeoScheme", "SoilStep", "WallStep", "SymplecticEuler",
-           "SOIL_PROPS", "WALL_PROPS", "OUTPUT_PROPS"]
+           "SOIL_PROPS", "WALL_PROPS", "OUTPUT_PROPS", "NEIGHBOUR_SKIN"]
+
+#: default Verlet skin of the neighbour lists, fraction of h (measured in
+#: benchmarks/README.md: the fastest of 0.05, 0.1, 0.2 at 5,000 particles)
+NEIGHBOUR_SKIN = 0.1
 
 #: properties a soil array carries (beyond PySPH's defaults)
 SOIL_PROPS = ["s00", "s01", "s11", "s22", "v00", "v01", "v10", "v11",
@@ -74,10 +78,68 @@ class WallStep(IntegratorStep):
 
 class SymplecticEuler(EulerIntegrator):
     """One evaluation per step.  The stress update lives inside the
-    evaluation, so no extra evaluation may run before the first step."""
+    evaluation, so no extra evaluation may run before the first step.
+
+    Neighbour lists with a skin (Verlet lists): with ``skin > 0`` the
+    neighbour search looks ``skin * h`` beyond the kernel support and the
+    cached lists are kept over steps until some particle has moved
+    ``skin * h / 2`` since they were built (two particles closing in on each
+    other can then have closed the skin, not more).  Every pair inside the
+    support is therefore in the lists; the pairs in the skin contribute
+    exactly zero (the Wendland kernel and its gradient vanish beyond
+    ``2 h``), so the results are those of a rebuild every step up to the
+    order of the floating-point sums.  Building the lists is a third of a
+    step at 5,000 particles (``benchmarks/README.md``).  Only for PySPH's
+    CPU neighbour search in one process: under MPI the halo is rebuilt
+    every step anyway, and a GPU search keeps its own lists.
+    """
+
+    #: skin as a fraction of h (0: search every step, PySPH's default)
+    skin = 0.0
 
     def initial_acceleration(self, t, dt):
         pass
+
+    def compute_accelerations(self, index=0, update_nnps=True):
+        if update_nnps and self.skin > 0.0:
+            update_nnps = self._lists_stale()
+        super().compute_accelerations(index, update_nnps)
+
+    def _lists_stale(self):
+        """True when the neighbour lists must be rebuilt this step (and
+        then remember the positions they are built from)."""
+        from pysph.base.nnps_base import NNPS
+        nnps = self.nnps
+        if self.parallel_manager is not None or not isinstance(nnps, NNPS):
+            return True
+        ref = getattr(self, "_skin_ref", None)
+        stale = ref is None
+        if ref is not None:
+            limit2 = (0.5 * ref["skin"]) ** 2
+            for pa, (x0, y0) in zip(nnps.particles, ref["xy"]):
+                if pa.get_number_of_particles() != len(x0):
+                    stale = True
+                    break
+                d2 = (pa.x - x0) ** 2 + (pa.y - y0) ** 2
+                if len(d2) and d2.max() >= limit2:
+                    stale = True
+                    break
+        if stale:
+            if ref is None:
+                hmin = min(float(pa.h.min()) for pa in nnps.particles
+                           if pa.get_number_of_particles())
+                self._skin_base = nnps.radius_scale
+                nnps.radius_scale = self._skin_base + self.skin
+                ref = dict(skin=self.skin * hmin)
+            ref["xy"] = [(pa.x.copy(), pa.y.copy()) for pa in nnps.particles]
+            ref["builds"] = ref.get("builds", 0) + 1
+            self._skin_ref = ref
+        return stale
+
+    def neighbour_builds(self):
+        """How often the lists were built so far (``None`` without skin)."""
+        ref = getattr(self, "_skin_ref", None)
+        return None if ref is None else ref["builds"]
 
 
 class GeoScheme(Scheme):
@@ -97,12 +159,15 @@ class GeoScheme(Scheme):
     eps_as, n_as : artificial stress
     cfl : CFL factor ``a`` of eq. 44
     damping : ``xi`` of eq. 46 while settling (0 = no damping term)
+    neighbour_skin : Verlet skin of the neighbour lists as a fraction of
+        ``h`` (0 = search every step; see :class:`SymplecticEuler`)
     """
 
     def __init__(self, soils, walls, material, dx, hdx=1.5,
                  gravity=(0.0, -9.81), kernel_correction=True,
                  correct_momentum=False, artificial_stress=None, alpha=0.2,
-                 beta=0.4, eps_as=0.2, n_as=4, cfl=0.1, damping=0.0):
+                 beta=0.4, eps_as=0.2, n_as=4, cfl=0.1, damping=0.0,
+                 neighbour_skin=NEIGHBOUR_SKIN):
         self.soils = list(soils)
         self.walls = list(walls)
         self.material = material
@@ -118,6 +183,7 @@ class GeoScheme(Scheme):
         self.n_as = n_as
         self.cfl = cfl
         self.damping = damping
+        self.neighbour_skin = neighbour_skin
         self.solver = None
         super().__init__(fluids=[], solids=self.soils + self.walls, dim=2)
 
@@ -134,9 +200,22 @@ class GeoScheme(Scheme):
                            default=None,
                            help="smoothing length factor k_h (default %g)"
                            % self.hdx)
+        group.add_argument("--neighbour-skin", action="store", type=float,
+                           dest="neighbour_skin", default=None,
+                           help="neighbour lists searched this fraction of h "
+                           "beyond the kernel and kept until a particle has "
+                           "moved half of it; 0 searches every step; the "
+                           "results agree to round-off (default %g)"
+                           % self.neighbour_skin)
 
     def consume_user_options(self, options):
         self.kernel_correction = options.kernel_correction
+        if options.neighbour_skin is not None:
+            if not 0.0 <= options.neighbour_skin <= 1.0:
+                raise ValueError("--neighbour-skin %g is invalid; valid: "
+                                 "0 <= skin <= 1 (fraction of h)"
+                                 % options.neighbour_skin)
+            self.neighbour_skin = options.neighbour_skin
         if options.cfl is not None:
             if not 0 < options.cfl <= 1.0:
                 raise ValueError("--cfl %g is invalid; valid: 0 < cfl <= 1"
@@ -223,6 +302,7 @@ class GeoScheme(Scheme):
         steppers = {s: SoilStep() for s in self.soils}
         steppers.update({w: WallStep() for w in self.walls})
         integrator = SymplecticEuler(**steppers)
+        integrator.skin = self.neighbour_skin
         kw.setdefault("dt", self.get_timestep())
         self.solver = Solver(dim=2, integrator=integrator,
                              kernel=kernel or self.kernel(), **kw)
