@@ -18,22 +18,34 @@ small velocity field so the arithmetic is not all zeros.
 Two modes:
 
 * driver (default, ``python benchmarks/throughput.py [--steps N]
-  [--repeats R] [--json PATH]``): compiles every configuration once, then
-  runs each as its own subprocess (serial, ``--openmp`` with 1 and 2
-  threads, ``mpirun -np 2``, and the baseline serial / 2 threads, with and
-  without ``--cache-nnps``), collects the JSON each writes, prints a table
-  and writes ``benchmarks/results/throughput.json``.
+  [--repeats R] [--groups main,variants,scaling] [--wait-idle S]
+  [--json PATH]``): compiles every configuration once, then runs each as
+  its own subprocess, in ``R`` interleaved rounds (the fastest of each
+  counts), collects the JSON each writes, prints a table and writes
+  ``benchmarks/results/throughput.json``.  Groups: ``main`` -- geosph
+  serial, ``--openmp`` with 1 and 2 threads, ``mpirun -np 2`` at 5k and
+  20k particles, the step as it was before the neighbour skin (search
+  every step), PySPH's elastic scheme serial / 2 threads; ``variants`` --
+  kernel correction off, artificial stress on; ``scaling`` -- serial at
+  80k and 320k particles (with the 5k and 20k of ``main``: the scaling
+  table, with peak memory and bytes per particle).  Every run records
+  wall time, CPU seconds (all threads and ranks), peak RSS and the CPU
+  load of other processes during it; on a shared machine use
+  ``--wait-idle 0`` and compare ratios within one run.
 * single run (any PySPH option, or ``--scheme``, or under ``mpirun``)::
 
       python benchmarks/throughput.py --scheme geosph --openmp --steps 1000
       mpirun --allow-run-as-root -np 2 python benchmarks/throughput.py \\
-          --steps 1000 --disable-output
+          --steps 1000 --disable-output --scale 2
 
   runs ``--warmup`` steps (default 10) and then ``--steps`` timed steps
   (default 1000) and prints (and with ``--result PATH`` writes) the
-  throughput.  Compilation happens in ``setup`` and is never timed; the
-  timer runs between post-step callbacks, so the first (warm-up) steps,
-  which build the neighbour structures, are excluded too.
+  throughput.  ``--scale K`` makes the backfill K times as long and high
+  (K^2 x 5,000 soil particles), ``--artificial-stress`` adds the Peng term,
+  and geosph's own options (``--no-kernel-correction``,
+  ``--neighbour-skin``) apply.  Compilation happens in ``setup`` and is
+  never timed; the timer runs between post-step callbacks, so the first
+  (warm-up) steps, which build the neighbour structures, are excluded too.
 """
 import argparse
 import datetime
@@ -70,11 +82,14 @@ def _material():
                          c=0.0)
 
 
-def _lattice():
-    """Soil cell centres and the wall parts (base + both sides)."""
+def _lattice(scale=1):
+    """Soil cell centres and the wall parts (base + both sides) of the
+    backfill ``scale`` times as long and as high (``scale**2`` times the
+    particles; the same dx, h and time step)."""
     from geosph.geometry import box_walls, rectangle, wall_layers_needed
-    x, y = rectangle(0.0, WIDTH, 0.0, HEIGHT, DX)
-    parts = box_walls(WIDTH, HEIGHT, DX, wall_layers_needed(HDX))
+    w, hgt = WIDTH * scale, HEIGHT * scale
+    x, y = rectangle(0.0, w, 0.0, hgt, DX)
+    parts = box_walls(w, hgt, DX, wall_layers_needed(HDX))
     return x, y, parts
 
 
@@ -86,9 +101,11 @@ class _Timing:
 
     def __init__(self):
         self.stamps = []
+        self.cpu = []
 
     def __call__(self, solver):
         self.stamps.append(time.perf_counter())
+        self.cpu.append(time.process_time())
 
 
 def _bench_options(group, steps=1000, warmup=10):
@@ -103,6 +120,13 @@ def _bench_options(group, steps=1000, warmup=10):
     group.add_argument("--result", default=None,
                        help="write the result as JSON to this path "
                        "(rank 0)")
+    group.add_argument("--scale", type=int, default=1,
+                       help="backfill SCALE times as long and high "
+                       "(SCALE^2 x 5,000 soil particles; default 1)")
+    group.add_argument("--artificial-stress", action="store_true",
+                       dest="artificial_stress", default=False,
+                       help="geosph: assemble the artificial stress too "
+                       "(a c = 0 soil does not need it)")
 
 
 class _BenchMixin:
@@ -127,6 +151,9 @@ class _BenchMixin:
             raise RuntimeError("ran %d steps, expected %d"
                                % (len(st), o.warmup + o.steps))
         start = st[o.warmup - 1] if o.warmup > 0 else t0
+        cpu = self.timing.cpu
+        self._cpu_timed = cpu[-1] - (cpu[o.warmup - 1] if o.warmup > 0
+                                     else cpu[0])
         return st[-1] - start, t1 - t0
 
     def _reduce(self, value, op):
@@ -140,6 +167,15 @@ class _BenchMixin:
         timed, total = self._bench_solve()
         timed = self._reduce(timed, "MAX")
         total = self._reduce(total, "MAX")
+        # CPU seconds of all processes and threads over the timed steps
+        # (less sensitive to other load than the wall time), peak memory
+        import resource
+        cpu = self._reduce(self._cpu_timed, "SUM")
+        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+        rss_total = self._reduce(rss, "SUM")
+        nbytes = sum(pa.get_carray(p).get_npy_array().nbytes
+                     for pa in self.particles for p in pa.properties)
+        nbytes = self._reduce(nbytes, "SUM")
         counts = {}
         finite = True
         vmax = 0.0
@@ -171,8 +207,15 @@ class _BenchMixin:
             timed_s=timed, solve_total_s=total,
             particle_steps_per_s=n_all * o.steps / timed,
             soil_particle_steps_per_s=n_soil * o.steps / timed,
+            cpu_timed_s=cpu,
+            particle_steps_per_cpu_s=n_all * o.steps / cpu if cpu else None,
+            scale=o.scale, peak_rss_bytes=rss_total,
+            particle_array_bytes=nbytes,
+            particle_array_bytes_per_particle=nbytes / max(n_all, 1),
             finite=finite, vmax_soil=vmax)
         res.update(extra)
+        builds = getattr(self.solver.integrator, "neighbour_builds", None)
+        res["neighbour_builds"] = builds() if builds else None
         if self.rank == 0:
             print("%s: %d steps, %d particles (%d soil), %.3f s -> "
                   "%.4g particle-steps/s (soil only %.4g)"
@@ -204,6 +247,10 @@ def _geosph_app():
                              material=_material(), dx=DX, hdx=HDX,
                              gravity=(0.0, -G), kernel_correction=True)
 
+        def consume_user_options(self):
+            if self.options.artificial_stress:
+                self.scheme.artificial_stress = True
+
         def configure_scheme(self):
             super().configure_scheme()
             self.scheme.configure_solver(tf=1e30, pfreq=10 ** 9)
@@ -211,9 +258,9 @@ def _geosph_app():
         def create_particles(self):
             mat = self.scheme.material
             hdx = self.scheme.hdx
-            x, y, parts = _lattice()
+            x, y, parts = _lattice(self.options.scale)
             k0 = mat.k0_jaky
-            syy = -mat.rho * G * (HEIGHT - y)
+            syy = -mat.rho * G * (HEIGHT * self.options.scale - y)
             soil = soil_array("soil", x, y, mat, DX, hdx,
                               stress=(k0 * syy, syy, k0 * syy, 0.0))
             wall = wall_array("wall", parts, mat.rho, DX, hdx)
@@ -229,6 +276,8 @@ def _geosph_app():
             return self._report("soil", "wall", 1, dict(
                 kernel="WendlandQuintic", hdx=self.scheme.hdx, dx=DX,
                 kernel_correction=self.scheme.kernel_correction,
+                artificial_stress=self.scheme.uses_artificial_stress(),
+                neighbour_skin=self.scheme.neighbour_skin,
                 material=mat.as_dict(), k0=mat.k0_jaky))
 
     return GeosphThroughput(fname="throughput_geosph")
@@ -258,7 +307,7 @@ def _elastic_app():
                                          dt=dt, tf=1e30, pfreq=10 ** 9)
 
         def create_particles(self):
-            x, y, parts = _lattice()
+            x, y, parts = _lattice(self.options.scale)
             m = mat.rho * DX * DX
             consts = dict(E=mat.E, nu=mat.nu, rho_ref=mat.rho)
             solid = get_particle_array_elastic_dynamics(
@@ -312,31 +361,64 @@ def _cpu_model():
     return platform.processor() or None
 
 
+def _cfg(key, label, scheme="geosph", threads=1, openmp=False, ranks=1,
+         extra=(), scale=1, group="main"):
+    return dict(key=key, label=label, scheme=scheme, threads=threads,
+                openmp=openmp, ranks=ranks, extra=list(extra), scale=scale,
+                group=group)
+
+
 def _configs(ranks):
-    """(key, label, scheme, threads, openmp, ranks, extra PySPH options)"""
-    return [
-        ("geosph_serial", "geosph serial", "geosph", 1, False, 1, []),
-        ("geosph_omp1", "geosph --openmp, 1 thread", "geosph", 1, True, 1,
-         []),
-        ("geosph_omp2", "geosph --openmp, 2 threads", "geosph", 2, True, 1,
-         []),
-        ("geosph_mpi%d" % ranks, "geosph mpirun -np %d" % ranks, "geosph",
-         1, False, ranks, []),
-        ("elastic_serial", "PySPH elastic serial", "elastic", 1, False, 1,
-         []),
-        ("elastic_omp2", "PySPH elastic --openmp, 2 thr", "elastic", 2,
-         True, 1, []),
-        ("elastic_cache_serial", "PySPH elastic serial +cache", "elastic",
-         1, False, 1, ["--cache-nnps"]),
-        ("elastic_cache_omp2", "PySPH elastic omp2 +cache", "elastic", 2,
-         True, 1, ["--cache-nnps"]),
+    """Every configuration the driver knows; ``group`` selects them:
+    ``main`` (the headline numbers and their baselines), ``variants``
+    (correction off, artificial stress on), ``scaling`` (particle count)."""
+    omp = dict(threads=2, openmp=True)
+    old = ["--neighbour-skin", "0"]     # the step as it was: search per step
+    c = [
+        _cfg("geosph_serial", "geosph serial"),
+        _cfg("geosph_omp1", "geosph --openmp, 1 thread", openmp=True),
+        _cfg("geosph_omp2", "geosph --openmp, 2 threads", **omp),
+        _cfg("geosph_mpi%d" % ranks, "geosph mpirun -np %d" % ranks,
+             ranks=ranks),
+        _cfg("geosph_noskin_serial", "geosph serial, search every step",
+             extra=old),
+        _cfg("geosph_noskin_omp2", "geosph 2 thr, search every step",
+             extra=old, **omp),
+        _cfg("elastic_serial", "PySPH elastic serial", "elastic"),
+        _cfg("elastic_omp2", "PySPH elastic --openmp, 2 thr", "elastic",
+             **omp),
+        _cfg("elastic_cache_omp2", "PySPH elastic omp2 +cache", "elastic",
+             extra=["--cache-nnps"], **omp),
+        _cfg("geosph_serial_20k", "geosph serial, 20k", scale=2),
+        _cfg("geosph_mpi%d_20k" % ranks, "geosph mpirun -np %d, 20k" % ranks,
+             ranks=ranks, scale=2),
+        _cfg("geosph_omp2_20k", "geosph 2 threads, 20k", scale=2, **omp),
+        _cfg("nocorr_serial", "geosph serial, no correction",
+             extra=["--no-kernel-correction"], group="variants"),
+        _cfg("nocorr_omp2", "geosph 2 thr, no correction",
+             extra=["--no-kernel-correction"], group="variants", **omp),
+        _cfg("as_serial", "geosph serial, artificial stress",
+             extra=["--artificial-stress"], group="variants"),
+        _cfg("as_omp2", "geosph 2 thr, artificial stress",
+             extra=["--artificial-stress"], group="variants", **omp),
     ]
+    # 5k and 20k serial are in "main"
+    for k in (4, 8):
+        c.append(_cfg("scaling_%dk" % (5 * k * k), "geosph serial, %dk"
+                      % (5 * k * k), scale=k, group="scaling"))
+    return c
 
 
-def _command(scheme, openmp, ranks, steps, warmup, result, outdir, extra):
+#: the serial runs that make the scaling table, by scene scale
+SCALING_KEYS = {1: "geosph_serial", 2: "geosph_serial_20k", 4: "scaling_80k",
+                8: "scaling_320k"}
+
+
+def _command(scheme, openmp, ranks, steps, warmup, result, outdir, extra,
+             scale=1):
     cmd = [sys.executable, os.path.abspath(__file__), "--scheme", scheme,
            "--steps", str(steps), "--warmup", str(warmup),
-           "--disable-output", "-q", "-d", outdir]
+           "--disable-output", "-q", "-d", outdir, "--scale", str(scale)]
     if result:
         cmd += ["--result", result]
     cmd.append("--openmp" if openmp else "--no-openmp")
@@ -445,18 +527,51 @@ def _fmt(x, spec="%.3g"):
     return "-" if x is None else spec % x
 
 
+def _steps_for(cfg, steps):
+    """Timed steps of a configuration: about the same particle-steps at
+    every scale (at least 20 steps)."""
+    return max(20, steps // (cfg["scale"] ** 2))
+
+
+def _run_config(cfg, a, tmp, tries):
+    res_path = os.path.join(tmp, "%s_%d.json" % (cfg["key"], tries))
+    cmd = _command(cfg["scheme"], cfg["openmp"], cfg["ranks"],
+                   _steps_for(cfg, a.steps), a.warmup, res_path,
+                   os.path.join(tmp, cfg["key"]), cfg["extra"], cfg["scale"])
+    busy = _wait_idle(a.wait_idle) if a.wait_idle > 0 else _cpu_busy(0.5)
+    print("running %-36s ..." % cfg["label"], end="", flush=True)
+    rc, out, err, dur, foreign = _run(cmd, cfg["threads"], a.timeout)
+    if rc == 0 and os.path.exists(res_path):
+        with open(res_path) as f:
+            res = json.load(f)
+        res["cpu_busy_before"] = busy
+        res["foreign_cpu_during"] = foreign
+        res["disturbed"] = (foreign or 0.0) > 0.1
+        print(" %6.2f s timed, %.4g p-steps/s, %.4g per CPU-s%s"
+              % (res["timed_s"], res["particle_steps_per_s"],
+                 res["particle_steps_per_cpu_s"] or 0.0,
+                 "  (other load %.0f%%)" % (100 * foreign)
+                 if res["disturbed"] else ""))
+        return res, None
+    print(" FAILED (rc=%s)" % rc)
+    return None, dict(command=" ".join(cmd), returncode=rc,
+                      stderr_tail=err[-3000:], stdout_tail=out[-1500:])
+
+
 def run_driver(argv):
     p = argparse.ArgumentParser(
         description="geosph throughput benchmark driver (see module doc)")
     p.add_argument("--steps", type=int, default=1000,
-                   help="timed steps per run (default 1000)")
+                   help="timed steps per run at 5k particles; larger scenes "
+                   "run about the same particle-steps (default 1000)")
     p.add_argument("--warmup", type=int, default=10,
                    help="untimed steps before the timed ones (default 10)")
     p.add_argument("--repeats", type=int, default=2,
-                   help="timed runs per configuration; the fastest counts "
+                   help="rounds over all configurations (interleaved, so "
+                   "other load hits all alike); the fastest counts "
                    "(default 2)")
     p.add_argument("--np", type=int, default=2, dest="ranks",
-                   help="MPI ranks for the mpirun row (default 2)")
+                   help="MPI ranks for the mpirun rows (default 2)")
     p.add_argument("--timeout", type=float, default=900.0,
                    help="seconds allowed per subprocess (default 900)")
     p.add_argument("--json", default=DEFAULT_JSON,
@@ -464,121 +579,141 @@ def run_driver(argv):
                    % os.path.relpath(DEFAULT_JSON, ROOT))
     p.add_argument("--wait-idle", type=float, default=600.0,
                    help="before each timed run wait up to this many seconds "
-                   "for other load to go away (default 600)")
+                   "for other load to go away (default 600; 0 on a shared "
+                   "machine)")
+    p.add_argument("--groups", default="main,variants,scaling",
+                   help="configuration groups to run (default all: "
+                   "main,variants,scaling)")
     p.add_argument("--only", default=None,
-                   help="comma-separated config keys to run (default all)")
+                   help="comma-separated config keys to run")
     a = p.parse_args(argv)
 
     configs = _configs(a.ranks)
+    groups = set(a.groups.split(","))
+    configs = [c for c in configs if c["group"] in groups]
     if a.only:
         keep = set(a.only.split(","))
-        configs = [c for c in configs if c[0] in keep]
+        configs = [c for c in configs if c["key"] in keep]
     git_commit = _git_commit()
     tmp = tempfile.mkdtemp(prefix="geosph_throughput_")
-    results, failures = {}, {}
+    runs = {c["key"]: [] for c in configs}
+    failures = {}
     try:
         # 1. compile every distinct module once (never timed)
         compiled = set()
-        for key, label, scheme, threads, openmp, ranks, extra in configs:
-            # an MPI run builds a module of its own
-            ck = (scheme, openmp, ranks > 1)
+        for c in configs:
+            eqs = tuple(x for x in c["extra"] if x in (
+                "--no-kernel-correction", "--artificial-stress"))
+            ck = (c["scheme"], c["openmp"], c["ranks"] > 1, eqs)
             if ck in compiled:
                 continue
             compiled.add(ck)
-            print("compiling %s (openmp=%s, mpi=%s) ..."
-                  % (scheme, openmp, ranks > 1), flush=True)
+            print("compiling %s (openmp=%s, mpi=%s %s) ..."
+                  % (c["scheme"], c["openmp"], c["ranks"] > 1,
+                     " ".join(eqs)), flush=True)
             rc, out, err, dur, _ = _run(
-                _command(scheme, openmp, ranks, 1, 0, None,
-                         os.path.join(tmp, "compile"), []), 1, a.timeout)
+                _command(c["scheme"], c["openmp"], c["ranks"], 1, 0, None,
+                         os.path.join(tmp, "compile"), list(eqs)), 1,
+                a.timeout)
             if rc != 0:
                 print("  compile run failed (rc=%s):\n%s" % (rc, err[-2000:]))
-        # 2. timed runs
-        for key, label, scheme, threads, openmp, ranks, extra in configs:
-            runs = []
-            # a run disturbed by other load (> 10 % of the CPUs) is
-            # repeated, up to 3 extra tries; the fastest clean run counts
-            clean, tries = 0, 0
-            while clean < max(a.repeats, 1) and tries < a.repeats + 3:
-                res_path = os.path.join(tmp, "%s_%d.json" % (key, tries))
-                tries += 1
-                cmd = _command(scheme, openmp, ranks, a.steps, a.warmup,
-                               res_path, os.path.join(tmp, key), extra)
-                busy = _wait_idle(a.wait_idle)
-                print("running %-32s [%d/%d] ..." % (label, clean + 1,
-                                                     a.repeats),
-                      end="", flush=True)
-                rc, out, err, dur, foreign = _run(cmd, threads, a.timeout)
-                if rc == 0 and os.path.exists(res_path):
-                    with open(res_path) as f:
-                        res = json.load(f)
-                    res["cpu_busy_before"] = busy
-                    res["foreign_cpu_during"] = foreign
-                    disturbed = (foreign or 0.0) > 0.1
-                    res["disturbed"] = disturbed
-                    runs.append(res)
-                    clean += not disturbed
-                    print(" %.2f s timed, %.4g p-steps/s%s"
-                          % (res["timed_s"], res["particle_steps_per_s"],
-                             "  (other load %.0f%%: repeating)"
-                             % (100 * foreign) if disturbed else ""))
+        # 2. timed runs, interleaved rounds
+        for r in range(max(a.repeats, 1)):
+            print("round %d of %d" % (r + 1, a.repeats), flush=True)
+            for c in configs:
+                if c["key"] in failures:
+                    continue
+                res, fail = _run_config(c, a, tmp, r)
+                if fail:
+                    failures[c["key"]] = fail
                 else:
-                    print(" FAILED (rc=%s)" % rc)
-                    failures[key] = dict(
-                        command=" ".join(cmd), returncode=rc,
-                        stderr_tail=err[-3000:], stdout_tail=out[-1500:])
-                    break
-            if runs and any(not x["disturbed"] for x in runs):
-                all_runs = runs
-                runs = [x for x in runs if not x["disturbed"]]
-            else:
-                all_runs = runs
-            if runs:
-                best = max(runs, key=lambda x: x["particle_steps_per_s"])
-                best = dict(best)
-                best["label"] = label
-                best["omp_num_threads"] = str(threads)
-                best["command"] = " ".join(_command(
-                    scheme, openmp, ranks, a.steps, a.warmup, None, "OUT",
-                    extra))
-                best["all_particle_steps_per_s"] = [
-                    x["particle_steps_per_s"] for x in all_runs]
-                best["disturbed_runs"] = sum(x["disturbed"]
-                                             for x in all_runs)
-                best["max_cpu_busy_before"] = max(
-                    [x.get("cpu_busy_before") or 0.0 for x in runs])
-                best["max_foreign_cpu_during"] = max(
-                    [x.get("foreign_cpu_during") or 0.0 for x in runs])
-                results[key] = best
+                    runs[c["key"]].append(res)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
-    def rate(k):
-        return results[k]["particle_steps_per_s"] if k in results else None
+    results = {}
+    for c in configs:
+        rs = runs[c["key"]]
+        if not rs:
+            continue
+        best = dict(max(rs, key=lambda x: x["particle_steps_per_s"]))
+        best.update(label=c["label"], group=c["group"],
+                    omp_num_threads=str(c["threads"]),
+                    command=" ".join(_command(
+                        c["scheme"], c["openmp"], c["ranks"],
+                        _steps_for(c, a.steps), a.warmup, None, "OUT",
+                        c["extra"], c["scale"])),
+                    all_particle_steps_per_s=[
+                        x["particle_steps_per_s"] for x in rs],
+                    best_particle_steps_per_cpu_s=max(
+                        x["particle_steps_per_cpu_s"] or 0.0 for x in rs),
+                    disturbed_runs=sum(x["disturbed"] for x in rs),
+                    max_foreign_cpu_during=max(
+                        [x.get("foreign_cpu_during") or 0.0 for x in rs]))
+        results[c["key"]] = best
 
-    def ratio(a_, b_):
-        x, y = rate(a_), rate(b_)
+    def rate(k, cpu=False):
+        if k not in results:
+            return None
+        return results[k]["best_particle_steps_per_cpu_s" if cpu
+                          else "particle_steps_per_s"]
+
+    def ratio(a_, b_, cpu=False):
+        x, y = rate(a_, cpu), rate(b_, cpu)
         return x / y if x and y else None
 
-    mpi_key = "geosph_mpi%d" % a.ranks
+    mpi = "geosph_mpi%d" % a.ranks
     summary = dict(
         geosph_over_elastic_serial=ratio("geosph_serial", "elastic_serial"),
         geosph_over_elastic_omp2=ratio("geosph_omp2", "elastic_omp2"),
-        geosph_over_elastic_cache_serial=ratio("geosph_serial",
-                                               "elastic_cache_serial"),
         geosph_over_elastic_cache_omp2=ratio("geosph_omp2",
                                              "elastic_cache_omp2"),
         geosph_openmp2_speedup=ratio("geosph_omp2", "geosph_serial"),
+        geosph_openmp2_speedup_20k=ratio("geosph_omp2_20k",
+                                         "geosph_serial_20k"),
         geosph_openmp1_over_serial=ratio("geosph_omp1", "geosph_serial"),
-        geosph_mpi_speedup=ratio(mpi_key, "geosph_serial"),
+        geosph_mpi_speedup_5k=ratio(mpi, "geosph_serial"),
+        geosph_mpi_speedup_20k=ratio(mpi + "_20k", "geosph_serial_20k"),
+        skin_over_search_every_step_serial=ratio(
+            "geosph_serial", "geosph_noskin_serial"),
+        skin_over_search_every_step_omp2=ratio(
+            "geosph_omp2", "geosph_noskin_omp2"),
+        skin_over_search_every_step_serial_cpu=ratio(
+            "geosph_serial", "geosph_noskin_serial", cpu=True),
+        no_correction_over_correction_serial=ratio("nocorr_serial",
+                                                   "geosph_serial"),
+        artificial_stress_over_without_serial=ratio("as_serial",
+                                                    "geosph_serial"),
         elastic_openmp2_speedup=ratio("elastic_omp2", "elastic_serial"),
     )
     r_omp = rate("geosph_omp2")
-    summary["target_1e6_with_2_threads"] = (None if r_omp is None
-                                            else r_omp >= 1e6)
-    rs = [summary["geosph_over_elastic_serial"],
-          summary["geosph_over_elastic_omp2"]]
-    summary["target_2x_elastic"] = (None if None in rs
-                                    else min(rs) >= 2.0)
+    s_ = summary
+    summary["targets"] = dict(
+        omp2_at_least_1_5M=None if r_omp is None else r_omp >= 1.5e6,
+        openmp_speedup_at_least_1_7=None if s_["geosph_openmp2_speedup"]
+        is None else s_["geosph_openmp2_speedup"] >= 1.7,
+        mpi2_20k_at_least_1_6=None if s_["geosph_mpi_speedup_20k"] is None
+        else s_["geosph_mpi_speedup_20k"] >= 1.6)
+    # scaling: cost per particle-step and memory against particle count
+    scaling = []
+    for k in (1, 2, 4, 8):
+        r = results.get(SCALING_KEYS[k])
+        if r:
+            scaling.append(dict(
+                particles=r["particles"]["total"],
+                particle_steps_per_s=r["particle_steps_per_s"],
+                us_per_particle_step=1e6 / r["particle_steps_per_s"],
+                particle_steps_per_cpu_s=r["best_particle_steps_per_cpu_s"],
+                peak_rss_bytes=r["peak_rss_bytes"],
+                particle_array_bytes_per_particle=r[
+                    "particle_array_bytes_per_particle"]))
+    if len(scaling) > 1:
+        lo, hi = scaling[0], scaling[-1]
+        summary["peak_rss_bytes_per_particle_marginal"] = (
+            (hi["peak_rss_bytes"] - lo["peak_rss_bytes"]) /
+            (hi["particles"] - lo["particles"]))
+    busy = [x.get("foreign_cpu_during") or 0.0 for rs in runs.values()
+            for x in rs]
     out = dict(
         benchmark="geosph throughput",
         date=datetime.datetime.now().astimezone().isoformat(
@@ -586,88 +721,79 @@ def run_driver(argv):
         machine=dict(platform=platform.platform(),
                      python=platform.python_version(),
                      cpu_count=os.cpu_count(), cpu_model=_cpu_model(),
-                     hostname=platform.node()),
+                     hostname=platform.node(),
+                     other_load_mean=(sum(busy) / len(busy) if busy
+                                      else None),
+                     other_load_max=max(busy) if busy else None),
         settings=dict(steps=a.steps, warmup=a.warmup, repeats=a.repeats,
-                      width=WIDTH, height=HEIGHT, dx=DX, hdx=HDX),
-        results=results, summary=summary, failures=failures)
+                      width=WIDTH, height=HEIGHT, dx=DX, hdx=HDX,
+                      groups=sorted(groups)),
+        results=results, summary=summary, scaling=scaling,
+        failures=failures)
     try:
         import pysph
         out["machine"]["pysph"] = pysph.__version__
     except Exception:
         pass
     out["code"] = dict(commit=git_commit, commit_after=_git_commit())
-    counts = sorted(set(r["particles"]["total"] for r in results.values()))
-    if len(counts) > 1:
-        out["warning"] = ("the particle count changed between runs (%s): "
-                          "the code changed while measuring" % counts)
     os.makedirs(os.path.dirname(os.path.abspath(a.json)), exist_ok=True)
     with open(a.json, "w") as f:
         json.dump(out, f, indent=2)
         f.write("\n")
+    _print_tables(out, configs, a)
+    return out
 
-    # readable table
+
+def _print_tables(out, configs, a):
+    results, s = out["results"], out["summary"]
     print()
-    print("%s, %s CPUs, %s" % (out["machine"]["cpu_model"],
-                               out["machine"]["cpu_count"], out["date"]))
-    print("%d timed steps (+%d warm-up), best of %d"
-          % (a.steps, a.warmup, a.repeats))
-    hdr = "%-32s %7s %6s %5s %8s %12s %12s" % (
-        "configuration", "parts", "evals", "thr", "time s",
-        "p-steps/s", "soil p-st/s")
+    print("%s, %s CPUs, %s; other load during the runs: mean %s, max %s "
+          "of all CPUs" % (out["machine"]["cpu_model"],
+                           out["machine"]["cpu_count"], out["date"],
+                           _fmt(out["machine"]["other_load_mean"], "%.2f"),
+                           _fmt(out["machine"]["other_load_max"], "%.2f")))
+    hdr = "%-36s %7s %5s %6s %10s %10s %8s" % (
+        "configuration", "parts", "thr", "steps", "p-steps/s",
+        "per CPU-s", "RSS MB")
     print(hdr)
     print("-" * len(hdr))
-    for key, label, scheme, threads, openmp, ranks, extra in configs:
-        if key in results:
-            r = results[key]
-            print("%-32s %7d %6d %5s %8.3f %12.4g %12.4g" % (
-                label, r["particles"]["total"], r["evaluations_per_step"],
-                "%dx%d" % (ranks, threads), r["timed_s"],
-                r["particle_steps_per_s"], r["soil_particle_steps_per_s"]))
+    for c in configs:
+        r = results.get(c["key"])
+        if r:
+            print("%-36s %7d %5s %6d %10.4g %10.4g %8.0f" % (
+                c["label"], r["particles"]["total"],
+                "%dx%d" % (c["ranks"], c["threads"]), r["steps"],
+                r["particle_steps_per_s"],
+                r["best_particle_steps_per_cpu_s"],
+                r["peak_rss_bytes"] / 2 ** 20))
         else:
-            print("%-32s %s" % (label, "FAILED" if key in failures
-                                else "not run"))
+            print("%-36s %s" % (c["label"], "FAILED" if c["key"] in
+                                out["failures"] else "not run"))
     print()
-    s = summary
-    print("geosph / PySPH elastic, serial      : %s" %
-          _fmt(s["geosph_over_elastic_serial"], "%.2fx"))
-    print("geosph / PySPH elastic, 2 threads   : %s" %
-          _fmt(s["geosph_over_elastic_omp2"], "%.2fx"))
-    print("  (vs elastic with --cache-nnps)    : serial %s, 2 threads %s" %
-          (_fmt(s["geosph_over_elastic_cache_serial"], "%.2fx"),
-           _fmt(s["geosph_over_elastic_cache_omp2"], "%.2fx")))
-    print("geosph OpenMP speed-up (2 thr/serial): %s  (1 thr/serial %s)" %
-          (_fmt(s["geosph_openmp2_speedup"], "%.2fx"),
-           _fmt(s["geosph_openmp1_over_serial"], "%.2fx")))
-    print("geosph MPI speed-up (%d ranks/serial): %s" %
-          (a.ranks, _fmt(s["geosph_mpi_speedup"], "%.2fx")))
-    print("PySPH elastic OpenMP speed-up        : %s" %
-          _fmt(s["elastic_openmp2_speedup"], "%.2fx"))
-    def met(v):
-        return "n/a" if v is None else ("met" if v else "NOT met")
-    print("targets: >= 1e6 p-steps/s with 2 threads: %s; >= 2x elastic "
-          "(serial and 2 threads): %s" % (met(s["target_1e6_with_2_threads"]),
-                                          met(s["target_2x_elastic"])))
-    if out.get("warning"):
-        print("WARNING: " + out["warning"])
-    loaded = [results[k]["label"] for k in results
-              if results[k].get("max_cpu_busy_before", 0) > 0.15 or
-              results[k].get("max_foreign_cpu_during", 0) > 0.1]
-    if loaded:
-        print("WARNING: other load on the machine before: %s"
-              % ", ".join(loaded))
-    for key, f in failures.items():
+    for k, v in s.items():
+        if k != "targets":
+            print("%-44s %s" % (k, _fmt(v, "%.3g")))
+    print("targets: %s" % s["targets"])
+    if out["scaling"]:
+        print("\nscaling (serial): particles, us per particle-step, "
+              "peak RSS MB, particle-array bytes per particle")
+        for r in out["scaling"]:
+            print("  %8d %8.3f %8.0f %8.0f" % (
+                r["particles"], r["us_per_particle_step"],
+                r["peak_rss_bytes"] / 2 ** 20,
+                r["particle_array_bytes_per_particle"]))
+    for key, f in out["failures"].items():
         print("\n%s FAILED (rc=%s): %s\n%s" % (key, f["returncode"],
                                                 f["command"],
                                                 f["stderr_tail"][-1500:]))
     print("\nwrote %s" % a.json)
-    return out
 
 
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     driver_opts = {"--steps", "--warmup", "--repeats", "--np", "--timeout",
-                   "--json", "--only", "--wait-idle", "-h", "--help",
-                   "--driver"}
+                   "--json", "--only", "--wait-idle", "--groups", "-h",
+                   "--help", "--driver"}
     names = [x.split("=", 1)[0] for x in argv if x.startswith("-")]
     single = _in_mpi() or "--scheme" in names or any(
         n not in driver_opts for n in names)
