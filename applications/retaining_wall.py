@@ -21,6 +21,7 @@ import sys
 
 import numpy as np
 
+from geosph import fidelity
 from geosph import retaining as rw
 from geosph.app import GeoApplication, UserError
 from geosph.geometry import (box_walls, check_fits, rectangle, soil_array,
@@ -70,6 +71,13 @@ def scene_options(parser):
                         "stress state (Jaky) instead of settling")
     parser.add_argument("--outputs", type=int, default=32,
                         help="number of outputs along the wall movement")
+    parser.add_argument("--fidelity", choices=fidelity.LEVELS, default=None,
+                        help="preset of resolution, wall speed and start "
+                        "from the measured speed/accuracy study (%s); "
+                        "explicit options override it" % ", ".join(
+                            "%s: %.0f s" % (k, fidelity.PRESETS[
+                                "retaining_wall"][k]["wall_time_s"])
+                            for k in fidelity.LEVELS))
     parser.add_argument("--ke-ratio", type=float, default=1e-5,
                         dest="ke_ratio", help="settling ends when KE < "
                         "ke_ratio * peak KE (default 1e-5)")
@@ -194,6 +202,7 @@ class RetainingWall(GeoApplication):
                       height=o.height, material=TABLE1,
                       start="k0" if o.k0_start else "settled",
                       init_from=self.state, cfl=self.scheme.cfl,
+                      fidelity=o.fidelity,
                       kernel_correction=self.scheme.kernel_correction)
         rw.write_params(self.output_dir, params)
         summary = rw.analyse(self.output_dir, params)
@@ -268,6 +277,13 @@ def main(argv=None):
     if "-h" in argv or "--help" in argv:
         RetainingWall("load", fname="retaining_wall").run(argv)
         return
+    rank0 = os.environ.get("OMPI_COMM_WORLD_RANK", "0") == "0"
+    try:
+        argv = fidelity.expand_argv("retaining_wall", argv,
+                                    out=sys.stdout if rank0 else None)
+    except UserError as e:
+        sys.stderr.write("geosph: error: %s\n" % e)
+        sys.exit(2)
     known = _output_dir(argv)
     out = os.path.abspath(known.output_dir or "retaining_wall_output")
     state = None

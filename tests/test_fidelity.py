@@ -1,0 +1,89 @@
+"""Fidelity presets: the table follows the measured study, explicit
+options win, and ``--fidelity`` reaches the run."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from geosph import fidelity
+from geosph.app import UserError
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _study(scene):
+    with open(os.path.join(ROOT, fidelity.PRESETS[scene]["_source"])) as f:
+        return json.load(f)
+
+
+def _matches(entry, run):
+    o = entry["options"]
+    return (o["--dx"] == run["dx"] and
+            o["--wall-velocity"] == run["wall_velocity"] and
+            entry["start"] == run["start"] and
+            abs(entry["wall_time_s"] - run["wall_time_s"]) < 0.1 and
+            abs(entry["angle_error_deg"] - run["angle_error_deg"]) < 0.005
+            and abs(entry["Pn_error"] - run["Pn_error"]) < 5e-5)
+
+
+def test_retaining_wall_presets_follow_the_study():
+    """Each preset is the run its rule picks from the study's results
+    (fidelity.py states the rules), with the cost and errors measured."""
+    d = _study("retaining_wall")
+    t = fidelity.PRESETS["retaining_wall"]
+    ref, tol = d["reference"], d["tolerance"]
+    inside = [r for r in d["runs"] if r["angle_error_deg"] is not None and
+              r["angle_error_deg"] <= tol["angle_deg"] and
+              r["Pn_error"] <= tol["Pn"]]
+    assert _matches(t["paper"], ref)
+    assert _matches(t["fast"], min(inside, key=lambda r: r["wall_time_s"]))
+    assert _matches(t["fast"], d["recommended"])
+    same_dx = [r for r in inside if r["dx"] == ref["dx"]]
+    assert _matches(t["balanced"], min(same_dx,
+                                        key=lambda r: r["wall_time_s"]))
+    # the presets are ordered by cost
+    assert (t["fast"]["wall_time_s"] < t["balanced"]["wall_time_s"] <
+            t["paper"]["wall_time_s"])
+
+
+def test_explicit_options_override_the_preset():
+    argv = fidelity.expand_argv("retaining_wall",
+                                ["--fidelity", "balanced", "--dx=0.2"],
+                                out=None)
+    assert "--dx=0.2" in argv and "--dx" not in argv
+    assert argv[argv.index("--wall-velocity") + 1] == "0.1"
+    assert "--k0-start" in argv
+    # a saved state replaces the preset's K0 start (they exclude each other)
+    argv = fidelity.expand_argv("retaining_wall", ["--fidelity", "balanced",
+                                                   "--init-from", "s"],
+                                out=None)
+    assert "--k0-start" not in argv
+    assert fidelity.expand_argv("retaining_wall", ["-q"], out=None) == ["-q"]
+
+
+def test_unknown_level_or_scene_is_a_clear_error():
+    with pytest.raises(UserError, match="valid: fast|balanced|paper"):
+        fidelity.expand_argv("retaining_wall", ["--fidelity", "best"],
+                             out=None)
+    with pytest.raises(UserError, match="no presets for scene"):
+        fidelity.preset("no_such_scene", "fast")
+
+
+def test_fidelity_reaches_the_run(tmp_path):
+    """``--fidelity fast`` prints its choice and the run uses it (3 steps
+    from a K0 start; the preset's own start is a settling stage)."""
+    d = str(tmp_path / "rw")
+    r = subprocess.run([sys.executable, "-m", "geosph.cli", "run",
+                        "retaining_wall", "--fidelity", "fast", "--k0-start",
+                        "--max-steps", "3", "-q", "-d", d],
+                       capture_output=True, text=True, timeout=600,
+                       cwd=ROOT, env=dict(os.environ, OMP_NUM_THREADS="1"))
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "fidelity fast: --dx 0.2 --wall-velocity 0.03" in r.stdout
+    assert "given explicitly, not from the preset: --k0-start" in r.stdout
+    with open(os.path.join(d, "params.json")) as f:
+        p = json.load(f)
+    assert (p["dx"], p["wall_velocity"], p["fidelity"], p["start"]) == (
+        0.2, 0.03, "fast", "k0")
