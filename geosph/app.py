@@ -108,7 +108,14 @@ class GeoApplication(Application):
         self.check_time_step()
 
     def _create_particles(self, particle_factory, *args, **kw):
-        super()._create_particles(particle_factory, *args, **kw)
+        def factory(*a, **k):
+            # GPU backends: the host values the scene set must reach the
+            # device before PySPH's first pull (geosph.gpu)
+            from .gpu import push_initial_state
+            arrays = particle_factory(*a, **k)
+            push_initial_state(arrays)
+            return arrays
+        super()._create_particles(factory, *args, **kw)
         # properties and output arrays the scheme needs, on every rank
         self.scheme.setup_properties(self.particles)
 

@@ -87,8 +87,10 @@ class WallForce:
                 MonaghanArtificialViscosity(
                     dest="wall", sources=["soil"],
                     c0=self.material.sound_speed)])]
+            # post-processing on the host also after an --opencl run
             self.ev = SPHEvaluator([soil, wall], eqs, dim=2,
-                                   kernel=WendlandQuintic(dim=2))
+                                   kernel=WendlandQuintic(dim=2),
+                                   backend="cython")
         else:
             self.ev.update_particle_arrays([soil, wall])
         self.ev.evaluate(t=0.0, dt=0.0)

@@ -100,6 +100,14 @@ class SymplecticEuler(EulerIntegrator):
     def initial_acceleration(self, t, dt):
         pass
 
+    def set_nnps(self, nnps):
+        from pysph.base.nnps_base import NNPS
+        if not isinstance(nnps, NNPS):
+            # a GPU backend (--opencl, --cuda): see geosph.gpu
+            from .gpu import enable_gpu_workarounds
+            enable_gpu_workarounds()
+        super().set_nnps(nnps)
+
     def compute_accelerations(self, index=0, update_nnps=True):
         if update_nnps and self.skin > 0.0:
             update_nnps = self._lists_stale()
@@ -327,3 +335,7 @@ class GeoScheme(Scheme):
                 pa.bl11[:] = 1.0
             pa.set_output_arrays([p for p in OUTPUT_PROPS[kind]
                                   if p in pa.properties])
+        # on a GPU backend the device copies are made before the scene sets
+        # its initial values on the host: send them (geosph.gpu)
+        from .gpu import push_initial_state
+        push_initial_state(particles)
