@@ -114,55 +114,24 @@ def jaumann_elastic_trial(sig=[0.0, 0.0, 0.0, 0.0], l=[0.0, 0.0, 0.0, 0.0],
     return trd
 
 
-# ---------------------------------------------------------------------------
-# Kernel gradient correction
-# ---------------------------------------------------------------------------
-class GradientCorrectionMatrix(Equation):
-    r"""Bonet-Lok correction matrix (first-order consistency).
-
-    :math:`L_i = M_i^{-1}`, :math:`M_{ab} = \sum_j V_j \partial_a W_{ij}
-    (x_j - x_i)_b` over soil and wall neighbours, so that
-    :math:`\sum_j V_j (f_j - f_i) L_i \nabla W_{ij}` is exact for linear
-    ``f``.  A particle with too few neighbours (``det M`` below ``1e-6``)
-    keeps the identity.
-
-    Stores ``L`` in ``bl00, bl01, bl10, bl11``.  PySPH recomputes ``DWIJ``
-    in every group, so ``L`` is applied explicitly where it is wanted: by
-    :class:`VelocityGradient` in the same pass, and by
-    :class:`MomentumEquation` (``correct=True``) in the later pass.
-    """
-
-    def initialize(self, d_idx, d_bl00, d_bl01, d_bl10, d_bl11):
-        d_bl00[d_idx] = 0.0
-        d_bl01[d_idx] = 0.0
-        d_bl10[d_idx] = 0.0
-        d_bl11[d_idx] = 0.0
-
-    def loop(self, d_idx, s_idx, s_m, s_rho, d_bl00, d_bl01, d_bl10,
-             d_bl11, DWIJ, XIJ):
-        vj = s_m[s_idx] / s_rho[s_idx]
-        # (x_j - x_i) = -XIJ
-        d_bl00[d_idx] -= vj * DWIJ[0] * XIJ[0]
-        d_bl01[d_idx] -= vj * DWIJ[0] * XIJ[1]
-        d_bl10[d_idx] -= vj * DWIJ[1] * XIJ[0]
-        d_bl11[d_idx] -= vj * DWIJ[1] * XIJ[1]
-
-    def post_loop(self, d_idx, d_bl00, d_bl01, d_bl10, d_bl11):
-        a = d_bl00[d_idx]
-        b = d_bl01[d_idx]
-        c = d_bl10[d_idx]
-        d = d_bl11[d_idx]
-        det = a * d - b * c
-        if fabs(det) > 1e-6:
-            d_bl00[d_idx] = d / det
-            d_bl01[d_idx] = -b / det
-            d_bl10[d_idx] = -c / det
-            d_bl11[d_idx] = a / det
-        else:
-            d_bl00[d_idx] = 1.0
-            d_bl01[d_idx] = 0.0
-            d_bl10[d_idx] = 0.0
-            d_bl11[d_idx] = 1.0
+def invert_correction(M=[0.0, 0.0, 0.0, 0.0]):
+    """``M <- M^{-1}`` in place (2x2, row by row); the identity when
+    ``|det M| <= 1e-6`` (a particle with too few neighbours)."""
+    a = M[0]
+    b = M[1]
+    c = M[2]
+    d = M[3]
+    det = a * d - b * c
+    if fabs(det) > 1e-6:
+        M[0] = d / det
+        M[1] = -b / det
+        M[2] = -c / det
+        M[3] = a / det
+    else:
+        M[0] = 1.0
+        M[1] = 0.0
+        M[2] = 0.0
+        M[3] = 1.0
 
 
 # ---------------------------------------------------------------------------
@@ -172,27 +141,49 @@ class VelocityGradient(Equation):
     r"""Velocity gradient (eq. 30) with the Bonet-Lok corrected kernel
     gradient.
 
-    Since ``L_i`` is constant over the sum,
+    The correction matrix (first-order consistency) is
+    :math:`L_i = M_i^{-1}`, :math:`M_{ab} = \sum_j V_j \partial_a W_{ij}
+    (x_j - x_i)_b` over soil and wall neighbours, so that
+    :math:`\sum_j V_j (f_j - f_i) L_i \nabla W_{ij}` is exact for linear
+    ``f`` (:func:`invert_correction`: the identity where ``det M`` is below
+    ``1e-6``).  Since ``L_i`` is constant over the sum,
     :math:`l_{ab} = \sum_j V_j (v_j - v_i)_a (L_i \nabla W_{ij})_b =
-    (\tilde l L_i^T)_{ab}` with the plain sum :math:`\tilde l`, so the
-    correction matrix and the gradient share one neighbour loop:
-    :class:`GradientCorrectionMatrix` accumulates and inverts ``M`` and this
-    class applies ``L`` in its ``post_loop`` (it must follow that class in
-    the group).  With the correction switched off ``L`` stays the identity
+    (\tilde l L_i^T)_{ab}` with the plain sum :math:`\tilde l`, so ``M`` and
+    :math:`\tilde l` are summed in the same neighbour loop (sharing
+    :math:`V_j` and :math:`\nabla W_{ij}`) and ``L`` is formed and applied in
+    ``post_loop``.  ``L`` is kept in ``bl00, bl01, bl10, bl11`` for
+    :class:`MomentumEquation` (``correct=True``): PySPH recomputes ``DWIJ``
+    in every group, so the correction is applied explicitly where wanted.
+
+    With ``correct=False`` ``L`` stays the identity (set once by the scheme)
     and this is the paper's plain eq. 30.  Wall particles enter with the
     velocity :class:`WallVelocity` gave them.  The rate of deformation and
-    the spin (eqs. 33, 34) are the symmetric and skew parts of ``l``,
-    formed where they are used (:func:`jaumann_elastic_trial`).
+    the spin (eqs. 33, 34) are the symmetric and skew parts of ``l``, formed
+    where they are used (:func:`jaumann_elastic_trial`).
     """
 
-    def initialize(self, d_idx, d_v00, d_v01, d_v10, d_v11):
+    def __init__(self, dest, sources, correct=True):
+        self.correct = correct
+        super().__init__(dest, sources)
+
+    def _get_helpers_(self):
+        return [invert_correction]
+
+    def initialize(self, d_idx, d_v00, d_v01, d_v10, d_v11, d_bl00, d_bl01,
+                   d_bl10, d_bl11):
         d_v00[d_idx] = 0.0
         d_v01[d_idx] = 0.0
         d_v10[d_idx] = 0.0
         d_v11[d_idx] = 0.0
+        if self.correct:
+            d_bl00[d_idx] = 0.0
+            d_bl01[d_idx] = 0.0
+            d_bl10[d_idx] = 0.0
+            d_bl11[d_idx] = 0.0
 
     def loop(self, d_idx, s_idx, s_m, s_rho, d_u, d_v, s_u, s_v, d_v00,
-             d_v01, d_v10, d_v11, DWIJ):
+             d_v01, d_v10, d_v11, d_bl00, d_bl01, d_bl10, d_bl11, DWIJ,
+             XIJ):
         vj = s_m[s_idx] / s_rho[s_idx]
         du = vj * (s_u[s_idx] - d_u[d_idx])
         dv = vj * (s_v[s_idx] - d_v[d_idx])
@@ -200,17 +191,34 @@ class VelocityGradient(Equation):
         d_v01[d_idx] += du * DWIJ[1]
         d_v10[d_idx] += dv * DWIJ[0]
         d_v11[d_idx] += dv * DWIJ[1]
+        if self.correct:
+            # (x_j - x_i) = -XIJ
+            d_bl00[d_idx] -= vj * DWIJ[0] * XIJ[0]
+            d_bl01[d_idx] -= vj * DWIJ[0] * XIJ[1]
+            d_bl10[d_idx] -= vj * DWIJ[1] * XIJ[0]
+            d_bl11[d_idx] -= vj * DWIJ[1] * XIJ[1]
 
     def post_loop(self, d_idx, d_v00, d_v01, d_v10, d_v11, d_bl00, d_bl01,
                   d_bl10, d_bl11):
+        L = declare('matrix(4)')
+        L[0] = d_bl00[d_idx]
+        L[1] = d_bl01[d_idx]
+        L[2] = d_bl10[d_idx]
+        L[3] = d_bl11[d_idx]
+        if self.correct:
+            invert_correction(L)
+            d_bl00[d_idx] = L[0]
+            d_bl01[d_idx] = L[1]
+            d_bl10[d_idx] = L[2]
+            d_bl11[d_idx] = L[3]
         r00 = d_v00[d_idx]
         r01 = d_v01[d_idx]
         r10 = d_v10[d_idx]
         r11 = d_v11[d_idx]
-        d_v00[d_idx] = r00 * d_bl00[d_idx] + r01 * d_bl01[d_idx]
-        d_v01[d_idx] = r00 * d_bl10[d_idx] + r01 * d_bl11[d_idx]
-        d_v10[d_idx] = r10 * d_bl00[d_idx] + r11 * d_bl01[d_idx]
-        d_v11[d_idx] = r10 * d_bl10[d_idx] + r11 * d_bl11[d_idx]
+        d_v00[d_idx] = r00 * L[0] + r01 * L[1]
+        d_v01[d_idx] = r00 * L[2] + r01 * L[3]
+        d_v10[d_idx] = r10 * L[0] + r11 * L[1]
+        d_v11[d_idx] = r10 * L[2] + r11 * L[3]
 
 
 class Continuity(Equation):

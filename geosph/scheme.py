@@ -262,9 +262,8 @@ class GeoScheme(Scheme):
         kin = [eq.WallVelocity(dest=w, sources=self.soils)
                for w in self.walls]
         for s in self.soils:
-            if self.kernel_correction:
-                kin.append(eq.GradientCorrectionMatrix(dest=s, sources=all_))
-            kin.append(eq.VelocityGradient(dest=s, sources=all_))
+            kin.append(eq.VelocityGradient(
+                dest=s, sources=all_, correct=self.kernel_correction))
             kin.append(eq.Continuity(dest=s, sources=None))
             kin.append(eq.DruckerPragerStress(
                 dest=s, sources=None, K=mat.K, G=mat.G,

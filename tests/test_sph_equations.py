@@ -145,13 +145,16 @@ def test_scheme_assembles_only_what_is_needed():
     base = names(GeoScheme(["soil"], ["wall"], MAT, dx=0.1))
     assert "PengArtificialStress" not in base          # c = 0: no tension
     assert "VelocityDamping" not in base               # loading stage
-    assert "GradientCorrectionMatrix" in base
+    def correcting(scheme):
+        return [e.correct for g in scheme.get_equations()
+                for e in g.equations if type(e).__name__ == "VelocityGradient"]
+    assert correcting(GeoScheme(["soil"], ["wall"], MAT, dx=0.1)) == [True]
     assert "PengArtificialStress" in names(
         GeoScheme(["soil"], ["wall"], cohesive, dx=0.1))
     assert "VelocityDamping" in names(
         GeoScheme(["soil"], ["wall"], MAT, dx=0.1, damping=0.1))
     off = GeoScheme(["soil"], ["wall"], MAT, dx=0.1, kernel_correction=False)
-    assert "GradientCorrectionMatrix" not in names(off)
+    assert correcting(off) == [False]
     # kinematics (with ghosts), walls only (with ghosts), momentum
     groups = GeoScheme(["soil"], ["wall"], MAT, dx=0.1).get_equations()
     assert [g.real for g in groups] == [False, False, True]
