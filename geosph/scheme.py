@@ -1,17 +1,24 @@
 """The geosph scheme: assembles only the equations a scene needs.
 
-A step is two neighbour passes (SPEC section 8 measured this structure as
-the fastest that keeps the correction and the wall stress current):
+A step is three groups: two neighbour passes over the soil and a short
+one over the walls (``benchmarks/README.md`` says where the time goes):
 
-1. ``prepare`` -- the Bonet-Lok matrix of every soil particle (only when
-   the kernel correction is on), and the stress and the velocity every
-   wall particle shows the soil, extrapolated from the soil.  It runs on remote (ghost) particles too
-   (``real=False``) so that in an MPI run every rank sees current wall
-   stresses.
-2. ``soil`` -- velocity gradient, continuity, momentum with artificial
-   viscosity (plus artificial stress only when the material has cohesion,
-   plus damping only in the settling stage), and in ``post_loop`` the
+1. kinematics (``real=False``: on MPI ghosts too) -- the velocity every
+   wall particle shows the soil (:class:`~geosph.equations.WallVelocity`),
+   then for the soil the velocity gradient with the Bonet-Lok matrix summed
+   in the same loop, continuity from it, and in ``post_loop`` the
    Drucker-Prager stress update.
+2. walls (``real=False``) -- the wall stress extrapolated from the new
+   soil stress, and wall friction.
+3. momentum -- stress divergence and gravity with artificial viscosity
+   (plus artificial stress only when the material has cohesion, plus
+   damping only in the settling stage).
+
+Fewer passes would lag something by a step: the wall stress needs the
+soil stress of this step, which needs the velocity gradient of this step,
+and the momentum needs both (SPEC section 8; a lagged variant changes the
+results and is not offered).  The neighbour lists are cached across the
+groups and, with a Verlet skin, across steps (:class:`SymplecticEuler`).
 
 Time integration is symplectic Euler with one evaluation per step
 (``v += dt a; x += dt v``; density and stress advanced with their rates).
