@@ -15,7 +15,6 @@ Outputs: PySPH files, ``wall_force.csv``, ``summary.json`` and figures
 (``fields.png``, ``wall_force.png``, ``band.png``).  ``geosph analyse
 retaining_wall DIR`` recomputes them from the files.
 """
-import argparse
 import os
 import sys
 
@@ -23,13 +22,13 @@ import numpy as np
 
 from geosph import fidelity
 from geosph import retaining as rw
-from geosph.app import GeoApplication, UserError
-from geosph.geometry import (box_walls, check_fits, rectangle, soil_array,
-                             wall_array, wall_layers_needed,
-                             friction_coefficient)
+from geosph import validate
+from geosph.app import UserError
+from geosph.geometry import (box_walls, rectangle, soil_array, wall_array,
+                             wall_layers_needed)
 from geosph.materials import DruckerPrager
 from geosph.scheme import GeoScheme
-from geosph.settle import KineticEnergySettling, load_state, save_state
+from geosph.stages import StagedApplication, merge_summary, run_two_stage
 
 DESCRIPTION = ("backfill behind a moving retaining wall (paper section 4): "
                "active/passive shear band, wall forces, band angle")
@@ -69,8 +68,9 @@ def scene_options(parser):
     parser.add_argument("--k0-start", action="store_true", dest="k0_start",
                         default=False, help="start loading from a K0 "
                         "stress state (Jaky) instead of settling")
-    parser.add_argument("--outputs", type=int, default=32,
-                        help="number of outputs along the wall movement")
+    parser.add_argument("--outputs", type=int, default=None,
+                        help="number of outputs along the wall movement "
+                        "(default 32)")
     parser.add_argument("--fidelity", choices=fidelity.LEVELS, default=None,
                         help="preset of resolution, wall speed and start "
                         "from the measured speed/accuracy study (%s); "
@@ -83,13 +83,8 @@ def scene_options(parser):
                         "ke_ratio * peak KE (default 1e-5)")
 
 
-class RetainingWall(GeoApplication):
+class RetainingWall(StagedApplication):
     description = DESCRIPTION
-
-    def __init__(self, stage, state=None, **kw):
-        self.stage = stage            # "settle" or "load"
-        self.state = state            # saved geostatic state for "load"
-        super().__init__(**kw)
 
     def add_user_options(self, group):
         scene_options(group)
@@ -97,28 +92,41 @@ class RetainingWall(GeoApplication):
     def create_scheme(self):
         return GeoScheme(soils=["soil"], walls=["wall"],
                          material=DruckerPrager(**TABLE1), dx=0.1,
-                         damping=0.1 if self.stage == "settle" else 0.0)
+                         damping=self.damping)
 
     # Material (Table 1) and geometry, checked before anything runs.
     def consume_user_options(self):
         o = self.options
-        o.length = o.length or (10.0 if o.mode == "active" else 20.0)
+        validate.exclusive(o, "--init-from", "--k0-start")
+        if o.final_time is not None:
+            raise UserError("--tf conflicts with --wall-displacement and "
+                            "--wall-velocity, which set the duration; give "
+                            "those instead")
+        if o.freq is not None and o.outputs is not None:
+            raise UserError("--pfreq and --outputs both set the output "
+                            "interval; give only one")
+        if o.outputs is None:
+            o.outputs = 32
+        if o.length is None:
+            o.length = 10.0 if o.mode == "active" else 20.0
         if o.wall_displacement is None:
             o.wall_displacement = 0.16 if o.mode == "active" else 0.8
-        if not o.wall_displacement > 0:
-            raise UserError("--wall-displacement %g is invalid; valid: > 0 m"
-                            % o.wall_displacement)
-        if not o.wall_velocity > 0:
-            raise UserError("--wall-velocity %g is invalid; valid: > 0 m/s"
-                            % o.wall_velocity)
-        if o.outputs < 2:
-            raise UserError("--outputs %d is invalid; valid: >= 2" % o.outputs)
-        friction_coefficient(o.wall_friction)
+        validate.positive("--wall-displacement", o.wall_displacement, "m")
+        validate.wall_speed("--wall-velocity", o.wall_velocity,
+                            DruckerPrager(**TABLE1))
+        validate.at_least("--outputs", o.outputs, 2)
+        validate.open_fraction("--ke-ratio", o.ke_ratio)
+        validate.contact("--wall-friction", o.wall_friction)
         # whole numbers of particles (dx = 0.15 gives 10.05 m x 4.95 m)
-        o.length = check_fits("--length", o.length, o.dx, minimum=10) * o.dx
-        o.height = check_fits("--height", o.height, o.dx, minimum=5) * o.dx
-        if o.init_from and o.k0_start:
-            raise UserError("--init-from and --k0-start exclude each other")
+        o.length = validate.particles_across("--length", o.length, o.dx,
+                                             minimum=10) * o.dx
+        o.height = validate.particles_across("--height", o.height, o.dx,
+                                             minimum=5) * o.dx
+        if o.mode == "passive" and o.wall_displacement >= 0.5 * o.length:
+            raise UserError("--wall-displacement %g m pushes the wall more "
+                            "than half the backfill length %g m; use a "
+                            "longer --length or a smaller displacement"
+                            % (o.wall_displacement, o.length))
         self.scheme.material = DruckerPrager(**TABLE1)
         self.scheme.dx = o.dx
 
@@ -157,11 +165,16 @@ class RetainingWall(GeoApplication):
                           contact={"left": o.wall_friction})
         return soil, wall
 
+    def state_metadata(self):
+        o = self.options
+        return dict(scene="retaining_wall", material=TABLE1,
+                    length=o.length, height=o.height, dx=o.dx,
+                    hdx=self.scheme.hdx)
+
     def create_particles(self):
         o = self.options
         if self.stage == "load" and self.state:
-            arrays, meta = load_state(self.state)
-            check_state(meta, o)
+            arrays = self.load_saved_state()
             soil, wall = arrays["soil"], arrays["wall"]
         else:
             soil, wall = self.geometry()
@@ -172,12 +185,13 @@ class RetainingWall(GeoApplication):
             wall.vw[mobile] = 0.0
         return [soil, wall]
 
-    def create_tools(self):
-        if self.stage == "settle":
-            self.settling = KineticEnergySettling(
-                self, ["soil"], ke_ratio=self.options.ke_ratio)
-            self.solver.add_post_step_callback(self.settling)
-        return []
+    def progress_quantity(self, t):
+        """Live quantity of :mod:`geosph.progress`: the wall's movement
+        while loading (the default, KE/KE_peak, while settling)."""
+        if self.stage != "load":
+            return None
+        d = self.options.wall_velocity * t
+        return "wall displacement [m]", d, d / self.options.wall_displacement
 
     # Results.
     def finish(self):
@@ -185,15 +199,8 @@ class RetainingWall(GeoApplication):
         if self.rank != 0:
             return
         o = self.options
-        meta = dict(scene="retaining_wall", material=TABLE1,
-                    length=o.length, height=o.height, dx=o.dx,
-                    hdx=self.scheme.hdx)
         if self.stage == "settle":
-            self.settling.write_history(self.output_path("settling.csv"))
-            meta["settling"] = self.settling.report()
-            meta["settling"].update(stats)
-            save_state(self.output_files[-1],
-                       self.output_path("geostatic_state.hdf5"), meta)
+            self.save_settled_state(stats)
             return
         params = dict(mode=o.mode, dx=o.dx, hdx=self.scheme.hdx,
                       wall_velocity=o.wall_velocity,
@@ -216,16 +223,7 @@ class RetainingWall(GeoApplication):
 def analyse(directory):
     """``geosph analyse retaining_wall DIR``: metrics, ``wall_force.csv``
     and figures again from the output files, ``summary.json`` updated."""
-    import json
-    summary = rw.analyse(directory)
-    path = os.path.join(directory, "summary.json")
-    if os.path.exists(path):
-        with open(path) as f:
-            old = json.load(f)
-        old.update(summary)
-        summary = old
-    with open(path, "w") as f:
-        json.dump(summary, f, indent=2)
+    summary = merge_summary(directory, rw.analyse(directory))
     m = summary["metrics"]
     print("band angle at the surface: %s deg (Arthur %.2f); P_n final %.4g "
           "N/m" % (m["band_angle_surface_deg"],
@@ -233,76 +231,18 @@ def analyse(directory):
     return summary
 
 
-def check_state(meta, o):
-    """Refuse a saved state made for another scene or geometry."""
-    if not meta:
-        return
-    want = dict(scene="retaining_wall", length=o.length, height=o.height,
-                dx=o.dx)
-    for k, v in want.items():
-        if k in meta and meta[k] != v:
-            raise UserError("the geostatic state was made with %s = %r, this "
-                            "run has %s = %r" % (k, meta[k], k, v))
-    if meta.get("material") not in (None, TABLE1):
-        raise UserError("the geostatic state was made with material %r, this "
-                        "run uses %r" % (meta.get("material"), TABLE1))
-
-
-def _output_dir(argv):
-    p = argparse.ArgumentParser(add_help=False)
-    p.add_argument("-d", "--directory", dest="output_dir", default=None)
-    p.add_argument("--init-from", dest="init_from", default=None)
-    p.add_argument("--k0-start", dest="k0_start", action="store_true")
-    known, _ = p.parse_known_args(argv)
-    return known
-
-
-def _strip(argv, names):
-    """``argv`` without the options in ``names`` and their values."""
-    out, skip = [], False
-    for a in argv:
-        if skip:
-            skip = False
-            continue
-        key = a.split("=")[0]
-        if key in names:
-            skip = "=" not in a
-            continue
-        out.append(a)
-    return out
-
-
 def main(argv=None):
     argv = list(sys.argv[1:] if argv is None else argv)
-    if "-h" in argv or "--help" in argv:
-        RetainingWall("load", fname="retaining_wall").run(argv)
-        return
-    rank0 = os.environ.get("OMPI_COMM_WORLD_RANK", "0") == "0"
-    try:
-        argv = fidelity.expand_argv("retaining_wall", argv,
-                                    out=sys.stdout if rank0 else None)
-    except UserError as e:
-        sys.stderr.write("geosph: error: %s\n" % e)
-        sys.exit(2)
-    known = _output_dir(argv)
-    out = os.path.abspath(known.output_dir or "retaining_wall_output")
-    state = None
-    if known.init_from:
-        state = known.init_from
-        if os.path.isdir(state):
-            state = os.path.join(state, "geostatic_state.hdf5")
-        if not os.path.exists(state):
-            sys.stderr.write("geosph: error: no geostatic state at %s\n"
-                             % state)
+    if not ("-h" in argv or "--help" in argv):
+        rank0 = os.environ.get("OMPI_COMM_WORLD_RANK", "0") == "0"
+        try:
+            argv = fidelity.expand_argv("retaining_wall", argv,
+                                        out=sys.stdout if rank0 else None)
+        except UserError as e:
+            sys.stderr.write("geosph: error: %s\n" % e)
             sys.exit(2)
-    elif not known.k0_start:
-        settle_dir = os.path.join(out, "geostatic")
-        settle_argv = _strip(argv, ("--tf", "--pfreq", "--max-steps", "-d",
-                                    "--directory")) + ["-d", settle_dir]
-        RetainingWall("settle", fname="geostatic").run(settle_argv)
-        state = os.path.join(settle_dir, "geostatic_state.hdf5")
-    app = RetainingWall("load", state=state, fname="retaining_wall")
-    app.run(_strip(argv, ("-d", "--directory")) + ["-d", out])
+    run_two_stage(RetainingWall, argv, fname="retaining_wall",
+                  default_dir="retaining_wall_output")
 
 
 if __name__ == "__main__":

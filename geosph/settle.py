@@ -16,7 +16,7 @@ import numpy as np
 from pysph.solver.utils import dump, load
 
 __all__ = ["KineticEnergySettling", "save_state", "load_state",
-           "reset_accumulators"]
+           "reset_accumulators", "check_state"]
 
 
 class KineticEnergySettling:
@@ -72,6 +72,18 @@ class KineticEnergySettling:
             self.settled_time = t
             solver.tf = t  # the solver stops after this step
 
+    # what a restarted run needs to continue the same criterion
+    def get_state(self):
+        return dict(history=self.history, peak=self.peak, below=self.below,
+                    settled=self.settled, settled_time=self.settled_time)
+
+    def set_state(self, state):
+        self.history = [tuple(h) for h in state["history"]]
+        self.peak = state["peak"]
+        self.below = state["below"]
+        self.settled = state["settled"]
+        self.settled_time = state["settled_time"]
+
     def write_history(self, path):
         with open(path, "w") as f:
             f.write("step,time,kinetic_energy\n")
@@ -124,3 +136,14 @@ def load_state(state_path):
         with open(meta_path) as f:
             meta = json.load(f)
     return data["arrays"], meta
+
+
+def check_state(meta, want):
+    """Refuse (``ValueError``) a saved state whose metadata differ from
+    ``want`` (scene, material, geometry of this run) in any key both have."""
+    if not meta:
+        return
+    for k, v in want.items():
+        if k in meta and meta[k] != v:
+            raise ValueError("the geostatic state was made with %s = %r, this "
+                             "run has %s = %r" % (k, meta[k], k, v))
