@@ -256,7 +256,14 @@ class GeoApplication(Application):
         self.check_time_step()
 
     def _create_particles(self, particle_factory, *args, **kw):
-        super()._create_particles(particle_factory, *args, **kw)
+        def factory(*a, **k):
+            # GPU backends: the host values the scene set must reach the
+            # device before PySPH's first pull (geosph.gpu)
+            from .gpu import push_initial_state
+            arrays = particle_factory(*a, **k)
+            push_initial_state(arrays)
+            return arrays
+        super()._create_particles(factory, *args, **kw)
         if self.options.restart_file and self.comm is not None:
             # PySPH sets the restart time and step on rank 0 only; every
             # rank must take the same steps
