@@ -25,7 +25,7 @@ import math
 import sys
 
 
-from geosph import fault
+from geosph import fault, fidelity
 from geosph.app import UserError
 from geosph.geometry import (check_fits, fault_basement, marker_layers,
                              rectangle, soil_array, wall_array,
@@ -82,6 +82,7 @@ def scene_options(parser):
     parser.add_argument("--k0-start", action="store_true", dest="k0_start",
                         default=False, help="start from a K0 (Jaky) stress "
                         "state instead of settling")
+    fidelity.add_option(parser, "fault_propagation")
     parser.add_argument("--ke-ratio", type=float, default=1e-5,
                         dest="ke_ratio", help="settling ends when KE < "
                         "ke_ratio * peak KE (default 1e-5)")
@@ -236,7 +237,7 @@ class FaultPropagation(StagedApplication):
                       kernel_correction=self.scheme.kernel_correction,
                       artificial_stress=self.scheme.uses_artificial_stress(),
                       start="k0" if o.k0_start else "settled",
-                      init_from=self.state)
+                      fidelity=o.fidelity, init_from=self.state)
         fault.write_params(self.output_dir, params)
         summary = fault.analyse(self.output_dir, params)
         summary.update(stats)

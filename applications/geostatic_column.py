@@ -11,7 +11,7 @@ to rest; the stage ends on a kinetic-energy criterion.  Checks, written to
   (elastic: the default cohesion is large enough that nothing yields);
 * self-weight settlement of the surface against ``rho g H^2 / (2 M)``.
 
-The settled state, accumulators reset, is saved as ``geostatic_state.hdf5``
+The settled state, accumulators reset, is saved as ``settled_state.hdf5``
 for any later run.  ``python applications/geostatic_column.py`` or
 ``geosph run geostatic_column``.
 """
@@ -118,7 +118,7 @@ class GeostaticColumn(GeoApplication):
         checks = analysis.geostatic_checks(last, height=o.height, dx=o.dx,
                                            material=mat, g=9.81)
         self.settling.write_history(self.output_path("settling.csv"))
-        state = save_state(last, self.output_path("geostatic_state.hdf5"),
+        state = save_state(last, self.output_path("settled_state.hdf5"),
                            metadata=dict(scene="geostatic_column",
                                          material=mat.as_dict(),
                                          width=o.width, height=o.height,

@@ -15,7 +15,6 @@ Outputs: PySPH files, ``wall_force.csv``, ``summary.json`` and figures
 (``fields.png``, ``wall_force.png``, ``band.png``).  ``geosph analyse
 retaining_wall DIR`` recomputes them from the files.
 """
-import os
 import sys
 
 import numpy as np
@@ -71,13 +70,7 @@ def scene_options(parser):
     parser.add_argument("--outputs", type=int, default=None,
                         help="number of outputs along the wall movement "
                         "(default 32)")
-    parser.add_argument("--fidelity", choices=fidelity.LEVELS, default=None,
-                        help="preset of resolution, wall speed and start "
-                        "from the measured speed/accuracy study (%s); "
-                        "explicit options override it" % ", ".join(
-                            "%s: %.0f s" % (k, fidelity.PRESETS[
-                                "retaining_wall"][k]["wall_time_s"])
-                            for k in fidelity.LEVELS))
+    fidelity.add_option(parser, "retaining_wall")
     parser.add_argument("--ke-ratio", type=float, default=1e-5,
                         dest="ke_ratio", help="settling ends when KE < "
                         "ke_ratio * peak KE (default 1e-5)")
@@ -232,15 +225,7 @@ def analyse(directory):
 
 
 def main(argv=None):
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if not ("-h" in argv or "--help" in argv):
-        rank0 = os.environ.get("OMPI_COMM_WORLD_RANK", "0") == "0"
-        try:
-            argv = fidelity.expand_argv("retaining_wall", argv,
-                                        out=sys.stdout if rank0 else None)
-        except UserError as e:
-            sys.stderr.write("geosph: error: %s\n" % e)
-            sys.exit(2)
+    argv = sys.argv[1:] if argv is None else argv
     run_two_stage(RetainingWall, argv, fname="retaining_wall",
                   default_dir="retaining_wall_output")
 

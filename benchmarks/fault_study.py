@@ -93,7 +93,7 @@ def state_dir(group, dx):
 def ensure_state(group, dx, threads):
     """A settled layer for ``group`` at ``dx`` (made once)."""
     d = state_dir(group, dx)
-    st = os.path.join(d, "geostatic", "geostatic_state.hdf5")
+    st = os.path.join(d, "geostatic", "settled_state.hdf5")
     if not os.path.exists(st):
         g = GROUPS[group]
         rc, wall = _run(["--dx", str(dx), "--cohesion", str(g["cohesion"]),

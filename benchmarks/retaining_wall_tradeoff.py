@@ -52,7 +52,7 @@ def run_case(out, dx, v, start, threads):
         raise RuntimeError("%s failed:\n%s" % (d, r.stderr[-3000:]))
     s = json.load(open(summary))
     s["command_wall_time_s"] = time.time() - t0
-    settle = os.path.join(d, "geostatic", "geostatic_state.json")
+    settle = os.path.join(d, "geostatic", "settled_state.json")
     if os.path.exists(settle):
         s["settling"] = json.load(open(settle)).get("settling")
     with open(summary, "w") as f:

@@ -43,8 +43,7 @@ def run_case(level, start, out, threads, states, timeout):
     dx = e["options"]["--dx"]
     v = e["options"]["--wall-velocity"]
     d = os.path.join(out, "%s_%s" % (level, start))
-    # a fresh folder: an old geostatic_state.hdf5 in geostatic/ matches
-    # PySPH's output-file pattern of the settling stage and breaks it
+    # a fresh folder, so that every case pays for its own settling
     shutil.rmtree(d, ignore_errors=True)
     cmd = [sys.executable, "-m", "geosph.cli", "run", "retaining_wall",
            "--mode", "active", "--dx", repr(dx), "--wall-velocity", repr(v),
@@ -75,7 +74,7 @@ def run_case(level, start, out, threads, states, timeout):
     with open(os.path.join(d, "summary.json")) as f:
         s = json.load(f)
     settle = None
-    state = os.path.join(d, "geostatic", "geostatic_state.json")
+    state = os.path.join(d, "geostatic", "settled_state.json")
     if os.path.exists(state):
         with open(state) as f:
             settle = json.load(f).get("settling")

@@ -27,7 +27,8 @@ with the other options of ``fast``.
 """
 import sys
 
-__all__ = ["PRESETS", "LEVELS", "preset", "expand_argv", "describe"]
+__all__ = ["PRESETS", "LEVELS", "preset", "expand_argv", "describe",
+           "add_option"]
 
 LEVELS = ("fast", "balanced", "paper")
 
@@ -51,6 +52,33 @@ PRESETS = {
             options={"--dx": 0.1, "--wall-velocity": 0.01},
             start="settled", wall_time_s=855.6,
             angle_error_deg=0.0, Pn_error=0.0),
+        "_errors": "band angle {angle_error_deg:.2f} deg and P_n "
+                   "{Pn_error:.1%} from the paper setting",
+    },
+    # study: benchmarks/fault_study.py tradeoff (the 30-degree reverse
+    # fault to 4 m of slip; tolerances: d_cr within max(0.25 m, 25 %), mean
+    # surface angle within 5 deg, final profile within 1 % of H); the
+    # reference is dx = 1 m at 0.1 m/s, ten times the paper's slip
+    # velocity, which was not run (about 10x the reference's cost)
+    "fault_propagation": {
+        "_source": "benchmarks/results/fault_tradeoff.json",
+        "_measured_on": "2-core VM shared with other jobs, serial",
+        "fast": dict(
+            options={"--dx": 2.0, "--slip-velocity": 0.5},
+            start="settled", wall_time_s=10.6, d_cr_error_m=0.1,
+            theta_error_deg=-0.69, profile_rms_over_H=0.0029),
+        "balanced": dict(
+            options={"--dx": 1.0, "--slip-velocity": 0.1},
+            start="settled", wall_time_s=346.1, d_cr_error_m=0.0,
+            theta_error_deg=0.0, profile_rms_over_H=0.0),
+        "paper": dict(
+            options={"--dx": 1.0, "--slip-velocity": 0.01},
+            start="settled", wall_time_s=None, d_cr_error_m=None,
+            theta_error_deg=None, profile_rms_over_H=None),
+        "_errors": "d_cr {d_cr_error_m:+.2f} m, surface angle "
+                   "{theta_error_deg:+.2f} deg, profile "
+                   "{profile_rms_over_H:.2%} of H from dx 1 m at 0.1 m/s "
+                   "(4 m of slip)",
     },
 }
 
@@ -74,11 +102,26 @@ def describe(scene, level):
     e = preset(scene, level)
     opts = " ".join(k if v is None else "%s %g" % (k, v)
                     for k, v in e["options"].items())
-    return ("fidelity %s: %s (%s start); measured %.0f s wall time, band "
-            "angle %.2f deg and P_n %.1f %% from the paper setting (%s)"
-            % (level, opts, e["start"], e["wall_time_s"],
-               e["angle_error_deg"], 100 * e["Pn_error"],
-               PRESETS[scene]["_source"]))
+    table = PRESETS[scene]
+    if e["wall_time_s"] is None:
+        cost = "not measured (too long for this machine)"
+    else:
+        cost = "measured %.0f s wall time, %s" % (
+            e["wall_time_s"], table["_errors"].format(**e))
+    return "fidelity %s: %s (%s start); %s (%s)" % (
+        level, opts, e["start"], cost, table["_source"])
+
+
+def add_option(parser, scene):
+    """The ``--fidelity`` option of ``scene``, its costs in the help."""
+    t = PRESETS[scene]
+    parser.add_argument(
+        "--fidelity", choices=LEVELS, default=None,
+        help="preset of resolution, loading rate and start from the "
+        "measured speed/accuracy study (%s); explicit options override it"
+        % ", ".join("%s: %s" % (k, "%.0f s" % t[k]["wall_time_s"]
+                                if t[k]["wall_time_s"] else "not measured")
+                    for k in LEVELS))
 
 
 def _given(argv, name):

@@ -118,7 +118,7 @@ def install_atomic_output(solver, extra_state=None):
 
 def output_count(path):
     """The step number in a PySPH output name ``<fname>_<count>.<ext>``,
-    or ``None`` for another file (``geostatic_state.hdf5``)."""
+    or ``None`` for another file (``settled_state.hdf5``)."""
     stem = os.path.splitext(os.path.basename(path))[0]
     tail = stem.rsplit("_", 1)[-1]
     return int(tail) if tail.isdigit() else None

@@ -2,7 +2,7 @@
 
 A geosph scene is run by one command that first settles the soil under
 gravity (damped, ended on kinetic energy, saved to
-``DIR/geostatic/geostatic_state.hdf5``) and then loads it in ``DIR``.
+``DIR/geostatic/settled_state.hdf5``) and then loads it in ``DIR``.
 ``--init-from DIR`` skips the settling and starts from a saved state;
 ``--k0-start`` skips it and starts from a K0 stress state.  The scene
 class is built as ``cls(stage, state=..., fname=...)`` with ``stage`` one
@@ -13,6 +13,7 @@ import json
 import os
 import sys
 
+from . import fidelity
 from .app import GeoApplication, UserError
 from .restart import latest_output
 from .settle import KineticEnergySettling, check_state, load_state, save_state
@@ -51,15 +52,16 @@ def strip_options(argv, names):
 
 def state_file(path):
     """The state file a ``--init-from`` argument names (a folder holding
-    ``geostatic_state.hdf5``, or the file itself)."""
+    ``settled_state.hdf5``, or the file itself)."""
     if os.path.isdir(path):
-        path = os.path.join(path, "geostatic_state.hdf5")
+        path = os.path.join(path, "settled_state.hdf5")
     return path
 
 
 def run_two_stage(cls, argv, fname, default_dir):
     """Run scene ``cls``: settle (unless ``--init-from``/``--k0-start``),
-    then load; returns the loading application.
+    then load; returns the loading application.  ``fname`` names the
+    scene in :data:`geosph.fidelity.PRESETS` (``--fidelity``).
 
     Every option is checked, as the loading stage will see it, before the
     settling starts.  ``--resume DIR`` continues an interrupted run:
@@ -69,6 +71,15 @@ def run_two_stage(cls, argv, fname, default_dir):
     if "-h" in argv or "--help" in argv:
         cls("load", fname=fname).run(argv)
         return None
+    if fname in fidelity.PRESETS:
+        # --fidelity LEVEL: the preset's options where argv has none
+        rank0 = os.environ.get("OMPI_COMM_WORLD_RANK", "0") == "0"
+        try:
+            argv = fidelity.expand_argv(fname, argv,
+                                        out=sys.stdout if rank0 else None)
+        except UserError as e:
+            sys.stderr.write("geosph: error: %s\n" % e)
+            sys.exit(2)
     known = _known(argv)
     out = os.path.abspath(known.output_dir or known.resume or default_dir)
     base_argv = strip_options(argv, ("-d", "--directory", "--resume"))
@@ -83,7 +94,7 @@ def run_two_stage(cls, argv, fname, default_dir):
                              % state)
             sys.exit(2)
     elif not known.k0_start:
-        state = os.path.join(settle_dir, "geostatic_state.hdf5")
+        state = os.path.join(settle_dir, "settled_state.hdf5")
         if not (known.resume and os.path.exists(state)):
             settle_argv = strip_options(base_argv, _SETTLE_DROPS) + [
                 "-d", settle_dir]
@@ -147,7 +158,7 @@ class StagedApplication(GeoApplication):
         self.settling.write_history(self.output_path("settling.csv"))
         meta["settling"] = dict(self.settling.report(), **stats)
         save_state(self.output_files[-1],
-                   self.output_path("geostatic_state.hdf5"), meta)
+                   self.output_path("settled_state.hdf5"), meta)
 
 
 def merge_summary(directory, summary):

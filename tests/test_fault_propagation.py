@@ -34,7 +34,8 @@ def run(*args, check=True):
 @pytest.fixture(scope="module")
 def state(tmp_path_factory):
     d = tmp_path_factory.mktemp("fault_state")
-    run("--dx", str(DX), "--slip", "0.1", "-d", str(d))
+    run("--dx", str(DX), "--slip", "0.1", "--slip-velocity", "1", "-d",
+        str(d))
     return str(d / "geostatic")
 
 
@@ -136,3 +137,16 @@ def test_bad_input(state, tmp_path):
     r = run("--dx", str(DX), "--cohesion", "100", "--init-from", state,
             "-d", str(tmp_path / "c"), check=False)
     assert r.returncode == 2 and "material" in r.stderr
+
+
+def test_rerun_into_the_same_folder(state):
+    """A second run into a folder that holds a saved state settles afresh
+    (the state file does not match the settling stage's output names)."""
+    d = os.path.dirname(state)
+    before = os.path.getmtime(os.path.join(state, "settled_state.hdf5"))
+    run("--dx", str(DX), "--slip", "0.1", "--slip-velocity", "1", "-d", d)
+    with open(os.path.join(state, "settled_state.json")) as f:
+        meta = json.load(f)
+    assert meta["settling"]["settled"]
+    assert os.path.getmtime(os.path.join(state, "settled_state.hdf5")) > \
+        before

@@ -87,3 +87,28 @@ def test_fidelity_reaches_the_run(tmp_path):
         p = json.load(f)
     assert (p["dx"], p["wall_velocity"], p["fidelity"], p["start"]) == (
         0.2, 0.03, "fast", "k0")
+
+
+def test_fault_presets_follow_the_study():
+    """fast = the fastest setting inside the study's tolerance, balanced =
+    its reference (the only dx = 1 m run inside), with cost and errors."""
+    d = _study("fault_propagation")
+    t = fidelity.PRESETS["fault_propagation"]
+    best = d["fastest_within"]
+    f = t["fast"]
+    assert (f["options"]["--dx"], f["options"]["--slip-velocity"]) == (
+        best["dx"], best["velocity"])
+    assert abs(f["wall_time_s"] - best["wall_time_s"]) < 0.1
+    assert abs(f["theta_error_deg"] - best["theta_error"]) < 0.005
+    assert abs(f["d_cr_error_m"] - best["d_cr_error"]) < 1e-6
+    assert abs(f["profile_rms_over_H"] - best["profile_rms_over_H"]) < 5e-5
+    inside = [r for r in d["settings"] if r.get("within") and
+              r["dx"] == d["reference"]["dx"]]
+    b = min(inside, key=lambda r: r["wall_time_s"])
+    assert (t["balanced"]["options"]["--dx"],
+            t["balanced"]["options"]["--slip-velocity"]) == (b["dx"],
+                                                            b["velocity"])
+    assert t["paper"]["options"]["--slip-velocity"] == 0.01
+    # a preset without a measurement says so instead of inventing a cost
+    assert "not measured" in fidelity.describe("fault_propagation", "paper")
+    assert "d_cr +0.10 m" in fidelity.describe("fault_propagation", "fast")

@@ -62,7 +62,7 @@ def test_settling_ends_on_kinetic_energy(settled):
 
 def test_saved_state_is_reset_and_keeps_stress(settled):
     out, s = settled
-    state = load(str(out / "geostatic_state.hdf5"))["arrays"]["soil"]
+    state = load(str(out / "settled_state.hdf5"))["arrays"]["soil"]
     final = load(sorted(glob.glob(str(out / "geostatic_column_*.hdf5")))[-1])
     final = final["arrays"]["soil"]
     for p in ("eps_acc_p", "eps_vol", "ux", "uy"):
@@ -70,7 +70,7 @@ def test_saved_state_is_reset_and_keeps_stress(settled):
     assert np.abs(final.uy).max() > 1e-3          # it had settled before
     assert np.array_equal(state.s11, final.s11)  # the stress is kept
     assert np.array_equal(state.y0, state.y)     # new reference positions
-    with open(out / "geostatic_state.json") as f:
+    with open(out / "settled_state.json") as f:
         meta = json.load(f)
     assert meta["material"]["E"] == 26e6 and meta["height"] == 5.0
 
@@ -135,7 +135,7 @@ def test_saved_state_starts_a_loading_stage_at_rest(settled):
     from geosph.scheme import GeoScheme
     from geosph.settle import load_state
     out, s = settled
-    arrays, meta = load_state(str(out / "geostatic_state.hdf5"))
+    arrays, meta = load_state(str(out / "settled_state.hdf5"))
     mat = DruckerPrager(**meta["material"])
     scheme = GeoScheme(["soil"], ["wall"], mat, dx=meta["dx"])
     assert "VelocityDamping" not in [type(e).__name__ for g in
