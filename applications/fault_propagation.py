@@ -32,7 +32,8 @@ from geosph.geometry import (check_fits, fault_basement, marker_layers,
                              wall_layers_needed)
 from geosph.materials import DruckerPrager
 from geosph.scheme import GeoScheme
-from geosph.stages import StagedApplication, merge_summary, run_two_stage
+from geosph.stages import (StagedApplication, merge_summary, run_two_stage,
+                           write_params)
 
 DESCRIPTION = ("blind fault through a weak layer (paper section 5): "
                "shear band from the fault tip, critical slip, surface "
@@ -238,7 +239,7 @@ class FaultPropagation(StagedApplication):
                       artificial_stress=self.scheme.uses_artificial_stress(),
                       start="k0" if o.k0_start else "settled",
                       fidelity=o.fidelity, init_from=self.state)
-        fault.write_params(self.output_dir, params)
+        write_params(self.output_dir, params)
         summary = fault.analyse(self.output_dir, params)
         summary.update(stats)
         self.write_summary(summary)

@@ -27,7 +27,8 @@ from geosph.geometry import (box_walls, rectangle, soil_array, wall_array,
                              wall_layers_needed)
 from geosph.materials import DruckerPrager
 from geosph.scheme import GeoScheme
-from geosph.stages import StagedApplication, merge_summary, run_two_stage
+from geosph.stages import (StagedApplication, merge_summary, run_two_stage,
+                           write_params)
 
 DESCRIPTION = ("backfill behind a moving retaining wall (paper section 4): "
                "active/passive shear band, wall forces, band angle")
@@ -204,7 +205,7 @@ class RetainingWall(StagedApplication):
                       init_from=self.state, cfl=self.scheme.cfl,
                       fidelity=o.fidelity,
                       kernel_correction=self.scheme.kernel_correction)
-        rw.write_params(self.output_dir, params)
+        write_params(self.output_dir, params)
         summary = rw.analyse(self.output_dir, params)
         summary.update(stats)
         if self.state:

@@ -24,7 +24,6 @@ cases at once, each with ``2 // N`` OpenMP threads (keep threads x jobs
 """
 import argparse
 import json
-import math
 import os
 import subprocess
 import sys

@@ -283,15 +283,18 @@ class GeoApplication(Application):
 
     # -- helpers for scenes --------------------------------------------------
     def real_mask(self, pa):
+        """Mask of the particles this rank owns (not ghosts)."""
         return pa.tag == 0
 
     def allreduce_sum(self, value):
+        """``value`` summed over the MPI ranks (itself in a serial run)."""
         if self.comm is None:
             return value
         from mpi4py import MPI
         return self.comm.allreduce(value, op=MPI.SUM)
 
     def output_path(self, name):
+        """``name`` inside the run's output folder."""
         return os.path.join(self.output_dir, name)
 
     def write_summary(self, data, name="summary.json"):

@@ -52,7 +52,7 @@ from scipy.spatial import cKDTree
 
 from .materials import arthur_angle, coulomb_angle, roscoe_angle
 
-__all__ = ["output_slips", "write_params", "load_series", "tip_position",
+__all__ = ["output_slips", "load_series", "tip_position",
            "band_increment", "joined_to_tip", "surface_band",
            "surface_profile", "marker_continuity", "analyse",
            "BAND_FRACTION"]
@@ -79,10 +79,6 @@ def output_slips(slip, every, fine_until):
         s.append(slip)
     return np.array(s)
 
-
-def write_params(directory, params):
-    with open(os.path.join(directory, "params.json"), "w") as f:
-        json.dump(params, f, indent=2)
 
 
 def read_params(directory):

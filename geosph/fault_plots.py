@@ -164,6 +164,7 @@ def profiles_figure(path, params, prof, n=6):
 
 
 def all_figures(directory, params, series, prof, rows):
+    """Draw every figure of a run into ``directory``; ``{name: file}``."""
     d = params["slip"]
     out = {}
     out["fields"] = fields_figure(os.path.join(directory, "fields.png"),

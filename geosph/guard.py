@@ -45,6 +45,8 @@ class Unstable(RuntimeError):
 
 
 class RunGuard:
+    """Post-step check that stops an unstable run (NaN/Inf, runaway speed,
+    a particle leaving the domain box) with where and when."""
     props = ("x", "y", "u", "v", "s00", "s01", "s11", "s22")
 
     def __init__(self, app, arrays, vmax, box=None):

@@ -169,5 +169,6 @@ class DruckerPrager:
         return ns + self.alpha_phi * I1 - self.k_c
 
     def as_dict(self):
+        """The constants the material was made with (JSON-ready)."""
         return dict(E=self.E, nu=self.nu, rho=self.rho, phi=self.phi,
                     psi=self.psi, c=self.c)

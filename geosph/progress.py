@@ -154,6 +154,7 @@ class Progress:
 
     # -- callback ----------------------------------------------------------
     def begin(self, solver):
+        """Print the stage's first line (particles, time step, end time)."""
         self.start = self.last = time.time()
         counts = ["%d %s" % (self.app.allreduce_sum(int((pa.tag == 0).sum())),
                              pa.name) for pa in self.app.particles]

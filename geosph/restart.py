@@ -199,6 +199,7 @@ class Interrupter:
         self.signum = signum
 
     def install(self):
+        """Catch SIGTERM and SIGINT (the old handlers are kept)."""
         for s in self.SIGNALS:
             try:
                 self._old[s] = signal.signal(s, self._handler)
@@ -207,6 +208,7 @@ class Interrupter:
         return self
 
     def restore(self):
+        """Put the old signal handlers back."""
         for s, h in self._old.items():
             signal.signal(s, h)
         self._old = {}

@@ -38,16 +38,12 @@ from .materials import (DruckerPrager, arthur_angle, coulomb_angle,
                         rankine_ka, rankine_kp, roscoe_angle)
 
 __all__ = ["MOBILE", "WallForce", "band_centres", "band_angle",
-           "limit_values", "analyse", "write_params"]
+           "limit_values", "analyse"]
 
 #: ``part`` code of the mobile wall (the left wall of :func:`box_walls`)
 MOBILE = 1
 G = 9.81
 
-
-def write_params(directory, params):
-    with open(os.path.join(directory, "params.json"), "w") as f:
-        json.dump(params, f, indent=2)
 
 
 def output_files(directory, fname="retaining_wall"):

@@ -108,6 +108,7 @@ class SymplecticEuler(EulerIntegrator):
         pass
 
     def set_nnps(self, nnps):
+        """Keep PySPH's neighbour search (CPU: with the skin bookkeeping)."""
         from pysph.base.nnps_base import NNPS
         if not isinstance(nnps, NNPS):
             # a GPU backend (--opencl, --cuda): see geosph.gpu
@@ -116,6 +117,7 @@ class SymplecticEuler(EulerIntegrator):
         super().set_nnps(nnps)
 
     def compute_accelerations(self, index=0, update_nnps=True):
+        """One evaluation; the neighbour lists are rebuilt only when stale."""
         if update_nnps and self.skin > 0.0:
             update_nnps = self._lists_stale()
         super().compute_accelerations(index, update_nnps)
@@ -204,6 +206,7 @@ class GeoScheme(Scheme):
 
     # -- command line ----------------------------------------------------
     def add_user_options(self, group):
+        """Scheme options on the command line (correction, CFL, k_h)."""
         add_bool_argument(group, "kernel-correction", "kernel_correction",
                           "Bonet-Lok kernel gradient correction",
                           self.kernel_correction)
@@ -224,6 +227,7 @@ class GeoScheme(Scheme):
                            % self.neighbour_skin)
 
     def consume_user_options(self, options):
+        """Take the scheme options, refusing invalid values."""
         self.kernel_correction = options.kernel_correction
         if options.neighbour_skin is not None:
             if not 0.0 <= options.neighbour_skin <= 1.0:
@@ -248,6 +252,8 @@ class GeoScheme(Scheme):
         return self.hdx * self.dx
 
     def uses_artificial_stress(self):
+        """Whether the artificial stress term is assembled (by default only
+        for a cohesive material, where tension can arise)."""
         if self.artificial_stress is None:
             return self.material.c > 0.0
         return bool(self.artificial_stress)
@@ -257,10 +263,12 @@ class GeoScheme(Scheme):
         return self.material.critical_dt(self.h, self.cfl)
 
     def kernel(self):
+        """The smoothing kernel (Wendland quintic, 2D)."""
         return WendlandQuintic(dim=2)
 
     # -- assembly --------------------------------------------------------
     def get_equations(self):
+        """The groups of one step, with only the terms this scene needs."""
         mat = self.material
         gx, gy = self.gravity
         all_ = self.soils + self.walls
@@ -322,6 +330,7 @@ class GeoScheme(Scheme):
                              kernel=kernel or self.kernel(), **kw)
 
     def get_solver(self):
+        """The solver made by :meth:`configure_solver`."""
         return self.solver
 
     def setup_properties(self, particles, clean=True):

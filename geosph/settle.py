@@ -48,6 +48,7 @@ class KineticEnergySettling:
         self.settled_time = None
 
     def kinetic_energy(self):
+        """Total kinetic energy of the watched soil arrays (all ranks)."""
         ke = 0.0
         for pa in self.app.particles:
             if pa.name in self.arrays:
@@ -74,10 +75,12 @@ class KineticEnergySettling:
 
     # what a restarted run needs to continue the same criterion
     def get_state(self):
+        """The criterion's memory, stored in output files for a restart."""
         return dict(history=self.history, peak=self.peak, below=self.below,
                     settled=self.settled, settled_time=self.settled_time)
 
     def set_state(self, state):
+        """Restore the memory saved by :meth:`get_state`."""
         self.history = [tuple(h) for h in state["history"]]
         self.peak = state["peak"]
         self.below = state["below"]
@@ -85,12 +88,14 @@ class KineticEnergySettling:
         self.settled_time = state["settled_time"]
 
     def write_history(self, path):
+        """Write the measured (step, time, KE) history as CSV."""
         with open(path, "w") as f:
             f.write("step,time,kinetic_energy\n")
             for n, t, ke in self.history:
                 f.write("%d,%.9g,%.9g\n" % (n, t, ke))
 
     def report(self):
+        """How the stage ended, for the state's metadata."""
         return dict(settled=self.settled, settled_time_s=self.settled_time,
                     ke_ratio=self.ke_ratio, ke_peak=self.peak,
                     ke_final=self.history[-1][2] if self.history else None,

@@ -19,7 +19,7 @@ from .restart import latest_output
 from .settle import KineticEnergySettling, check_state, load_state, save_state
 
 __all__ = ["StagedApplication", "run_two_stage", "strip_options",
-           "state_file", "merge_summary"]
+           "state_file", "merge_summary", "write_params"]
 
 #: options that belong to one stage only and are not passed to the other
 _SETTLE_DROPS = ("--tf", "--pfreq", "--max-steps", "-d", "--directory")
@@ -175,3 +175,10 @@ def merge_summary(directory, summary):
         json.dump(summary, f, indent=2)
     os.replace(tmp, path)
     return summary
+
+
+def write_params(directory, params):
+    """Write a run's parameters as ``DIR/params.json`` (what the analysis
+    of its files needs to know)."""
+    with open(os.path.join(directory, "params.json"), "w") as f:
+        json.dump(params, f, indent=2)
