@@ -9,9 +9,11 @@ PY="${PYTHON:-python3}"
 say() { echo "[geosph install] $*"; }
 
 need_apt=()
-# MPI and Zoltan; Xvfb and the xcb libraries Qt needs for the viewer test
+# MPI and Zoltan; Xvfb and the xcb libraries Qt needs for the viewer test;
+# pocl, a CPU OpenCL driver, for the --opencl test
 for pkg in libopenmpi-dev openmpi-bin libtrilinos-zoltan-dev xvfb \
-           libxcb-icccm4 libxcb-keysyms1 libxcb-xinerama0; do
+           libxcb-icccm4 libxcb-keysyms1 libxcb-xinerama0 \
+           pocl-opencl-icd ocl-icd-opencl-dev; do
     dpkg -s "$pkg" >/dev/null 2>&1 || need_apt+=("$pkg")
 done
 if [ ${#need_apt[@]} -gt 0 ]; then
@@ -30,9 +32,9 @@ if ! "$PY" -c "import setuptools, sys; sys.exit(int(setuptools.__version__.split
 fi
 # the optional extras the tests exercise: the viewer (geosph[viewer]) and
 # readers for the exported files (geosph[export]); wheels, no build
-if ! "$PY" -c "import mayavi, PyQt5, meshio, vtk" 2>/dev/null; then
-    say "installing the viewer and export extras (mayavi, PyQt5, meshio, vtk)"
-    pipq mayavi PyQt5 meshio vtk
+if ! "$PY" -c "import mayavi, PyQt5, meshio, vtk, pyopencl" 2>/dev/null; then
+    say "installing the viewer, export and OpenCL extras (mayavi, PyQt5, meshio, vtk, pyopencl)"
+    pipq mayavi PyQt5 meshio vtk pyopencl
 fi
 
 # Zoltan as Debian ships it: headers under /usr/include/trilinos, library

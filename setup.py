@@ -19,6 +19,9 @@ setup(
         # reading the `geosph export` files from Python (writing them
         # needs only h5py, already required)
         "export": ["meshio>=5", "vtk>=9"],
+        # `--opencl`: PySPH's OpenCL backend (a driver such as Debian's
+        # pocl-opencl-icd for CPUs)
+        "opencl": ["pyopencl"],
     },
     entry_points={"console_scripts": ["geosph = geosph.cli:main"]},
 )
