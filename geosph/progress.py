@@ -182,7 +182,9 @@ class Progress:
             return
         elapsed = now - self.start
         f = self.fraction
-        left = elapsed * (1.0 - f) / f if f > 0 else None
+        # no estimate until a thousandth is done (a run stopped early by
+        # --max-steps with a far --tf would print centuries)
+        left = elapsed * (1.0 - f) / f if f >= 1e-3 else None
         self._write("geosph: %s %3d%% | step %d | t %.4g s | %s elapsed, "
                     "~%s left%s" % (self.stage, int(100 * f),
                                     solver.count + 1, t,
