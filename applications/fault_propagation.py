@@ -25,7 +25,7 @@ import math
 import sys
 
 
-from geosph import fault, fidelity
+from geosph import fault, fidelity, validate
 from geosph.app import UserError
 from geosph.geometry import (check_fits, fault_basement, marker_layers,
                              rectangle, soil_array, wall_array,
@@ -141,6 +141,8 @@ class FaultPropagation(StagedApplication):
         o.p = p
         self.scheme.material = DruckerPrager(**material(o))
         self.scheme.dx = o.dx
+        validate.wall_speed("--slip-velocity", o.slip_velocity,
+                            self.scheme.material)
 
     def configure_scheme(self):
         super().configure_scheme()

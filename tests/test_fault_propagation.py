@@ -133,6 +133,9 @@ def test_bad_input(state, tmp_path):
             "--dx", str(DX), "--init-from", state, "-d",
             str(tmp_path / "b"), check=False)
     assert r.returncode == 2 and "--slip" in r.stderr
+    # a fault moving faster than a tenth of the sound speed is refused
+    r = run("--slip-velocity", "50", "-d", str(tmp_path / "v"), check=False)
+    assert r.returncode == 2 and "sound speed" in r.stderr
     # a state settled with c = 0 is refused for a cohesive layer
     r = run("--dx", str(DX), "--cohesion", "100", "--init-from", state,
             "-d", str(tmp_path / "c"), check=False)
