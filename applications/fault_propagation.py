@@ -32,8 +32,8 @@ from geosph.geometry import (check_fits, fault_basement, marker_layers,
                              wall_layers_needed)
 from geosph.materials import DruckerPrager
 from geosph.scheme import GeoScheme
-from geosph.stages import (StagedApplication, merge_summary, run_two_stage,
-                           write_params)
+from geosph.stages import (StagedApplication, merge_summary,
+                           output_schedule, run_two_stage, write_params)
 
 DESCRIPTION = ("blind fault through a weak layer (paper section 5): "
                "shear band from the fault tip, critical slip, surface "
@@ -151,7 +151,7 @@ class FaultPropagation(StagedApplication):
             tf = max(40.0 * o.height / s.material.sound_speed, 1.0)
             s.configure_solver(tf=tf, pfreq=10 ** 9)
             return
-        slips = fault.output_slips(o.slip, o.output_every, o.fine_until)
+        slips = output_schedule(o.slip, o.output_every, o.fine_until)
         s.configure_solver(tf=o.slip / o.slip_velocity, pfreq=10 ** 9,
                            output_at_times=slips / o.slip_velocity)
 

@@ -27,8 +27,8 @@ from geosph.geometry import (box_walls, rectangle, soil_array, wall_array,
                              wall_layers_needed)
 from geosph.materials import DruckerPrager
 from geosph.scheme import GeoScheme
-from geosph.stages import (StagedApplication, merge_summary, run_two_stage,
-                           write_params)
+from geosph.stages import (StagedApplication, merge_summary,
+                           output_schedule, run_two_stage, write_params)
 
 DESCRIPTION = ("backfill behind a moving retaining wall (paper section 4): "
                "active/passive shear band, wall forces, band angle")
@@ -68,6 +68,10 @@ def scene_options(parser):
     parser.add_argument("--k0-start", action="store_true", dest="k0_start",
                         default=False, help="start loading from a K0 "
                         "stress state (Jaky) instead of settling")
+    parser.add_argument("--fine-until", type=float, default=0.0,
+                        dest="fine_until", help="wall displacement [m] up "
+                        "to which outputs are five times more frequent "
+                        "(resolves onset and trace; default 0: uniform)")
     parser.add_argument("--outputs", type=int, default=None,
                         help="number of outputs along the wall movement "
                         "(default 32)")
@@ -109,6 +113,7 @@ class RetainingWall(StagedApplication):
         validate.wall_speed("--wall-velocity", o.wall_velocity,
                             DruckerPrager(**TABLE1))
         validate.at_least("--outputs", o.outputs, 2)
+        validate.non_negative("--fine-until", o.fine_until, "m")
         validate.open_fraction("--ke-ratio", o.ke_ratio)
         validate.contact("--wall-friction", o.wall_friction)
         # whole numbers of particles (dx = 0.15 gives 10.05 m x 4.95 m)
@@ -133,8 +138,15 @@ class RetainingWall(StagedApplication):
             self.scheme.configure_solver(tf=tf, pfreq=10 ** 9)
         else:
             tf = o.wall_displacement / o.wall_velocity
+            if o.fine_until > 0:
+                d = output_schedule(o.wall_displacement,
+                                    o.wall_displacement / o.outputs,
+                                    o.fine_until)
+                s.configure_solver(tf=tf, pfreq=10 ** 9,
+                                   output_at_times=d / o.wall_velocity)
+                return
             per = o.wall_displacement / o.outputs / o.wall_velocity
-            self.scheme.configure_solver(tf=tf, pfreq=max(1, int(round(per / dt))))
+            s.configure_solver(tf=tf, pfreq=max(1, int(round(per / dt))))
 
     def geometry(self):
         """Soil and walls: the base reaches under the wall's whole travel."""

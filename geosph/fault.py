@@ -52,7 +52,7 @@ from scipy.spatial import cKDTree
 
 from .materials import arthur_angle, coulomb_angle, roscoe_angle
 
-__all__ = ["output_slips", "load_series", "tip_position",
+__all__ = ["load_series", "tip_position",
            "band_increment", "joined_to_tip", "surface_band",
            "surface_profile", "marker_continuity", "analyse",
            "BAND_FRACTION"]
@@ -63,22 +63,6 @@ BAND_FRACTION = 0.3
 WINDOW_SLIP = 0.0125
 #: near-surface window for the band angle, fractions of H below the surface
 WINDOW = (0.05, 0.35)
-
-
-def output_slips(slip, every, fine_until):
-    """Slips at which the loading writes output: every ``every / 5`` up to
-    ``fine_until`` (to resolve the critical slip), then every ``every``,
-    and the final slip."""
-    fine = every / 5.0
-    a = np.arange(1, int(np.floor(min(fine_until, slip) / fine + 1e-9)) + 1)
-    s = list(a * fine)
-    start = s[-1] if s else 0.0
-    n = int(np.floor((slip - start) / every + 1e-9))
-    s += list(start + every * np.arange(1, n + 1))
-    if not s or slip - s[-1] > 1e-9 * slip:
-        s.append(slip)
-    return np.array(s)
-
 
 
 def read_params(directory):

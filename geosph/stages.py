@@ -13,13 +13,16 @@ import json
 import os
 import sys
 
+import numpy as np
+
 from . import fidelity
 from .app import GeoApplication, UserError
 from .restart import latest_output
 from .settle import KineticEnergySettling, check_state, load_state, save_state
 
 __all__ = ["StagedApplication", "run_two_stage", "strip_options",
-           "state_file", "merge_summary", "write_params"]
+           "state_file", "merge_summary", "write_params",
+           "output_schedule"]
 
 #: options that belong to one stage only and are not passed to the other
 _SETTLE_DROPS = ("--tf", "--pfreq", "--max-steps", "-d", "--directory")
@@ -182,3 +185,19 @@ def write_params(directory, params):
     of its files needs to know)."""
     with open(os.path.join(directory, "params.json"), "w") as f:
         json.dump(params, f, indent=2)
+
+
+def output_schedule(total, every, fine_until):
+    """Amounts of loading (slip, wall displacement) at which a loading stage
+    writes output: every ``every / 5`` up to ``fine_until`` (to resolve
+    what happens early: onset, critical slip), then every ``every``, and
+    the final ``total``."""
+    fine = every / 5.0
+    a = np.arange(1, int(np.floor(min(fine_until, total) / fine + 1e-9)) + 1)
+    s = list(a * fine)
+    start = s[-1] if s else 0.0
+    n = int(np.floor((total - start) / every + 1e-9))
+    s += list(start + every * np.arange(1, n + 1))
+    if not s or total - s[-1] > 1e-9 * total:
+        s.append(total)
+    return np.array(s)
