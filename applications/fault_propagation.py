@@ -214,23 +214,14 @@ class FaultPropagation(StagedApplication):
             if pa.name == "soil":
                 pa.add_output_arrays(["layer"])
 
-    def progress_quantity(self, t):
-        """Live quantity of :mod:`geosph.progress`: the fault slip while
-        loading (the default, KE/KE_peak, while settling)."""
-        if self.stage != "load":
-            return None
-        d = self.options.slip_velocity * t
-        return "fault slip [m]", d, d / self.options.slip
+    loading_label = "fault slip [m]"
+
+    def loading_amount(self):
+        return self.options.slip_velocity, self.options.slip
 
     # Results.
-    def finish(self):
-        stats = self.run_statistics()
-        if self.rank != 0:
-            return
+    def finish_loading(self, stats):
         o = self.options
-        if self.stage == "settle":
-            self.save_settled_state(stats)
-            return
         params = dict(regime=o.regime, dip=o.dip, cohesion_kPa=o.cohesion,
                       dilation=o.dilation, slip=o.slip,
                       slip_velocity=o.slip_velocity, dx=o.dx,

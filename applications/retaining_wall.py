@@ -191,23 +191,14 @@ class RetainingWall(StagedApplication):
             wall.vw[mobile] = 0.0
         return [soil, wall]
 
-    def progress_quantity(self, t):
-        """Live quantity of :mod:`geosph.progress`: the wall's movement
-        while loading (the default, KE/KE_peak, while settling)."""
-        if self.stage != "load":
-            return None
-        d = self.options.wall_velocity * t
-        return "wall displacement [m]", d, d / self.options.wall_displacement
+    loading_label = "wall displacement [m]"
+
+    def loading_amount(self):
+        return self.options.wall_velocity, self.options.wall_displacement
 
     # Results.
-    def finish(self):
-        stats = self.run_statistics()
-        if self.rank != 0:
-            return
+    def finish_loading(self, stats):
         o = self.options
-        if self.stage == "settle":
-            self.save_settled_state(stats)
-            return
         params = dict(mode=o.mode, dx=o.dx, hdx=self.scheme.hdx,
                       wall_velocity=o.wall_velocity,
                       wall_displacement=o.wall_displacement,

@@ -155,6 +155,37 @@ class StagedApplication(GeoApplication):
             self.solver.add_post_step_callback(self.settling)
         return []
 
+    #: label of the amount of loading shown in the progress lines
+    loading_label = "loading"
+
+    def loading_amount(self):
+        """``(rate, total)`` of the loading stage (e.g. wall speed [m/s]
+        and final wall movement [m])."""
+        raise NotImplementedError
+
+    def progress_quantity(self, t):
+        """Live quantity of :mod:`geosph.progress`: the amount of loading
+        while loading (the default, KE/KE_peak, while settling)."""
+        if self.stage != "load":
+            return None
+        rate, total = self.loading_amount()
+        d = rate * t
+        return self.loading_label, d, d / total
+
+    def finish(self):
+        """After the solve (every rank): the settled state, or the
+        scene's results (:meth:`finish_loading`, rank 0)."""
+        stats = self.run_statistics()
+        if self.rank != 0:
+            return
+        if self.stage == "settle":
+            self.save_settled_state(stats)
+        else:
+            self.finish_loading(stats)
+
+    def finish_loading(self, stats):
+        """Analyse the loading stage and write its summary (override)."""
+
     def save_settled_state(self, stats):
         """End of the settling stage (rank 0): history and saved state."""
         meta = self.state_metadata()
