@@ -27,9 +27,8 @@ import sys
 
 from geosph import fault, fidelity, validate
 from geosph.app import UserError
-from geosph.geometry import (check_fits, fault_basement, marker_layers,
-                             rectangle, soil_array, wall_array,
-                             wall_layers_needed)
+from geosph.geometry import (fault_basement, marker_layers, rectangle,
+                             soil_array, wall_array, wall_layers_needed)
 from geosph.materials import DruckerPrager
 from geosph.scheme import GeoScheme
 from geosph.stages import (StagedApplication, merge_summary,
@@ -110,27 +109,20 @@ class FaultPropagation(StagedApplication):
         o = self.options
         if o.slip is None:
             o.slip = 12.0
-        for name, v in (("--slip", o.slip),
-                        ("--slip-velocity", o.slip_velocity),
-                        ("--output-every", o.output_every)):
-            if not v > 0:
-                raise UserError("%s %g is invalid; valid: > 0" % (name, v))
+        validate.positive("--slip", o.slip, "m")
+        validate.positive("--output-every", o.output_every, "m")
+        validate.non_negative("--fine-until", o.fine_until, "m")
+        validate.at_least("--markers", o.markers, 1)
         if not 0.0 < o.dip < 90.0:
             raise UserError("--dip %g is invalid; valid: 0 < dip < 90 deg"
                             % o.dip)
-        if o.fine_until < 0:
-            raise UserError("--fine-until %g is invalid; valid: >= 0"
-                            % o.fine_until)
-        if o.markers < 1:
-            raise UserError("--markers %d is invalid; valid: >= 1"
-                            % o.markers)
-        if o.init_from and o.k0_start:
-            raise UserError("--init-from and --k0-start exclude each other")
-        o.length = check_fits("--length", o.length, o.dx, minimum=20) * o.dx
-        o.height = check_fits("--height", o.height, o.dx, minimum=8) * o.dx
+        validate.exclusive(o, "--init-from", "--k0-start")
+        o.length = validate.particles_across("--length", o.length, o.dx,
+                                             minimum=20) * o.dx
+        o.height = validate.particles_across("--height", o.height, o.dx,
+                                             minimum=8) * o.dx
         # the tip sits on a lattice line so each block owns whole columns
         o.x_tip = round(0.5 * o.length / o.dx) * o.dx
-        p = o.height / math.tan(math.radians(o.dip))
         if self.stage == "load" and o.regime == "contraction" and \
                 o.slip * math.cos(math.radians(o.dip)) > 0.8 * o.x_tip:
             raise UserError(
@@ -138,7 +130,6 @@ class FaultPropagation(StagedApplication):
                 "wall side, more than 80 %% of its %.1f m; use --slip <= %.1f"
                 % (o.slip, o.slip * math.cos(math.radians(o.dip)), o.x_tip,
                    0.8 * o.x_tip / math.cos(math.radians(o.dip))))
-        o.p = p
         self.scheme.material = DruckerPrager(**material(o))
         self.scheme.dx = o.dx
         validate.wall_speed("--slip-velocity", o.slip_velocity,

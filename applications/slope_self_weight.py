@@ -24,8 +24,9 @@ import sys
 
 import numpy as np
 
+from geosph import validate
 from geosph.app import GeoApplication, UserError
-from geosph.geometry import (box_walls, check_fits, rectangle, soil_array,
+from geosph.geometry import (box_walls, rectangle, soil_array,
                              wall_array, wall_layers_needed)
 from geosph.materials import DruckerPrager
 from geosph.scheme import GeoScheme
@@ -76,9 +77,12 @@ class SlopeSelfWeight(GeoApplication):
         if not 0.0 < o.angle < 90.0:
             raise UserError("--angle %g is invalid; valid: 0 < angle < 90 "
                             "degrees" % o.angle)
-        o.height = check_fits("--height", o.height, o.dx, minimum=5) * o.dx
-        o.crest = check_fits("--crest", o.crest, o.dx, minimum=5) * o.dx
-        o.runout = check_fits("--runout", o.runout, o.dx, minimum=3) * o.dx
+        o.height = validate.particles_across("--height", o.height, o.dx,
+                                             minimum=5) * o.dx
+        o.crest = validate.particles_across("--crest", o.crest, o.dx,
+                                            minimum=5) * o.dx
+        o.runout = validate.particles_across("--runout", o.runout, o.dx,
+                                             minimum=3) * o.dx
         self.scheme.material = DruckerPrager(E=o.E, nu=o.nu, rho=o.rho,
                                              phi=o.phi, psi=o.psi,
                                              c=o.cohesion)

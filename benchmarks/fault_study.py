@@ -248,6 +248,20 @@ def study(dx, velocity, jobs, threads=None):
     return out
 
 
+def _label(ax, title, xlabel, ylabel, fontsize=7, **legend):
+    ax.set_title(title, fontsize=8)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.legend(fontsize=fontsize, **legend)
+    ax.grid(alpha=0.3)
+
+
+def _save(plt, fig, name):
+    fig.tight_layout()
+    fig.savefig(os.path.join(RESULTS, name), dpi=110)
+    plt.close(fig)
+
+
 def figures(out=None):
     import matplotlib
     matplotlib.use("Agg")
@@ -267,16 +281,11 @@ def figures(out=None):
                     mk + "-", color=col, label="%s, %s" % (reg, grp))
     ax.plot([30], [1.0 / 40.0], "k*", ms=12, label="paper: contraction 30, "
             "cohesionless")
-    ax.set_xlabel("fault dip [deg]")
-    ax.set_ylabel("d_cr / H")
-    ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.02, 1.0))
-    ax.grid(alpha=0.3)
-    ax.set_title("critical slip (dx %g m, V %g m/s)" % (out["dx"],
-                                                         out["velocity"]),
-                 fontsize=9)
-    fig.tight_layout()
-    fig.savefig(os.path.join(RESULTS, "fault_dcr.png"), dpi=110)
-    plt.close(fig)
+    _label(ax, "critical slip (dx %g m, V %g m/s)" % (out["dx"],
+                                                       out["velocity"]),
+           "fault dip [deg]", "d_cr / H", fontsize=6, loc="upper left",
+           bbox_to_anchor=(1.02, 1.0))
+    _save(plt, fig, "fault_dcr.png")
     # Figure 9: Theta against U/H with the three angle predictions
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharex=True)
     for ax, reg in zip(axes, REGIMES):
@@ -294,15 +303,10 @@ def figures(out=None):
                 for k, ls in (("coulomb_angle", "--"), ("arthur_angle", "-"),
                               ("roscoe_angle", ":")):
                     ax.axhline(ref[k], color="k", ls=ls, lw=0.8)
-        ax.set_title("%s, cohesionless: lines Coulomb (--), Arthur (-), "
-                     "Roscoe (:)" % reg, fontsize=8)
-        ax.set_xlabel("U = d sin(dip) [% H]")
-        ax.set_ylabel("surface band angle Theta [deg]")
-        ax.legend(fontsize=7)
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(os.path.join(RESULTS, "fault_theta.png"), dpi=110)
-    plt.close(fig)
+        _label(ax, "%s, cohesionless: lines Coulomb (--), Arthur (-), "
+               "Roscoe (:)" % reg, "U = d sin(dip) [% H]",
+               "surface band angle Theta [deg]")
+    _save(plt, fig, "fault_theta.png")
     # Figure 10: s/p by group
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
     for ax, reg in zip(axes, REGIMES):
@@ -312,14 +316,8 @@ def figures(out=None):
             ax.plot([c["dip"] for c in sel],
                     [c["s_over_p_final"] for c in sel], mk + "-", label=grp)
         ax.axhline(1.0, color="k", lw=0.8)
-        ax.set_title("%s, final slip" % reg, fontsize=9)
-        ax.set_xlabel("fault dip [deg]")
-        ax.set_ylabel("s / p")
-        ax.legend(fontsize=7)
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(os.path.join(RESULTS, "fault_s_over_p.png"), dpi=110)
-    plt.close(fig)
+        _label(ax, "%s, final slip" % reg, "fault dip [deg]", "s / p")
+    _save(plt, fig, "fault_s_over_p.png")
 
 
 def main(argv=None):

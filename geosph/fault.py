@@ -246,8 +246,9 @@ def references(params):
                 p=params["height"] / math.tan(math.radians(params["dip"])))
 
 
-def far_field(soil, params, x, dy):
-    """Mean surface displacement over the outer quarter of each block."""
+def far_field(soil, params, dy):
+    """Mean surface displacement over the outer quarter of each block
+    (``dy`` of the top row ordered by ``x``, as :func:`surface_profile`)."""
     L, dx = params["length"], params["dx"]
     top = top_row(soil, params)
     order = np.argsort(soil.x[top])
@@ -281,7 +282,7 @@ def analyse(directory, params=None, figures=True):
             start = band_origin(soil, params, slip)
         sb = surface_band(soil, inc, joined, params) if reached else {}
         x, dy = surface_profile(soil, params)
-        foot, hang = far_field(soil, params, x, dy)
+        foot, hang = far_field(soil, params, dy)
         xs = sb.get("x_surface")
         s = params["x_tip"] - xs if xs is not None else None
         rows.append(dict(

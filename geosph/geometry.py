@@ -10,7 +10,7 @@ import numpy as np
 from pysph.base.utils import get_particle_array
 
 __all__ = ["rectangle", "box_walls", "fault_basement", "soil_array",
-           "wall_array", "wall_layers_needed", "check_fits",
+           "wall_array", "wall_layers_needed",
            "friction_coefficient", "marker_layers", "PART_CODES"]
 
 
@@ -19,22 +19,6 @@ def wall_layers_needed(hdx, radius_scale=2.0):
     next to the wall: layer ``k`` lies ``k dx`` from that row, and only
     ``k dx < radius_scale * h`` counts (2 layers for ``k_h = 1.5``)."""
     return int(math.ceil(radius_scale * hdx - 1e-9)) - 1
-
-
-def check_fits(name, length, dx, minimum=3):
-    """Number of particles across ``length`` at spacing ``dx``, rounded
-    (the body is then ``n dx`` long); ``ValueError`` unless it is at least
-    ``minimum``."""
-    if not (length > 0 and dx > 0):
-        raise ValueError("%s = %g m with dx = %g m: both must be > 0"
-                         % (name, length, dx))
-    n = int(round(length / dx))
-    if n < minimum:
-        raise ValueError(
-            "%s = %g m holds only %d particles at dx = %g m; at least %d "
-            "are needed (use dx <= %g m)" % (name, length, n, dx, minimum,
-                                             length / minimum))
-    return n
 
 
 def rectangle(x0, x1, y0, y1, dx):
