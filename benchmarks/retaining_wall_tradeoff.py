@@ -12,7 +12,7 @@ names the fastest setting that keeps the band angle within 1 degree and
 ``P_n`` within 3 % of the reference.
 
     python benchmarks/retaining_wall_tradeoff.py [--out DIR] [--only dx,V ...]
-        [--reference dx,V] [--threads N]
+        [--reference dx,V] [--threads N] [--share-settling]
 """
 import argparse
 import json
@@ -33,8 +33,24 @@ def case_name(dx, v, start):
     return "dx%g_v%g_%s" % (dx, v, start)
 
 
-def run_case(out, dx, v, start, threads):
-    d = os.path.join(out, case_name(dx, v, start))
+def shared_state(out, dx, name):
+    """Folder of a settled state at ``dx`` saved by another case, or None."""
+    for v in SPEEDS:
+        other = case_name(dx, v, "settled")
+        g = os.path.join(out, other, "geostatic")
+        if other != name and os.path.exists(
+                os.path.join(g, "settled_state.json")):
+            return g
+    return None
+
+
+def run_case(out, dx, v, start, threads, share=False):
+    """Run one case (or read its summary).  With ``share`` a case starts
+    from a settled state another case at the same ``dx`` already saved, and
+    that settling's steps and wall time are charged to it, so its cost is
+    still the cost from scratch."""
+    name = case_name(dx, v, start)
+    d = os.path.join(out, name)
     summary = os.path.join(d, "summary.json")
     if os.path.exists(summary):
         return json.load(open(summary))
@@ -43,6 +59,12 @@ def run_case(out, dx, v, start, threads):
            "-q", "-d", d]
     if start == "k0":
         cmd.append("--k0-start")
+    settle = os.path.join(d, "geostatic", "settled_state.json")
+    state = shared_state(out, dx, name) if share and start == "settled" \
+        else None
+    if state:
+        cmd += ["--init-from", state]
+        settle = os.path.join(state, "settled_state.json")
     if threads > 1:
         cmd.append("--openmp")
     env = dict(os.environ, OMP_NUM_THREADS=str(threads))
@@ -52,9 +74,11 @@ def run_case(out, dx, v, start, threads):
         raise RuntimeError("%s failed:\n%s" % (d, r.stderr[-3000:]))
     s = json.load(open(summary))
     s["command_wall_time_s"] = time.time() - t0
-    settle = os.path.join(d, "geostatic", "settled_state.json")
     if os.path.exists(settle):
         s["settling"] = json.load(open(settle)).get("settling")
+    if state:
+        s["settling_shared_from"] = state
+        s["command_wall_time_s"] += s["settling"]["wall_time_s"]
     with open(summary, "w") as f:
         json.dump(s, f, indent=2)
     return s
@@ -80,6 +104,9 @@ def main(argv=None):
                    help="cases as dx,V (default: all nine and the K0 start)")
     p.add_argument("--reference", default="0.05,0.01")
     p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--share-settling", action="store_true",
+                   help="start a case from a settled state another case at "
+                   "the same dx saved (its settling cost is still counted)")
     a = p.parse_args(argv)
     cases = [(dx, v, "settled") for dx in DXS for v in SPEEDS]
     cases += [(0.1, v, "k0") for v in SPEEDS]
@@ -91,7 +118,7 @@ def main(argv=None):
     for dx, v, start in cases:
         print("case dx=%g V=%g %s ..." % (dx, v, start), flush=True)
         rows.append(row(dx, v, start, run_case(a.out, dx, v, start,
-                                               a.threads)))
+                                               a.threads, a.share_settling)))
     ref = [r for r in rows if r["dx"] == rdx and r["wall_velocity"] == rv
            and r["start"] == "settled"]
     ref = ref[0] if ref else None

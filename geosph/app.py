@@ -48,8 +48,10 @@ class GeoApplication(Application):
     # -- options -----------------------------------------------------------
     def _setup_argparse(self):
         super()._setup_argparse()
-        # passes 1-2 run on ghosts; their sums need 3 kernel radii of halo
-        self.arg_parse.set_defaults(ghost_layers=3)
+        # the ghosts are refreshed after every group (geosph.parallel), so
+        # the halo needs one kernel radius (plus the skin): one layer of
+        # cells one kernel radius wide
+        self.arg_parse.set_defaults(ghost_layers=1, parallel_scale_factor=1.0)
         self.arg_parse.add_argument(
             "--allow-large-dt", action="store_true", dest="allow_large_dt",
             default=False,

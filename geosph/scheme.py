@@ -3,13 +3,13 @@
 A step is three groups: two neighbour passes over the soil and a short
 one over the walls (``benchmarks/README.md`` says where the time goes):
 
-1. kinematics (``real=False``: on MPI ghosts too) -- the velocity every
-   wall particle shows the soil (:class:`~geosph.equations.WallVelocity`),
-   then for the soil the velocity gradient with the Bonet-Lok matrix summed
-   in the same loop, continuity from it, and in ``post_loop`` the
-   Drucker-Prager stress update.
-2. walls (``real=False``) -- the wall stress extrapolated from the new
-   soil stress, and wall friction.
+1. kinematics -- the velocity every wall particle shows the soil
+   (:class:`~geosph.equations.WallVelocity`), then for the soil the
+   velocity gradient with the Bonet-Lok matrix summed in the same loop,
+   continuity from it, and in ``post_loop`` the Drucker-Prager stress
+   update.
+2. walls -- the wall stress extrapolated from the new soil stress, and
+   wall friction.
 3. momentum -- stress divergence and gravity with artificial viscosity
    (plus artificial stress only when the material has cohesion, plus
    damping only in the settling stage).
@@ -20,9 +20,16 @@ and the momentum needs both (SPEC section 8; a lagged variant changes the
 results and is not offered).  The neighbour lists are cached across the
 groups and, with a Verlet skin, across steps (:class:`SymplecticEuler`).
 
+Under MPI every group runs on real particles only and the ghosts receive
+what each group wrote (:mod:`geosph.parallel`), so the halo is one kernel
+radius deep and is kept across steps like the neighbour lists.
+
 Time integration is symplectic Euler with one evaluation per step
 (``v += dt a; x += dt v``; density and stress advanced with their rates).
 """
+import os
+
+from compyle.profile import profile_ctx
 from pysph.base.kernels import WendlandQuintic
 from pysph.sph.equation import Group
 from pysph.sph.integrator import EulerIntegrator
@@ -30,6 +37,7 @@ from pysph.sph.integrator_step import IntegratorStep
 from pysph.sph.scheme import Scheme, add_bool_argument
 
 from . import equations as eq
+from .parallel import GroupSync, written_props
 
 __all__ = ["GeoScheme", "SoilStep", "WallStep", "SymplecticEuler",
            "SOIL_PROPS", "WALL_PROPS", "OUTPUT_PROPS", "NEIGHBOUR_SKIN"]
@@ -55,6 +63,19 @@ OUTPUT_PROPS = {
     "wall": _BASE + ["uw", "vw", "au", "av", "mu", "nx", "ny", "part",
                      "slid"],
 }
+
+
+def _mpi_size():
+    """Number of MPI ranks of this run (1 without mpi4py or MPI)."""
+    try:
+        from mpi4py import MPI
+    except ImportError:
+        return 1
+    if MPI.Is_initialized() and not MPI.Is_finalized():
+        return MPI.COMM_WORLD.Get_size()
+    # not initialised (PySPH initialises MPI only for parallel runs)
+    return int(os.environ.get("OMPI_COMM_WORLD_SIZE",
+                              os.environ.get("PMI_SIZE", "1")))
 
 
 class SoilStep(IntegratorStep):
@@ -96,13 +117,16 @@ class SymplecticEuler(EulerIntegrator):
     exactly zero (the Wendland kernel and its gradient vanish beyond
     ``2 h``), so the results are those of a rebuild every step up to the
     order of the floating-point sums.  Building the lists is a third of a
-    step at 5,000 particles (``benchmarks/README.md``).  Only for PySPH's
-    CPU neighbour search in one process: under MPI the halo is rebuilt
-    every step anyway, and a GPU search keeps its own lists.
+    step at 5,000 particles (``benchmarks/README.md``).  Under MPI the same
+    skin decides when PySPH's parallel manager rebuilds the halo; between
+    rebuilds the ghosts' values are refreshed by message
+    (:mod:`geosph.parallel`).  A GPU search keeps its own lists.
     """
 
     #: skin as a fraction of h (0: search every step, PySPH's default)
     skin = 0.0
+    #: the groups' ghost refreshes (set by the scheme; used under MPI)
+    ghost_syncs = ()
 
     def initial_acceleration(self, t, dt):
         pass
@@ -118,9 +142,41 @@ class SymplecticEuler(EulerIntegrator):
 
     def compute_accelerations(self, index=0, update_nnps=True):
         """One evaluation; the neighbour lists are rebuilt only when stale."""
-        if update_nnps and self.skin > 0.0:
+        if update_nnps and self.parallel_manager is not None:
+            self._update_halo()
+            update_nnps = False
+        elif update_nnps and self.skin > 0.0:
             update_nnps = self._lists_stale()
         super().compute_accelerations(index, update_nnps)
+
+    def _update_halo(self):
+        """MPI: rebuild the halo and the lists when the skin is used up,
+        otherwise refresh the ghosts' values (:mod:`geosph.parallel`)."""
+        from .parallel import GhostExchange, SkinCheck
+        pm, nnps = self.parallel_manager, self.nnps
+        if getattr(self, "_halo", None) is None:
+            from mpi4py import MPI
+            hmin = min([float(pa.h[:pa.get_number_of_particles(real=True)]
+                              .min()) for pa in nnps.particles
+                        if pa.get_number_of_particles(real=True)] + [1e300])
+            hmin = pm.comm.allreduce(hmin, op=MPI.MIN)
+            # the halo and the search reach the skin further
+            pm.radius_scale += self.skin
+            nnps.radius_scale += self.skin
+            self._halo = (GhostExchange(pm),
+                          SkinCheck(pm.comm, self.skin * hmin))
+            for sync in self.ghost_syncs:
+                sync.exchange = self._halo[0]
+        exchange, check = self._halo
+        if self.skin <= 0.0 or check.stale(nnps.particles):
+            pm.update()
+            with profile_ctx("nnps.update"):
+                nnps.update()
+            exchange.rebuild()
+            check.remember(nnps.particles)
+        else:
+            with profile_ctx("GhostExchange.refresh_all"):
+                exchange.refresh_all()
 
     def _lists_stale(self):
         """True when the neighbour lists must be rebuilt this step (and
@@ -155,6 +211,8 @@ class SymplecticEuler(EulerIntegrator):
 
     def neighbour_builds(self):
         """How often the lists were built so far (``None`` without skin)."""
+        if getattr(self, "_halo", None) is not None:
+            return self._halo[1].builds
         ref = getattr(self, "_skin_ref", None)
         return None if ref is None else ref["builds"]
 
@@ -201,6 +259,8 @@ class GeoScheme(Scheme):
         self.cfl = cfl
         self.damping = damping
         self.neighbour_skin = neighbour_skin
+        #: the ``post`` callables of the groups under MPI (geosph.parallel)
+        self.ghost_syncs = []
         self.solver = None
         super().__init__(fluids=[], solids=self.soils + self.walls, dim=2)
 
@@ -268,14 +328,25 @@ class GeoScheme(Scheme):
 
     # -- assembly --------------------------------------------------------
     def get_equations(self):
-        """The groups of one step, with only the terms this scene needs."""
+        """The groups of one step, with only the terms this scene needs.
+
+        Under MPI (more than one rank) every group runs on real particles
+        and the ghosts get what each group wrote by message
+        (:mod:`geosph.parallel`); the walls' velocity then has a group of
+        its own, since the soil kinematics reads it on ghost walls."""
         mat = self.material
         gx, gy = self.gravity
         all_ = self.soils + self.walls
+        mpi = _mpi_size() > 1
+        groups = []
         # pass 1: what the walls show the soil, then the soil kinematics and
-        # the stress update (on ghosts too: the momentum pass reads them)
-        kin = [eq.WallVelocity(dest=w, sources=self.soils)
-               for w in self.walls]
+        # the stress update (serial: one group; on ghosts too otherwise
+        # they would be read stale)
+        wall_velocity = [eq.WallVelocity(dest=w, sources=self.soils)
+                         for w in self.walls]
+        kin = [] if mpi else list(wall_velocity)
+        if mpi and wall_velocity:
+            groups.append(Group(equations=wall_velocity))
         for s in self.soils:
             kin.append(eq.VelocityGradient(
                 dest=s, sources=all_, correct=self.kernel_correction))
@@ -284,7 +355,7 @@ class GeoScheme(Scheme):
                 dest=s, sources=None, K=mat.K, G=mat.G,
                 alpha_phi=mat.alpha_phi, k_c=mat.k_c,
                 alpha_psi=mat.alpha_psi))
-        groups = [Group(equations=kin, real=False)]
+        groups.append(Group(equations=kin, real=mpi))
         # pass 2a: wall stress from the new soil stress (walls only)
         if self.walls:
             wall = []
@@ -292,7 +363,7 @@ class GeoScheme(Scheme):
                 wall.append(eq.WallStressExtrapolation(
                     dest=w, sources=self.soils, gx=gx, gy=gy))
                 wall.append(eq.WallFriction(dest=w, sources=None))
-            groups.append(Group(equations=wall, real=False))
+            groups.append(Group(equations=wall, real=mpi))
         # pass 2b: momentum with the new stress
         mom = []
         for s in self.soils:
@@ -311,6 +382,14 @@ class GeoScheme(Scheme):
                     dest=s, sources=None,
                     zeta=self.damping * mat.sound_speed / self.h))
         groups.append(Group(equations=mom))
+        # under MPI: after every group but the last, send the ghosts what it
+        # wrote
+        del self.ghost_syncs[:]
+        if mpi:
+            for g in groups[:-1]:
+                sync = GroupSync(written_props(g))
+                g.post = sync
+                self.ghost_syncs.append(sync)
         return groups
 
     def kernel_at_dx(self):
@@ -325,6 +404,7 @@ class GeoScheme(Scheme):
         steppers.update({w: WallStep() for w in self.walls})
         integrator = SymplecticEuler(**steppers)
         integrator.skin = self.neighbour_skin
+        integrator.ghost_syncs = self.ghost_syncs
         kw.setdefault("dt", self.get_timestep())
         self.solver = Solver(dim=2, integrator=integrator,
                              kernel=kernel or self.kernel(), **kw)

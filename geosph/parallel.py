@@ -1,0 +1,186 @@
+"""Ghost particles under MPI: a thin halo kept across steps, refreshed by
+message instead of recomputed.
+
+PySPH's parallel manager rebuilds the whole halo every step (bin, migrate,
+find the export cells, send every property), and a group that remote
+particles need must then run on them too (``real=False``); for geosph's
+three passes that means a halo of three kernel radii, and PySPH's cells
+make it several more (``benchmarks/README.md``: at 20,000 particles each
+of two ranks held 4,400 ghosts beside 10,400 real particles, and the
+rebuild took two-thirds as long as the evaluation).
+
+Here every group runs on real particles only, and the owners send the
+values the next group reads to the ranks that hold copies:
+
+1. at the start of a step, every floating-point property of every ghost
+   (positions and velocities after the integrator, density, stress, ...);
+2. after each group but the last, the properties that group's equations
+   write on their destination arrays (their ``d_`` arguments).
+
+A ghost then holds exactly its owner's values whenever it is read, so the
+halo only has to reach one kernel radius (plus the skin) beyond a rank's
+particles.  The halo (which particles are ghosts, and where they sit in
+the arrays) is rebuilt with PySPH's parallel manager only when the Verlet
+skin of the neighbour lists is used up (some particle anywhere has moved
+half the skin since the last rebuild, :class:`SkinCheck`); between
+rebuilds the neighbour lists are kept too.  Two ranks reproduce a serial
+run to round-off (``tests/test_parallel.py``).
+"""
+import inspect
+
+import numpy as np
+
+__all__ = ["GhostExchange", "GroupSync", "written_props", "SkinCheck"]
+
+#: MPI tag base of the refresh messages (distinct from PySPH's own tags)
+_TAG = 7700
+
+
+def written_props(group):
+    """``{array name: [property, ...]}`` that the equations of ``group``
+    touch on their destination (every ``d_`` argument of every method:
+    what they write is among them)."""
+    out = {}
+    for e in group.equations:
+        names = out.setdefault(e.dest, set())
+        for meth in ("initialize", "initialize_pair", "loop", "loop_all",
+                     "post_loop", "reduce"):
+            f = getattr(e, meth, None)
+            if f is None:
+                continue
+            for a in inspect.signature(f).parameters:
+                if a.startswith("d_") and a != "d_idx":
+                    names.add(a[2:])
+    return {k: sorted(v) for k, v in out.items()}
+
+
+class GroupSync:
+    """The ``post`` callable of a group: refresh the ghosts' copies of what
+    the group wrote.  Does nothing until an exchange is attached (serial
+    runs, GPU runs)."""
+
+    def __init__(self, props):
+        self.props = props
+        self.exchange = None
+
+    def __call__(self):
+        if self.exchange is not None:
+            self.exchange.refresh(self.props)
+
+
+class GhostExchange:
+    """Refresh the ghosts of every particle array from their owners, using
+    the export lists of PySPH's last halo rebuild.
+
+    ``pm`` is PySPH's parallel manager.  After every ``pm.update()`` call
+    :meth:`rebuild`; then :meth:`refresh` sends, for each array, the chosen
+    floating-point properties of the exported particles in one message per
+    array and writes them over the ghost slots, in the order PySPH's own
+    exchange put the ghosts there.
+    """
+
+    def __init__(self, pm):
+        self.pm = pm
+        self.plans = []
+        self.messages = 0
+
+    def rebuild(self):
+        from pyzoltan.core.zoltan_comm import ZComm
+        self.plans = []
+        for k, ex in enumerate(self.pm.pa_exchanges):
+            pa = ex.pa
+            idx = ex.exportParticleLocalids.get_npy_array().astype(np.int64)
+            procs = ex.exportParticleProcs.get_npy_array().astype(np.int32)
+            zc = ZComm(self.pm.comm, _TAG + k, len(idx), procs)
+            if zc.nreturn != ex.num_remote:
+                raise RuntimeError(
+                    "ghost exchange of %r: %d ghosts expected, %d sent"
+                    % (pa.name, ex.num_remote, zc.nreturn))
+            doubles = [p for p in ex.lb_props
+                       if pa.properties[p].get_c_type() == "double"]
+            self.plans.append(dict(pa=pa, idx=idx, zc=zc, tag=_TAG + k,
+                                   nlocal=int(ex.num_local),
+                                   nremote=int(ex.num_remote),
+                                   doubles=doubles))
+
+    def refresh_all(self):
+        """Every floating-point property of every ghost."""
+        self.refresh({p["pa"].name: p["doubles"] for p in self.plans})
+
+    def refresh(self, props):
+        """``props``: ``{array name: [property, ...]}``.  Collective: every
+        rank calls it with the same ``props``."""
+        for plan in self.plans:
+            names = props.get(plan["pa"].name)
+            if not names:
+                continue
+            pa = plan["pa"]
+            cols = []
+            for name in names:
+                if name not in pa.properties:
+                    continue
+                arr = pa.properties[name].get_npy_array()
+                stride = pa.stride.get(name, 1)
+                cols.append((arr, stride))
+            if not cols:
+                continue
+            width = sum(s for _, s in cols)
+            idx, n0, nr = plan["idx"], plan["nlocal"], plan["nremote"]
+            send = np.empty((len(idx), width))
+            c = 0
+            for arr, s in cols:
+                if s == 1:
+                    send[:, c] = arr[idx]
+                else:
+                    send[:, c:c + s] = arr.reshape(-1, s)[idx]
+                c += s
+            recv = np.empty((nr, width))
+            zc = plan["zc"]
+            zc.set_nbytes(8 * width)
+            zc.set_tag(plan["tag"])
+            zc.Comm_Do(send, recv)
+            self.messages += 1
+            c = 0
+            for arr, s in cols:
+                if s == 1:
+                    arr[n0:n0 + nr] = recv[:, c]
+                else:
+                    arr.reshape(-1, s)[n0:n0 + nr] = recv[:, c:c + s]
+                c += s
+
+
+class SkinCheck:
+    """Whether any real particle on any rank has moved half the skin since
+    the halo and the neighbour lists were built (collective under MPI)."""
+
+    def __init__(self, comm, skin_length):
+        self.comm = comm
+        self.limit2 = (0.5 * skin_length) ** 2
+        self.ref = None
+        self.builds = 0
+
+    def stale(self, particles):
+        moved = 1.0 if self.ref is None else 0.0
+        if self.ref is not None:
+            for pa, (x0, y0) in zip(particles, self.ref):
+                n = len(x0)
+                if n != pa.get_number_of_particles(real=True):
+                    moved = 1.0
+                    break
+                if n:
+                    d2 = (pa.x[:n] - x0) ** 2 + (pa.y[:n] - y0) ** 2
+                    if d2.max() >= self.limit2:
+                        moved = 1.0
+                        break
+        if self.comm is not None:
+            from mpi4py import MPI
+            moved = self.comm.allreduce(moved, op=MPI.MAX)
+        return moved > 0.0
+
+    def remember(self, particles):
+        ref = []
+        for pa in particles:
+            n = pa.get_number_of_particles(real=True)
+            ref.append((pa.x[:n].copy(), pa.y[:n].copy()))
+        self.ref = ref
+        self.builds += 1

@@ -1,0 +1,66 @@
+"""Two MPI ranks reproduce a serial run (geosph.parallel).
+
+The active retaining wall, coarse (dx 0.25 m) and fast (0.5 m/s, the wall
+moves 0.1 m in 600 steps): the wall drags the soil, the backfill yields and
+particles cross the boundary between the ranks.  Every group runs on real
+particles only and the ghosts get their values by message, so a stale ghost
+anywhere (a value not refreshed, a halo too thin for the skin) changes the
+sums by far more than round-off.  Two skins: the default 0.1 h, and 0.02 h,
+which makes the halo and the lists be rebuilt every few steps.
+
+Tolerance: the serial and 2-rank runs sum over neighbours in other orders,
+so they agree to round-off, amplified over 600 steps of plastic flow;
+measured 1e-16 (positions) to 1.4e-14 (shear stress) of each field's
+largest value.  1e-10 leaves four orders of magnitude for other compilers
+and is far below what a stale ghost does (the test can fail: with the
+ghosts' refresh after the kinematics group switched off, the positions
+already differ by 4e-6 of their largest value).
+"""
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from pysph.solver.utils import get_files, load
+
+RUN = [sys.executable, "-m", "geosph.cli", "run", "retaining_wall",
+       "--mode", "active", "--dx", "0.25", "--k0-start",
+       "--wall-velocity", "0.5", "--wall-displacement", "0.1", "-q"]
+FIELDS = ("x", "y", "u", "v", "rho", "s00", "s01", "s11", "s22",
+          "eps_acc_p")
+
+
+def run(out, extra=(), mpi=0, env=None):
+    cmd = RUN + ["-d", str(out)] + list(extra)
+    if mpi:
+        cmd = ["mpirun", "--allow-run-as-root", "--oversubscribe", "-np",
+               str(mpi)] + cmd
+    e = dict(os.environ, OMP_NUM_THREADS="1")
+    e.update(env or {})
+    r = subprocess.run(cmd, capture_output=True, text=True, env=e,
+                       timeout=900)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return r
+
+
+def final_soil(out):
+    files = [f for f in get_files(str(out), "retaining_wall")]
+    pa = load(files[-1])["arrays"]["soil"]
+    order = np.lexsort((pa.y0, pa.x0))
+    return {p: pa.get(p)[order] for p in FIELDS}
+
+
+@pytest.mark.parametrize("skin", ["0.1", "0.02"])
+def test_two_ranks_match_serial(tmp_path, skin):
+    extra = ["--neighbour-skin", skin]
+    run(tmp_path / "serial", extra)
+    run(tmp_path / "mpi", extra, mpi=2)
+    ref, got = final_soil(tmp_path / "serial"), final_soil(tmp_path / "mpi")
+    assert len(ref["x"]) == len(got["x"]) == 800
+    # the run did something: the soil moved and yielded
+    assert np.abs(ref["u"]).max() > 0.1
+    assert ref["eps_acc_p"].max() > 1e-3
+    for p in FIELDS:
+        scale = np.abs(ref[p]).max()
+        assert np.abs(got[p] - ref[p]).max() <= 1e-10 * scale, p
