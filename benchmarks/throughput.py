@@ -97,15 +97,20 @@ def _lattice(scale=1):
 # Single runs
 # ---------------------------------------------------------------------------
 class _Timing:
-    """Post-step callback recording a wall-clock stamp after every step."""
+    """Post-step callback recording a wall-clock stamp after every step,
+    and the CPU time at the first step, at the end of the warm-up and at the
+    last step only (``process_time`` costs about 1 ms a call in an MPI
+    process, which would be counted against the step)."""
 
-    def __init__(self):
+    def __init__(self, marks=()):
         self.stamps = []
-        self.cpu = []
+        self.cpu = {}
+        self.marks = set(marks)
 
     def __call__(self, solver):
         self.stamps.append(time.perf_counter())
-        self.cpu.append(time.process_time())
+        if len(self.stamps) in self.marks:
+            self.cpu[len(self.stamps)] = time.process_time()
 
 
 def _bench_options(group, steps=1000, warmup=10):
@@ -136,7 +141,7 @@ class _BenchMixin:
         o = self.options
         if o.steps < 1 or o.warmup < 0:
             raise ValueError("--steps must be >= 1 and --warmup >= 0")
-        self.timing = _Timing()
+        self.timing = _Timing(marks=(1, o.warmup, o.warmup + o.steps))
         self.solver.add_post_step_callback(self.timing)
         self.solver.set_max_steps(o.warmup + o.steps)
         self.solver.tf = 1e30
@@ -152,8 +157,7 @@ class _BenchMixin:
                                % (len(st), o.warmup + o.steps))
         start = st[o.warmup - 1] if o.warmup > 0 else t0
         cpu = self.timing.cpu
-        self._cpu_timed = cpu[-1] - (cpu[o.warmup - 1] if o.warmup > 0
-                                     else cpu[0])
+        self._cpu_timed = cpu[o.warmup + o.steps] - cpu[max(o.warmup, 1)]
         return st[-1] - start, t1 - t0
 
     def _reduce(self, value, op):
@@ -270,6 +274,9 @@ def _geosph_app():
             try:
                 self.setup(argv)
                 self._bench_setup()
+                # the step a user's run takes: with the snapshot of the
+                # last good state and the signal check
+                self._prepare_safe_run()
             except ValueError as e:
                 self._fail(e)
             mat = self.scheme.material

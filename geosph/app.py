@@ -182,6 +182,10 @@ class GeoApplication(Application):
                     cbs[k].set_state(v)
             self._message("continuing from %s (t = %g s, step %d)"
                           % (restart, solver.t, solver.count))
+        if self.comm is not None:
+            # PySPH's command manager (interactive control) broadcasts every
+            # step under MPI; geosph does not use it: every 100th step
+            solver.command_interval = max(solver.command_interval, 100)
         self._interrupter = Interrupter(self.comm)
         self._snapshot = Snapshot(self)
         solver.add_pre_step_callback(self._interrupter)

@@ -64,40 +64,61 @@ class RunGuard:
         for pa in self.app.particles:
             if pa.name not in self.arrays:
                 continue
-            real = np.flatnonzero(pa.tag == 0)
-            for p in self.props:
-                if p not in pa.properties:
-                    continue
-                a = pa.get(p, only_real_particles=False)[real]
+            problem = self._array_problem(pa)
+            if problem is not None:
+                return problem
+        return None
+
+    def _array_problem(self, pa):
+        """The first problem of one array (real particles), or ``None``.
+        Fast path: one sum per property (NaN and Inf survive a sum), the
+        largest speed component and the extent; the exact particle is
+        looked for only when something is wrong."""
+        n = pa.get_number_of_particles(real=True)    # real ones come first
+        if n == 0:
+            return None
+        for p in self.props:
+            if p not in pa.properties:
+                continue
+            a = pa.properties[p].get_npy_array()[:n]
+            if not np.isfinite(a.sum()):
                 bad = ~np.isfinite(a)
                 if bad.any():
                     k = int(np.argmax(bad))
-                    return (pa.name,) + self._where(pa, real[k]) + (
+                    return (pa.name,) + self._where(pa, k) + (
                         p, repr(float(a[k])))
-            speed2 = pa.u[real] ** 2 + pa.v[real] ** 2
-            if len(speed2) and speed2.max() > self.vmax ** 2:
+        u = pa.properties["u"].get_npy_array()[:n]
+        v = pa.properties["v"].get_npy_array()[:n]
+        if max(np.abs(u).max(), np.abs(v).max()) > self.vmax / np.sqrt(2.0):
+            speed2 = u ** 2 + v ** 2
+            if speed2.max() > self.vmax ** 2:
                 k = int(np.argmax(speed2))
-                return (pa.name,) + self._where(pa, real[k]) + (
+                return (pa.name,) + self._where(pa, k) + (
                     "speed (limit %.4g m/s)" % self.vmax,
                     "%.4g m/s" % np.sqrt(speed2[k]))
-            if self.box is not None and len(real):
-                x0, x1, y0, y1 = self.box
-                x, y = pa.x[real], pa.y[real]
+        if self.box is not None:
+            x0, x1, y0, y1 = self.box
+            x = pa.properties["x"].get_npy_array()[:n]
+            y = pa.properties["y"].get_npy_array()[:n]
+            if x.min() < x0 or x.max() > x1 or y.min() < y0 or y.max() > y1:
                 out = (x < x0) | (x > x1) | (y < y0) | (y > y1)
-                if out.any():
-                    k = int(np.argmax(out))
-                    return (pa.name,) + self._where(pa, real[k]) + (
-                        "position (outside the domain x in [%.4g, %.4g], "
-                        "y in [%.4g, %.4g] m)" % tuple(self.box),
-                        "(%.4g, %.4g) m" % (x[k], y[k]))
+                k = int(np.argmax(out))
+                return (pa.name,) + self._where(pa, k) + (
+                    "position (outside the domain x in [%.4g, %.4g], "
+                    "y in [%.4g, %.4g] m)" % tuple(self.box),
+                    "(%.4g, %.4g) m" % (x[k], y[k]))
         return None
 
     def __call__(self, solver):
         problem = self._local_problem()
         comm = self.app.comm
         if comm is not None:
-            found = [p for p in comm.allgather(problem) if p is not None]
-            problem = found[0] if found else None
+            # one small reduction; the details travel only when needed
+            from mpi4py import MPI
+            if comm.allreduce(problem is not None, op=MPI.LOR):
+                found = [p for p in comm.allgather(problem)
+                         if p is not None]
+                problem = found[0]
         if problem is not None:
             name, index, x, y, quantity, value = problem
             raise Unstable(dict(t=solver.t + solver.dt, step=solver.count + 1,

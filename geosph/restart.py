@@ -137,34 +137,57 @@ def latest_output(directory, fname):
 class Snapshot:
     """Pre-step callback: a copy of every array's output properties (real
     particles) and of ``t``, ``dt``, ``count`` -- the last state the guard
-    passed, written by :meth:`write` if the next step goes wrong."""
+    passed, written by :meth:`write` if the next step goes wrong.  The copy
+    goes into buffers kept between steps (a plain memory copy, a few
+    hundredths of a millisecond for 5,000 particles)."""
 
     def __init__(self, app):
         self.app = app
-        self.arrays = None
+        self.buffers = None
         self.solver_data = None
 
     def __call__(self, solver):
-        arrays = []
+        old = self.buffers or {}
+        bufs = {}
         for pa in self.app.particles:
-            real = np.flatnonzero(pa.tag == 0)
-            props = list(pa.output_property_arrays) or None
-            copy = pa.extract_particles(real, props=props)
-            if props:
-                copy.set_output_arrays(props)
-            arrays.append(copy)
-        self.arrays = arrays
+            n = pa.get_number_of_particles(real=True)
+            props = list(pa.output_property_arrays) or list(pa.properties)
+            b = old.get(pa.name)
+            if b is None or b["n"] != n or set(b["data"]) != set(props):
+                b = dict(n=n, data={
+                    p: np.empty(n, dtype=pa.get(p, only_real_particles=False)
+                                .dtype) for p in props})
+            for p, buf in b["data"].items():
+                buf[:] = pa.properties[p].get_npy_array()[:n]
+            bufs[pa.name] = b
+        self.buffers = bufs
         self.solver_data = dict(t=solver.t, dt=solver.dt, count=solver.count)
+
+    def arrays(self):
+        """The snapshot as particle arrays (``None`` if there is none)."""
+        from pysph.base.utils import get_particle_array
+        if self.buffers is None:
+            return None
+        out = []
+        for pa in self.app.particles:
+            b = self.buffers[pa.name]
+            copy = get_particle_array(name=pa.name, **b["data"])
+            for k, v in pa.constants.items():
+                copy.add_constant(k, v.get_npy_array().copy())
+            copy.set_output_arrays(list(b["data"]))
+            out.append(copy)
+        return out
 
     def write(self, solver, extra_state=None):
         """Write the snapshot as the regular output of its step; returns
         the path (rank 0) or ``None`` if there is no snapshot."""
-        if self.arrays is None:
+        arrays = self.arrays()
+        if arrays is None:
             return None
         fname = os.path.join(solver.output_directory, "%s_%05d" % (
             solver.fname, self.solver_data["count"]))
         comm = solver.comm if solver.in_parallel else None
-        return atomic_dump(fname, self.arrays, self.solver_data,
+        return atomic_dump(fname, arrays, self.solver_data,
                            extra_state=extra_state, mpi_comm=comm,
                            only_real=True)
 
@@ -179,9 +202,10 @@ class Interrupted(RuntimeError):
 
 
 class Interrupter:
-    """SIGTERM/SIGINT set a flag; the pre-step callback (every rank agrees
-    through one reduction) raises :class:`Interrupted` at the next step
-    boundary, where ``t`` and ``count`` match the particles.  A second
+    """SIGTERM/SIGINT set a flag; the pre-step callback (under MPI every
+    rank agrees through one reduction every :attr:`every` steps) raises
+    :class:`Interrupted` at the next (agreed) step boundary, where ``t``
+    and ``count`` match the particles.  A second
     signal stops at once (the default action)."""
 
     SIGNALS = (signal.SIGTERM, signal.SIGINT)
@@ -213,9 +237,15 @@ class Interrupter:
             signal.signal(s, h)
         self._old = {}
 
+    #: under MPI the ranks agree on a signal every this many steps (a
+    #: reduction every step would be one more meeting point of the ranks)
+    every = 10
+
     def __call__(self, solver):
         signum = self.signum
         if self.comm is not None:
+            if solver.count % self.every:
+                return
             from mpi4py import MPI
             signum = self.comm.allreduce(signum, op=MPI.MAX)
         if signum:
