@@ -369,10 +369,10 @@ def _cpu_model():
 
 
 def _cfg(key, label, scheme="geosph", threads=1, openmp=False, ranks=1,
-         extra=(), scale=1, group="main"):
+         extra=(), scale=1, group="main", copies=1):
     return dict(key=key, label=label, scheme=scheme, threads=threads,
                 openmp=openmp, ranks=ranks, extra=list(extra), scale=scale,
-                group=group)
+                group=group, copies=copies)
 
 
 def _configs(ranks):
@@ -400,6 +400,11 @@ def _configs(ranks):
         _cfg("geosph_mpi%d_20k" % ranks, "geosph mpirun -np %d, 20k" % ranks,
              ranks=ranks, scale=2),
         _cfg("geosph_omp2_20k", "geosph 2 threads, 20k", scale=2, **omp),
+        # the machine's own ceiling for two streams of work: two serial runs
+        # side by side share nothing but the hardware (their rates summed)
+        _cfg("two_serial_copies", "2 serial runs side by side", copies=2),
+        _cfg("two_serial_copies_20k", "2 serial runs side by side, 20k",
+             scale=2, copies=2),
         _cfg("nocorr_serial", "geosph serial, no correction",
              extra=["--no-kernel-correction"], group="variants"),
         _cfg("nocorr_omp2", "geosph 2 thr, no correction",
@@ -547,6 +552,8 @@ def _run_config(cfg, a, tmp, tries):
                    os.path.join(tmp, cfg["key"]), cfg["extra"], cfg["scale"])
     busy = _wait_idle(a.wait_idle) if a.wait_idle > 0 else _cpu_busy(0.5)
     print("running %-36s ..." % cfg["label"], end="", flush=True)
+    if cfg.get("copies", 1) > 1:
+        return _run_copies(cfg, a, tmp, tries, busy)
     rc, out, err, dur, foreign = _run(cmd, cfg["threads"], a.timeout)
     if rc == 0 and os.path.exists(res_path):
         with open(res_path) as f:
@@ -563,6 +570,42 @@ def _run_config(cfg, a, tmp, tries):
     print(" FAILED (rc=%s)" % rc)
     return None, dict(command=" ".join(cmd), returncode=rc,
                       stderr_tail=err[-3000:], stdout_tail=out[-1500:])
+
+
+def _run_copies(cfg, a, tmp, tries, busy):
+    """Several identical runs at once; their rates are summed."""
+    env = dict(os.environ, OMP_NUM_THREADS=str(cfg["threads"]))
+    env.setdefault("PYTHONPATH", ROOT)
+    procs, paths = [], []
+    for k in range(cfg["copies"]):
+        path = os.path.join(tmp, "%s_%d_%d.json" % (cfg["key"], tries, k))
+        cmd = _command(cfg["scheme"], cfg["openmp"], cfg["ranks"],
+                       _steps_for(cfg, a.steps), a.warmup, path,
+                       os.path.join(tmp, "%s_%d" % (cfg["key"], k)),
+                       cfg["extra"], cfg["scale"])
+        procs.append(subprocess.Popen(cmd, env=env, cwd=ROOT,
+                                      stdout=subprocess.DEVNULL,
+                                      stderr=subprocess.PIPE, text=True))
+        paths.append(path)
+    errs = [p.communicate(timeout=a.timeout)[1] for p in procs]
+    if any(p.returncode != 0 for p in procs) or not all(
+            os.path.exists(x) for x in paths):
+        print(" FAILED")
+        return None, dict(copies=cfg["copies"], stderr_tail=[
+            e[-1500:] for e in errs])
+    rs = [json.load(open(x)) for x in paths]
+    res = dict(rs[0])
+    res["particle_steps_per_s"] = sum(r["particle_steps_per_s"] for r in rs)
+    res["particle_steps_per_cpu_s"] = None
+    res["copies_particle_steps_per_s"] = [r["particle_steps_per_s"]
+                                          for r in rs]
+    res["cpu_busy_before"] = busy
+    res["foreign_cpu_during"] = None
+    res["disturbed"] = False
+    print(" %.4g p-steps/s together (%s)" % (
+        res["particle_steps_per_s"], ", ".join(
+            "%.4g" % r for r in res["copies_particle_steps_per_s"])))
+    return res, None
 
 
 def run_driver(argv):
@@ -679,6 +722,10 @@ def run_driver(argv):
         geosph_openmp2_speedup_20k=ratio("geosph_omp2_20k",
                                          "geosph_serial_20k"),
         geosph_openmp1_over_serial=ratio("geosph_omp1", "geosph_serial"),
+        machine_two_stream_ceiling=ratio("two_serial_copies",
+                                         "geosph_serial"),
+        machine_two_stream_ceiling_20k=ratio("two_serial_copies_20k",
+                                             "geosph_serial_20k"),
         geosph_mpi_speedup_5k=ratio(mpi, "geosph_serial"),
         geosph_mpi_speedup_20k=ratio(mpi + "_20k", "geosph_serial_20k"),
         skin_over_search_every_step_serial=ratio(

@@ -12,14 +12,16 @@ rebuild took two-thirds as long as the evaluation).
 Here every group runs on real particles only, and the owners send the
 values the next group reads to the ranks that hold copies:
 
-1. at the start of a step, every floating-point property of every ghost
-   (positions and velocities after the integrator, density, stress, ...);
-2. after each group but the last, the properties that group's equations
-   write on their destination arrays (their ``d_`` arguments).
+1. at the start of a step, every property any equation reads from a
+   neighbour (its ``s_`` arguments: positions, velocities, density,
+   stress, ...);
+2. after each group but the last, those of them that the group's
+   equations may have changed (their ``d_`` arguments).
 
-A ghost then holds exactly its owner's values whenever it is read, so the
-halo only has to reach one kernel radius (plus the skin) beyond a rank's
-particles.  The halo (which particles are ghosts, and where they sit in
+A ghost is only ever read as a neighbour (every group loops over real
+destinations), so it then holds its owner's values whenever it is read,
+and the halo only has to reach one kernel radius (plus the skin) beyond a
+rank's particles.  The halo (which particles are ghosts, and where they sit in
 the arrays) is rebuilt with PySPH's parallel manager only when the Verlet
 skin of the neighbour lists is used up (some particle anywhere has moved
 half the skin since the last rebuild, :class:`SkinCheck`); between
@@ -30,7 +32,22 @@ import inspect
 
 import numpy as np
 
-__all__ = ["GhostExchange", "GroupSync", "written_props", "SkinCheck"]
+__all__ = ["GhostExchange", "GroupSync", "written_props", "source_props",
+           "SkinCheck"]
+
+_METHODS = ("initialize", "initialize_pair", "loop", "loop_all",
+            "post_loop", "reduce")
+
+
+def _args(e, prefix):
+    names = set()
+    for meth in _METHODS:
+        f = getattr(e, meth, None)
+        if f is not None:
+            names.update(a[len(prefix):] for a in inspect.signature(f)
+                         .parameters if a.startswith(prefix) and
+                         a != prefix + "idx")
+    return names
 
 #: MPI tag base of the refresh messages (distinct from PySPH's own tags)
 _TAG = 7700
@@ -42,16 +59,32 @@ def written_props(group):
     what they write is among them)."""
     out = {}
     for e in group.equations:
-        names = out.setdefault(e.dest, set())
-        for meth in ("initialize", "initialize_pair", "loop", "loop_all",
-                     "post_loop", "reduce"):
-            f = getattr(e, meth, None)
-            if f is None:
-                continue
-            for a in inspect.signature(f).parameters:
-                if a.startswith("d_") and a != "d_idx":
-                    names.add(a[2:])
+        out.setdefault(e.dest, set()).update(_args(e, "d_"))
     return {k: sorted(v) for k, v in out.items()}
+
+
+def source_props(groups):
+    """``{array name: [property, ...]}`` that the equations of ``groups``
+    read from their sources (every ``s_`` argument), with the positions and
+    smoothing lengths the neighbour search uses."""
+    out = {}
+    for g in groups:
+        for e in g.equations:
+            for src in e.sources or ():
+                out.setdefault(src, {"x", "y", "z", "h"}).update(
+                    _args(e, "s_"))
+    return {k: sorted(v) for k, v in out.items()}
+
+
+def restrict(props, allowed):
+    """``props`` keeping only the properties in ``allowed`` (both
+    ``{array: [property, ...]}``)."""
+    out = {}
+    for k, v in props.items():
+        keep = [p for p in v if p in allowed.get(k, ())]
+        if keep:
+            out[k] = keep
+    return out
 
 
 class GroupSync:
@@ -79,8 +112,11 @@ class GhostExchange:
     exchange put the ghosts there.
     """
 
-    def __init__(self, pm):
+    def __init__(self, pm, step_props=None):
         self.pm = pm
+        #: what :meth:`refresh_all` sends (``None``: every floating-point
+        #: property)
+        self.step_props = step_props
         self.plans = []
         self.messages = 0
 
@@ -104,8 +140,12 @@ class GhostExchange:
                                    doubles=doubles))
 
     def refresh_all(self):
-        """Every floating-point property of every ghost."""
-        self.refresh({p["pa"].name: p["doubles"] for p in self.plans})
+        """The start-of-step refresh: :attr:`step_props`, or every
+        floating-point property of every ghost."""
+        if self.step_props is not None:
+            self.refresh(self.step_props)
+        else:
+            self.refresh({p["pa"].name: p["doubles"] for p in self.plans})
 
     def refresh(self, props):
         """``props``: ``{array name: [property, ...]}``.  Collective: every

@@ -37,7 +37,7 @@ from pysph.sph.integrator_step import IntegratorStep
 from pysph.sph.scheme import Scheme, add_bool_argument
 
 from . import equations as eq
-from .parallel import GroupSync, written_props
+from .parallel import GroupSync, restrict, source_props, written_props
 
 __all__ = ["GeoScheme", "SoilStep", "WallStep", "SymplecticEuler",
            "SOIL_PROPS", "WALL_PROPS", "OUTPUT_PROPS", "NEIGHBOUR_SKIN"]
@@ -125,8 +125,10 @@ class SymplecticEuler(EulerIntegrator):
 
     #: skin as a fraction of h (0: search every step, PySPH's default)
     skin = 0.0
-    #: the groups' ghost refreshes (set by the scheme; used under MPI)
+    #: the groups' ghost refreshes and the start-of-step one (set by the
+    #: scheme; used under MPI)
     ghost_syncs = ()
+    ghost_step_props = None
 
     def initial_acceleration(self, t, dt):
         pass
@@ -163,7 +165,7 @@ class SymplecticEuler(EulerIntegrator):
             # the halo and the search reach the skin further
             pm.radius_scale += self.skin
             nnps.radius_scale += self.skin
-            self._halo = (GhostExchange(pm),
+            self._halo = (GhostExchange(pm, self.ghost_step_props or None),
                           SkinCheck(pm.comm, self.skin * hmin))
             for sync in self.ghost_syncs:
                 sync.exchange = self._halo[0]
@@ -259,8 +261,10 @@ class GeoScheme(Scheme):
         self.cfl = cfl
         self.damping = damping
         self.neighbour_skin = neighbour_skin
-        #: the ``post`` callables of the groups under MPI (geosph.parallel)
+        #: the ``post`` callables of the groups under MPI, and what the
+        #: ghosts receive at the start of a step (geosph.parallel)
         self.ghost_syncs = []
+        self.ghost_step_props = {}
         self.solver = None
         super().__init__(fluids=[], solids=self.soils + self.walls, dim=2)
 
@@ -384,10 +388,15 @@ class GeoScheme(Scheme):
         groups.append(Group(equations=mom))
         # under MPI: after every group but the last, send the ghosts what it
         # wrote
+        # (what any loop reads from a neighbour; at the start of a step all of
+        # it)
         del self.ghost_syncs[:]
+        self.ghost_step_props.clear()
         if mpi:
+            read = source_props(groups)
+            self.ghost_step_props.update(read)
             for g in groups[:-1]:
-                sync = GroupSync(written_props(g))
+                sync = GroupSync(restrict(written_props(g), read))
                 g.post = sync
                 self.ghost_syncs.append(sync)
         return groups
@@ -405,6 +414,7 @@ class GeoScheme(Scheme):
         integrator = SymplecticEuler(**steppers)
         integrator.skin = self.neighbour_skin
         integrator.ghost_syncs = self.ghost_syncs
+        integrator.ghost_step_props = self.ghost_step_props
         kw.setdefault("dt", self.get_timestep())
         self.solver = Solver(dim=2, integrator=integrator,
                              kernel=kernel or self.kernel(), **kw)
