@@ -51,7 +51,10 @@ class GeoApplication(Application):
         # the ghosts are refreshed after every group (geosph.parallel), so
         # the halo needs one kernel radius (plus the skin): one layer of
         # cells one kernel radius wide
-        self.arg_parse.set_defaults(ghost_layers=1, parallel_scale_factor=1.0)
+        # (the halo is rebuilt rarely, so the partition is rebalanced at
+        # every rebuild)
+        self.arg_parse.set_defaults(ghost_layers=1, parallel_scale_factor=1.0,
+                                    lb_freq=1)
         self.arg_parse.add_argument(
             "--allow-large-dt", action="store_true", dest="allow_large_dt",
             default=False,
@@ -252,6 +255,14 @@ class GeoApplication(Application):
                                    box=self.domain_box())
             self.solver.add_post_step_callback(self._guard)
             self._progress = attach_progress(self)
+
+    def _setup_parallel_manager_and_initial_load_balance(self):
+        super()._setup_parallel_manager_and_initial_load_balance()
+        pm = getattr(self, "parallel_manager", None)
+        if pm is not None:
+            # Zoltan accepts 10 % imbalance by default: every rank waits for
+            # the slowest at each exchange, so ask for 2 %
+            pm.pz.Zoltan_Set_Param("IMBALANCE_TOL", "1.02")
 
     def _fail(self, e):
         if self.rank == 0:

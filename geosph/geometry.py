@@ -138,6 +138,10 @@ def friction_coefficient(contact):
     return math.tan(math.radians(delta))
 
 
+#: weight of a wall particle in the MPI partition (a soil particle: 1)
+WALL_LB_WEIGHT = 0.25
+
+
 def wall_array(name, parts, rho, dx, hdx=1.5, contact=None, velocity=None,
                normals=None):
     """One wall particle array from ``parts`` (a dict ``{part: (x, y)}``,
@@ -181,4 +185,7 @@ def wall_array(name, parts, rho, dx, hdx=1.5, contact=None, velocity=None,
     pa.slid[:] = np.where(c["mu"] == 0.0, 1.0, 0.0)   # free slip slides
     pa.u[:] = c["uw"]
     pa.v[:] = c["vw"]
+    # MPI partition: a wall particle costs about a quarter of a soil one
+    # (two short loops over its soil neighbours), so Zoltan weighs it so
+    pa.add_constant("lb_weight", WALL_LB_WEIGHT)
     return pa
