@@ -102,6 +102,7 @@ class Progress:
         self.start = None
         self.last = None
         self.fraction = 0.0
+        self.fraction0 = 0.0
         self.lines = 0
 
     # -- what is shown -----------------------------------------------------
@@ -156,6 +157,10 @@ class Progress:
     def begin(self, solver):
         """Print the stage's first line (particles, time step, end time)."""
         self.start = self.last = time.time()
+        # a resumed run starts part-way: time left from the progress made
+        # since this process started
+        self.fraction0 = min(max(solver.t / solver.tf, 0.0), 1.0) \
+            if solver.tf > 0 else 0.0
         counts = ["%d %s" % (self.app.allreduce_sum(int((pa.tag == 0).sum())),
                              pa.name) for pa in self.app.particles]
         if self.printing:
@@ -184,7 +189,8 @@ class Progress:
         f = self.fraction
         # no estimate until a thousandth is done (a run stopped early by
         # --max-steps with a far --tf would print centuries)
-        left = elapsed * (1.0 - f) / f if f >= 1e-3 else None
+        done = f - self.fraction0
+        left = elapsed * (1.0 - f) / done if done >= 1e-3 else None
         self._write("geosph: %s %3d%% | step %d | t %.4g s | %s elapsed, "
                     "~%s left%s" % (self.stage, int(100 * f),
                                     solver.count + 1, t,

@@ -118,6 +118,24 @@ def test_scene_hook_sets_fraction_and_time_left(monkeypatch):
     assert p.lines == 2
 
 
+def test_resumed_run_estimates_from_progress_since_its_start(monkeypatch):
+    """A run resumed at half of tf that has done another tenth in 10 s has
+    40 s left (not the 10 s the whole fraction would say)."""
+    clock = [100.0]
+    monkeypatch.setattr(progress.time, "time", lambda: clock[0])
+    buf = io.StringIO()
+    p = Progress(fake_app(), every=5.0, stream=buf)
+    s = FakeSolver(tf=100.0)
+    s.t = 50.0
+    p(s)
+    s.count, s.t = 9, 59.5           # step 10 reaches t = 60: 60 % done
+    clock[0] = 110.0
+    p(s)
+    last = buf.getvalue().splitlines()[-1]
+    assert " 60% | step 10" in last
+    assert "10.0 s elapsed, ~40.0 s left" in last
+
+
 def test_other_ranks_and_quiet_print_nothing():
     for kw in (dict(rank=1), dict(rank=0)):
         buf = io.StringIO()
