@@ -119,19 +119,10 @@ def main(argv=None):
         print("case dx=%g V=%g %s ..." % (dx, v, start), flush=True)
         rows.append(row(dx, v, start, run_case(a.out, dx, v, start,
                                                a.threads, a.share_settling)))
-    ref = [r for r in rows if r["dx"] == rdx and r["wall_velocity"] == rv
-           and r["start"] == "settled"]
-    ref = ref[0] if ref else None
-    for r in rows:
-        if ref and r["band_angle"] is not None and ref["band_angle"]:
-            r["angle_error_deg"] = abs(r["band_angle"] - ref["band_angle"])
-            r["Pn_error"] = abs(r["Pn_final"] - ref["Pn_final"]) / \
-                ref["Pn_final"]
-        else:
-            r["angle_error_deg"] = r["Pn_error"] = None
-    ok = [r for r in rows if r["angle_error_deg"] is not None
-          and r["angle_error_deg"] <= ANGLE_TOL and r["Pn_error"] <= PN_TOL]
-    best = min(ok, key=lambda r: r["wall_time_s"]) if ok else None
+    ref, best = _against(rows, rdx, rv, "")
+    # the paper's own setting as a second reference: the --fidelity
+    # presets are chosen and documented against it (geosph/fidelity.py)
+    paper_ref, paper_best = _against(rows, 0.1, 0.01, "_paper")
     print("%-6s %-6s %-8s %9s %12s %8s %8s %10s %8s %7s" % (
         "dx", "V", "start", "wall s", "p-steps", "angle", "onset", "Pn",
         "dangle", "dPn"))
@@ -150,8 +141,30 @@ def main(argv=None):
     with open(os.path.join(RESULTS, "retaining_wall_tradeoff.json"), "w") as f:
         json.dump(dict(reference=ref, tolerance=dict(angle_deg=ANGLE_TOL,
                                                      Pn=PN_TOL),
-                       recommended=best, runs=rows), f, indent=2)
+                       recommended=best, paper_setting=paper_ref,
+                       recommended_against_paper_setting=paper_best,
+                       runs=rows), f, indent=2)
     plot(rows, ref, os.path.join(RESULTS, "retaining_wall_tradeoff.png"))
+
+
+def _against(rows, rdx, rv, suffix):
+    """Errors of every row against the settled run at (rdx, rv), stored as
+    ``angle_error<suffix>_deg`` and ``Pn_error<suffix>``; returns that
+    reference row and the fastest row inside the tolerances."""
+    ka, kp = "angle_error%s_deg" % suffix, "Pn_error%s" % suffix
+    ref = [r for r in rows if r["dx"] == rdx and r["wall_velocity"] == rv
+           and r["start"] == "settled"]
+    ref = ref[0] if ref else None
+    for r in rows:
+        if ref and r["band_angle"] is not None and ref["band_angle"]:
+            r[ka] = abs(r["band_angle"] - ref["band_angle"])
+            r[kp] = abs(r["Pn_final"] - ref["Pn_final"]) / ref["Pn_final"]
+        else:
+            r[ka] = r[kp] = None
+    ok = [r for r in rows if r[ka] is not None and r[ka] <= ANGLE_TOL
+          and r[kp] <= PN_TOL]
+    best = min(ok, key=lambda r: r["wall_time_s"]) if ok else None
+    return (dict(ref) if ref else None), (dict(best) if best else None)
 
 
 def _f(x, spec):

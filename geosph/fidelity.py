@@ -13,10 +13,13 @@ file it names, so the numbers here cannot drift from the study.
 
 Rules used for the retaining wall (study:
 ``benchmarks/retaining_wall_tradeoff.py``, tolerances there: band angle
-within 1 degree, ``P_n`` at 0.16 m within 3 % of the reference):
+within 1 degree, ``P_n`` at 0.16 m within 3 % of the paper setting -- the
+study's ``paper_setting`` errors; against its finest runs, dx = 0.05 m,
+every dx = 0.1 and 0.2 setting, the paper's included, gives a band angle
+1.4-3.3 degrees lower, README "Speed against accuracy"):
 
 * ``paper``: the paper's setting (dx = 0.1 m, wall speed 0.01 m/s, damped
-  settling); it is the study's reference (dx = 0.05 m was not run).
+  settling).
 * ``balanced``: the fastest run at the paper's resolution that is inside the
   tolerances.
 * ``fast``: the fastest run of any resolution inside the tolerances (the

@@ -24,22 +24,23 @@ def _matches(entry, run):
             o["--wall-velocity"] == run["wall_velocity"] and
             entry["start"] == run["start"] and
             abs(entry["wall_time_s"] - run["wall_time_s"]) < 0.1 and
-            abs(entry["angle_error_deg"] - run["angle_error_deg"]) < 0.005
-            and abs(entry["Pn_error"] - run["Pn_error"]) < 5e-5)
+            abs(entry["angle_error_deg"] - run["angle_error_paper_deg"]) <
+            0.005 and abs(entry["Pn_error"] - run["Pn_error_paper"]) < 5e-5)
 
 
 def test_retaining_wall_presets_follow_the_study():
     """Each preset is the run its rule picks from the study's results
-    (fidelity.py states the rules), with the cost and errors measured."""
+    against the paper setting (fidelity.py states the rules), with the cost
+    and errors measured."""
     d = _study("retaining_wall")
     t = fidelity.PRESETS["retaining_wall"]
-    ref, tol = d["reference"], d["tolerance"]
-    inside = [r for r in d["runs"] if r["angle_error_deg"] is not None and
-              r["angle_error_deg"] <= tol["angle_deg"] and
-              r["Pn_error"] <= tol["Pn"]]
+    ref, tol = d["paper_setting"], d["tolerance"]
+    inside = [r for r in d["runs"] if r["angle_error_paper_deg"] is not None
+              and r["angle_error_paper_deg"] <= tol["angle_deg"] and
+              r["Pn_error_paper"] <= tol["Pn"]]
     assert _matches(t["paper"], ref)
     assert _matches(t["fast"], min(inside, key=lambda r: r["wall_time_s"]))
-    assert _matches(t["fast"], d["recommended"])
+    assert _matches(t["fast"], d["recommended_against_paper_setting"])
     same_dx = [r for r in inside if r["dx"] == ref["dx"]]
     assert _matches(t["balanced"], min(same_dx,
                                         key=lambda r: r["wall_time_s"]))
