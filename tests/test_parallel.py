@@ -1,4 +1,5 @@
-"""Two MPI ranks reproduce a serial run (geosph.parallel).
+"""Two MPI ranks reproduce a serial run (geosph.parallel), on both loading
+scenes.
 
 The active retaining wall, coarse (dx 0.25 m) and fast (0.5 m/s, the wall
 moves 0.1 m in 600 steps): the wall drags the soil, the backfill yields and
@@ -44,8 +45,8 @@ def run(out, extra=(), mpi=0, env=None):
     return r
 
 
-def final_soil(out):
-    files = [f for f in get_files(str(out), "retaining_wall")]
+def final_soil(out, fname="retaining_wall"):
+    files = [f for f in get_files(str(out), fname)]
     pa = load(files[-1])["arrays"]["soil"]
     order = np.lexsort((pa.y0, pa.x0))
     return {p: pa.get(p)[order] for p in FIELDS}
@@ -61,6 +62,32 @@ def test_two_ranks_match_serial(tmp_path, skin):
     # the run did something: the soil moved and yielded
     assert np.abs(ref["u"]).max() > 0.1
     assert ref["eps_acc_p"].max() > 1e-3
+    for p in FIELDS:
+        scale = np.abs(ref[p]).max()
+        assert np.abs(got[p] - ref[p]).max() <= 1e-10 * scale, p
+
+
+FAULT = [sys.executable, "-m", "geosph.cli", "run", "fault_propagation",
+         "--dx", "2.5", "--k0-start", "--slip", "0.5", "--slip-velocity",
+         "0.5", "-q"]
+
+
+def test_two_ranks_match_serial_on_the_fault_scene(tmp_path):
+    """The other scene: the hanging wall and its side wall move along the
+    fault (285 steps, 960 soil particles); measured 2e-16 (positions) to
+    4e-14 (velocities) of each field's largest value."""
+    for name, mpi in (("serial", 0), ("mpi", 2)):
+        cmd = FAULT + ["-d", str(tmp_path / name)]
+        if mpi:
+            cmd = ["mpirun", "--allow-run-as-root", "--oversubscribe",
+                   "-np", "2"] + cmd
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=900,
+                           env=dict(os.environ, OMP_NUM_THREADS="1"))
+        assert r.returncode == 0, r.stderr[-3000:]
+    ref = final_soil(tmp_path / "serial", "fault_propagation")
+    got = final_soil(tmp_path / "mpi", "fault_propagation")
+    assert len(ref["x"]) == len(got["x"]) == 960
+    assert np.abs(ref["v"]).max() > 0.1          # the block is moving
     for p in FIELDS:
         scale = np.abs(ref[p]).max()
         assert np.abs(got[p] - ref[p]).max() <= 1e-10 * scale, p
