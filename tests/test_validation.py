@@ -3,7 +3,8 @@
 Retaining wall, active, Table 1, dx = 0.1 m, wall speed 0.01 m/s, 0.16 m
 of wall movement (about 120,000 steps of 6,700 particles).  The paper
 reports a band at 53.1 deg at the surface (Arthur 53.43 deg), localisation
-from about 0.01 m and the band fully traced at about 0.08 m.
+from about 0.01 m and the band fully traced at about 0.08 m.  Passive, the
+same at 0.8 m (20 m of backfill): 36.2 deg, traced at 0.65 m.
 """
 import json
 import math
@@ -30,6 +31,39 @@ def test_active_retaining_wall_paper_resolution(tmp_path):
         abs(m["band_angle_surface_deg"] - ref["coulomb_angle"])
     assert m["localisation_onset_displacement"] <= 0.02
     assert abs(m["Pn_final"] - ref["coulomb_Pn"]) < 0.15 * ref["coulomb_Pn"]
+
+
+@pytest.fixture(scope="module")
+def passive_wall(tmp_path_factory):
+    """Passive wall at the paper's setting (0.01 m/s to 0.8 m, 608,000
+    steps of 10,670 particles: about 40 min on 2 quiet threads)."""
+    d = str(tmp_path_factory.mktemp("passive"))
+    env = dict(os.environ, OMP_NUM_THREADS="2")
+    r = subprocess.run([sys.executable, "-m", "geosph.cli", "run",
+                        "retaining_wall", "--mode", "passive", "--openmp",
+                        "--fine-until", "0.1", "-q", "-d", d],
+                       capture_output=True, text=True, env=env, timeout=14400)
+    assert r.returncode == 0, r.stderr[-3000:]
+    with open(os.path.join(d, "summary.json")) as f:
+        return json.load(f)
+
+
+def test_passive_retaining_wall_paper_resolution(passive_wall):
+    """The limit force and the band reaching the surface as the paper
+    describes (measured 2026-12-12: P_n 907.6 kN/m, Coulomb 909.8; the band
+    at the surface 31.1 deg, traced at 0.05 m)."""
+    m, ref = passive_wall["metrics"], passive_wall["references"]
+    assert abs(m["Pn_final"] - ref["coulomb_Pn"]) < 0.05 * ref["coulomb_Pn"]
+    assert m["Pn_final"] > 3 * ref["at_rest_jaky_Pn"]
+    assert m["fully_traced_displacement"] is not None
+    assert 25.0 < m["band_angle_surface_deg"] < ref["roscoe_angle"]
+
+
+@pytest.mark.xfail(strict=True, reason="measured 31.1 deg at the paper's "
+                   "setting (28.3 at 5x speed); the paper reports 36.2")
+def test_passive_band_angle_near_the_paper(passive_wall):
+    m = passive_wall["metrics"]
+    assert abs(m["band_angle_surface_deg"] - 36.2) < 2.0
 
 
 # -- fault propagation (paper section 5) ------------------------------------
