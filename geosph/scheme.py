@@ -151,25 +151,39 @@ class SymplecticEuler(EulerIntegrator):
             update_nnps = self._lists_stale()
         super().compute_accelerations(index, update_nnps)
 
-    def _update_halo(self):
-        """MPI: rebuild the halo and the lists when the skin is used up,
-        otherwise refresh the ghosts' values (:mod:`geosph.parallel`)."""
-        from .parallel import GhostExchange, SkinCheck
-        pm, nnps = self.parallel_manager, self.nnps
-        if getattr(self, "_halo", None) is None:
-            from mpi4py import MPI
+    def _skin_check(self, comm=None):
+        """The skin bookkeeping (made on first use): the search, and under
+        MPI the halo, reach ``skin * h`` further; the lists are stale once a
+        particle has moved half of that (:class:`geosph.parallel.SkinCheck`,
+        collective under MPI)."""
+        from .parallel import SkinCheck
+        check = getattr(self, "_check", None)
+        if check is None:
+            nnps = self.nnps
             hmin = min([float(pa.h[:pa.get_number_of_particles(real=True)]
                               .min()) for pa in nnps.particles
                         if pa.get_number_of_particles(real=True)] + [1e300])
-            hmin = pm.comm.allreduce(hmin, op=MPI.MIN)
-            # the halo and the search reach the skin further
-            pm.radius_scale += self.skin
+            if comm is not None:
+                from mpi4py import MPI
+                hmin = comm.allreduce(hmin, op=MPI.MIN)
             nnps.radius_scale += self.skin
-            self._halo = (GhostExchange(pm, self.ghost_step_props or None),
-                          SkinCheck(pm.comm, self.skin * hmin))
+            if self.parallel_manager is not None:
+                self.parallel_manager.radius_scale += self.skin
+            check = self._check = SkinCheck(comm, self.skin * hmin)
+        return check
+
+    def _update_halo(self):
+        """MPI: rebuild the halo and the lists when the skin is used up,
+        otherwise refresh the ghosts' values (:mod:`geosph.parallel`)."""
+        from .parallel import GhostExchange
+        pm, nnps = self.parallel_manager, self.nnps
+        check = self._skin_check(pm.comm)
+        exchange = getattr(self, "_exchange", None)
+        if exchange is None:
+            exchange = self._exchange = GhostExchange(
+                pm, self.ghost_step_props or None)
             for sync in self.ghost_syncs:
-                sync.exchange = self._halo[0]
-        exchange, check = self._halo
+                sync.exchange = exchange
         if self.skin <= 0.0 or check.stale(nnps.particles):
             pm.update()
             with profile_ctx("nnps.update"):
@@ -181,42 +195,21 @@ class SymplecticEuler(EulerIntegrator):
                 exchange.refresh_all()
 
     def _lists_stale(self):
-        """True when the neighbour lists must be rebuilt this step (and
-        then remember the positions they are built from)."""
+        """One process: True when the neighbour lists must be rebuilt this
+        step (and then remember the positions they are built from)."""
         from pysph.base.nnps_base import NNPS
-        nnps = self.nnps
-        if self.parallel_manager is not None or not isinstance(nnps, NNPS):
+        if not isinstance(self.nnps, NNPS):
             return True
-        ref = getattr(self, "_skin_ref", None)
-        stale = ref is None
-        if ref is not None:
-            limit2 = (0.5 * ref["skin"]) ** 2
-            for pa, (x0, y0) in zip(nnps.particles, ref["xy"]):
-                if pa.get_number_of_particles() != len(x0):
-                    stale = True
-                    break
-                d2 = (pa.x - x0) ** 2 + (pa.y - y0) ** 2
-                if len(d2) and d2.max() >= limit2:
-                    stale = True
-                    break
-        if stale:
-            if ref is None:
-                hmin = min(float(pa.h.min()) for pa in nnps.particles
-                           if pa.get_number_of_particles())
-                self._skin_base = nnps.radius_scale
-                nnps.radius_scale = self._skin_base + self.skin
-                ref = dict(skin=self.skin * hmin)
-            ref["xy"] = [(pa.x.copy(), pa.y.copy()) for pa in nnps.particles]
-            ref["builds"] = ref.get("builds", 0) + 1
-            self._skin_ref = ref
-        return stale
+        check = self._skin_check()
+        if check.stale(self.nnps.particles):
+            check.remember(self.nnps.particles)
+            return True
+        return False
 
     def neighbour_builds(self):
         """How often the lists were built so far (``None`` without skin)."""
-        if getattr(self, "_halo", None) is not None:
-            return self._halo[1].builds
-        ref = getattr(self, "_skin_ref", None)
-        return None if ref is None else ref["builds"]
+        check = getattr(self, "_check", None)
+        return None if check is None else check.builds
 
 
 class GeoScheme(Scheme):
