@@ -33,7 +33,7 @@ import inspect
 import numpy as np
 
 __all__ = ["GhostExchange", "GroupSync", "written_props", "source_props",
-           "SkinCheck"]
+           "restrict", "SkinCheck"]
 
 _METHODS = ("initialize", "initialize_pair", "loop", "loop_all",
             "post_loop", "reduce")
@@ -118,7 +118,6 @@ class GhostExchange:
         #: property)
         self.step_props = step_props
         self.plans = []
-        self.messages = 0
 
     def rebuild(self):
         from pyzoltan.core.zoltan_comm import ZComm
@@ -179,7 +178,6 @@ class GhostExchange:
             zc.set_nbytes(8 * width)
             zc.set_tag(plan["tag"])
             zc.Comm_Do(send, recv)
-            self.messages += 1
             c = 0
             for arr, s in cols:
                 if s == 1:
