@@ -12,9 +12,10 @@ rebuild took two-thirds as long as the evaluation).
 Here every group runs on real particles only, and the owners send the
 values the next group reads to the ranks that hold copies:
 
-1. at the start of a step, every property any equation reads from a
-   neighbour (its ``s_`` arguments: positions, velocities, density,
-   stress, ...);
+1. at the start of a step, those properties any equation reads from a
+   neighbour (its ``s_`` arguments) that the integrator has just advanced
+   (positions, velocities, density: the stress was sent after the group
+   that computed it);
 2. after each group but the last, those of them that the group's
    equations may have changed (their ``d_`` arguments).
 
@@ -33,15 +34,16 @@ import inspect
 import numpy as np
 
 __all__ = ["GhostExchange", "GroupSync", "written_props", "source_props",
-           "restrict", "SkinCheck"]
+           "stepped_props", "restrict", "SkinCheck"]
 
 _METHODS = ("initialize", "initialize_pair", "loop", "loop_all",
             "post_loop", "reduce")
+_STAGES = ("stage1", "stage2", "stage3", "initialize")
 
 
-def _args(e, prefix):
+def _args(e, prefix, methods=_METHODS):
     names = set()
-    for meth in _METHODS:
+    for meth in methods:
         f = getattr(e, meth, None)
         if f is not None:
             names.update(a[len(prefix):] for a in inspect.signature(f)
@@ -49,17 +51,50 @@ def _args(e, prefix):
                          a != prefix + "idx")
     return names
 
+def _writes(e, methods=_METHODS):
+    """The ``d_`` arrays the methods of ``e`` assign to (``d_p[i] = ...``,
+    ``d_p[i] += ...``), read from their source; a ``d_`` array passed to a
+    call counts as written too.  Falls back to every ``d_`` argument when
+    the source cannot be read."""
+    import ast
+    import textwrap
+    names = set()
+    for meth in methods:
+        f = getattr(e, meth, None)
+        if f is None:
+            continue
+        try:
+            tree = ast.parse(textwrap.dedent(inspect.getsource(f)))
+        except (OSError, TypeError, SyntaxError):
+            names.update(_args(e, "d_", (meth,)))
+            continue
+        for node in ast.walk(tree):
+            targets = []
+            if isinstance(node, ast.Assign):
+                targets = node.targets
+            elif isinstance(node, ast.AugAssign):
+                targets = [node.target]
+            elif isinstance(node, ast.Call):
+                targets = [a for a in node.args if isinstance(a, ast.Name)]
+            for t in targets:
+                if isinstance(t, ast.Subscript):
+                    t = t.value
+                if isinstance(t, ast.Name) and t.id.startswith("d_") and \
+                        t.id != "d_idx":
+                    names.add(t.id[2:])
+    return names
+
+
 #: MPI tag base of the refresh messages (distinct from PySPH's own tags)
 _TAG = 7700
 
 
 def written_props(group):
     """``{array name: [property, ...]}`` that the equations of ``group``
-    touch on their destination (every ``d_`` argument of every method:
-    what they write is among them)."""
+    write on their destination (:func:`_writes`)."""
     out = {}
     for e in group.equations:
-        out.setdefault(e.dest, set()).update(_args(e, "d_"))
+        out.setdefault(e.dest, set()).update(_writes(e))
     return {k: sorted(v) for k, v in out.items()}
 
 
@@ -74,6 +109,13 @@ def source_props(groups):
                 out.setdefault(src, {"x", "y", "z", "h"}).update(
                     _args(e, "s_"))
     return {k: sorted(v) for k, v in out.items()}
+
+
+def stepped_props(steppers):
+    """``{array name: [property, ...]}`` that the integrator steps of
+    ``steppers`` (``{array name: IntegratorStep}``) write: between two
+    evaluations only these change."""
+    return {k: sorted(_writes(st, _STAGES)) for k, st in steppers.items()}
 
 
 def restrict(props, allowed):

@@ -37,7 +37,8 @@ from pysph.sph.integrator_step import IntegratorStep
 from pysph.sph.scheme import Scheme, add_bool_argument
 
 from . import equations as eq
-from .parallel import GroupSync, restrict, source_props, written_props
+from .parallel import (GroupSync, restrict, source_props, stepped_props,
+                       written_props)
 
 __all__ = ["GeoScheme", "SoilStep", "WallStep", "SymplecticEuler",
            "SOIL_PROPS", "WALL_PROPS", "OUTPUT_PROPS", "NEIGHBOUR_SKIN"]
@@ -380,14 +381,14 @@ class GeoScheme(Scheme):
                     zeta=self.damping * mat.sound_speed / self.h))
         groups.append(Group(equations=mom))
         # under MPI: after every group but the last, send the ghosts what it
-        # wrote
-        # (what any loop reads from a neighbour; at the start of a step all of
-        # it)
+        # wrote and a later loop reads from a neighbour; at the start of a
+        # step, what the integrator advanced and a loop reads
         del self.ghost_syncs[:]
         self.ghost_step_props.clear()
         if mpi:
             read = source_props(groups)
-            self.ghost_step_props.update(read)
+            self.ghost_step_props.update(restrict(
+                stepped_props(self._steppers()), read))
             for g in groups[:-1]:
                 sync = GroupSync(restrict(written_props(g), read))
                 g.post = sync
@@ -402,15 +403,19 @@ class GeoScheme(Scheme):
     def configure_solver(self, kernel=None, integrator_cls=None,
                          extra_steppers=None, **kw):
         from pysph.solver.solver import Solver
-        steppers = {s: SoilStep() for s in self.soils}
-        steppers.update({w: WallStep() for w in self.walls})
-        integrator = SymplecticEuler(**steppers)
+        integrator = SymplecticEuler(**self._steppers())
         integrator.skin = self.neighbour_skin
         integrator.ghost_syncs = self.ghost_syncs
         integrator.ghost_step_props = self.ghost_step_props
         kw.setdefault("dt", self.get_timestep())
         self.solver = Solver(dim=2, integrator=integrator,
                              kernel=kernel or self.kernel(), **kw)
+
+    def _steppers(self):
+        """``{array name: IntegratorStep}`` of a step."""
+        steppers = {s: SoilStep() for s in self.soils}
+        steppers.update({w: WallStep() for w in self.walls})
+        return steppers
 
     def get_solver(self):
         """The solver made by :meth:`configure_solver`."""

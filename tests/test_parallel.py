@@ -91,3 +91,28 @@ def test_two_ranks_match_serial_on_the_fault_scene(tmp_path):
     for p in FIELDS:
         scale = np.abs(ref[p]).max()
         assert np.abs(got[p] - ref[p]).max() <= 1e-10 * scale, p
+
+
+def test_refresh_sends_what_changed(monkeypatch):
+    """What the ghosts receive under MPI, read from the equations' and the
+    integrator steps' source: at the start of a step only what the
+    integrator advanced (the stress went out after the kinematics group
+    computed it), after the kinematics only the new stress -- not the
+    properties a loop merely reads (``d_u`` there), nor the rates and
+    matrices no neighbour reads.  (Leaving ``rho`` out of the start-of-step
+    set makes test_two_ranks_match_serial fail on the positions.)"""
+    from geosph.materials import DruckerPrager
+    from geosph.parallel import written_props
+    from geosph.scheme import GeoScheme
+    monkeypatch.setenv("OMPI_COMM_WORLD_SIZE", "2")
+    m = DruckerPrager(rho=1700.0, E=12e6, nu=0.3, phi=30.0, psi=0.0, c=0.0)
+    sc = GeoScheme(["soil"], ["wall"], m, 0.1)
+    groups = sc.get_equations()
+    assert sc.ghost_step_props == {"soil": ["rho", "u", "v", "x", "y"],
+                                   "wall": ["x", "y"]}
+    assert [s.props for s in sc.ghost_syncs] == [
+        {"wall": ["u", "v"]},
+        {"soil": ["s00", "s01", "s11", "s22"]},
+        {"wall": ["s00", "s01", "s11"]}]
+    kin = written_props(groups[1])["soil"]
+    assert "s00" in kin and "eps_acc_p" in kin and "u" not in kin
