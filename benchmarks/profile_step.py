@@ -8,8 +8,9 @@ each, with the share of the step::
 
     python benchmarks/profile_step.py [--openmp] [--steps N]
         [--neighbour-skin S] [--json PATH] [any throughput.py option]
+    mpirun -np 2 python benchmarks/profile_step.py --scale 2 --json P.json
 
-``--json`` writes the table.  The profiler's timers cost a few
+``--json`` writes the table (under MPI one per rank, ``P.rankN.json``).  The profiler's timers cost a few
 microseconds per loop, so the totals are a little above an unprofiled run.
 """
 import json
@@ -48,6 +49,15 @@ def main(argv=None):
     res = app.run(argv)
     steps = res["steps"] + res["warmup"]
     rows = table(get_profile_info(), steps)
+    rank = int(os.environ.get("OMPI_COMM_WORLD_RANK",
+                              os.environ.get("PMI_RANK", "0")))
+    if tp._in_mpi():
+        # every rank reports its own table (the ranks wait for each other
+        # inside the ghost refreshes and reductions)
+        print("\n-- rank %d" % rank)
+        if out:
+            out = "%s.rank%d%s" % (os.path.splitext(out)[0], rank,
+                                   os.path.splitext(out)[1])
     step_ms = sum(r["ms_per_step"] for r in rows if r["level"] == 0)
     print("\n%-62s %9s %6s" % ("part of the step", "ms/step", "share"))
     for r in rows:

@@ -2,14 +2,18 @@
 
 Runs the active case at ``dx`` in {0.2, 0.1, 0.05} m and wall speed in
 {0.01, 0.03, 0.1} m/s (each from its own settled state, plus K0 starts
-instead of settling at dx = 0.1), and reports for each: wall time,
+instead of settling at dx = 0.1 and, for the fastest loading, at dx =
+0.05), and reports for each: wall time,
 particle-steps, band angle at the surface, localisation onset, ``P_n`` at
 0.16 m, and the errors against the reference run (finest, slowest: dx =
 0.05, 0.01 m/s).  Resumable: a case whose ``summary.json`` exists is not
 rerun.  Writes ``benchmarks/results/retaining_wall_tradeoff.json``, a table
-on stdout and ``retaining_wall_tradeoff.png`` (cost against error), and
-names the fastest setting that keeps the band angle within 1 degree and
-``P_n`` within 3 % of the reference.
+on stdout and ``retaining_wall_tradeoff.png`` (cost in particle-steps
+against error), and
+names the cheapest setting (fewest particle-steps, settling included:
+the wall times come from runs with different thread counts and machine
+loads) that keeps the band angle within 1 degree and ``P_n`` within 3 % of
+the reference.
 
     python benchmarks/retaining_wall_tradeoff.py [--out DIR] [--only dx,V ...]
         [--reference dx,V] [--threads N] [--share-settling]
@@ -101,7 +105,7 @@ def main(argv=None):
     p.add_argument("--out", default=os.path.join(HERE, "runs",
                                                  "retaining_wall_tradeoff"))
     p.add_argument("--only", nargs="*", default=None,
-                   help="cases as dx,V (default: all nine and the K0 start)")
+                   help="cases as dx,V (default: all nine and the K0 starts)")
     p.add_argument("--reference", default="0.05,0.01")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--share-settling", action="store_true",
@@ -109,7 +113,7 @@ def main(argv=None):
                    "the same dx saved (its settling cost is still counted)")
     a = p.parse_args(argv)
     cases = [(dx, v, "settled") for dx in DXS for v in SPEEDS]
-    cases += [(0.1, v, "k0") for v in SPEEDS]
+    cases += [(0.1, v, "k0") for v in SPEEDS] + [(0.05, 0.1, "k0")]
     if a.only:
         want = {tuple(float(x) for x in c.split(",")[:2]) for c in a.only}
         cases = [c for c in cases if (c[0], c[1]) in want]
@@ -133,10 +137,11 @@ def main(argv=None):
             _f(r["onset"], "%.3f"), r["Pn_final"],
             _f(r["angle_error_deg"], "%.2f"), _f(r["Pn_error"], "%.3f")))
     if best:
-        print("fastest within %.1f deg and %.0f %% of the reference: dx=%g "
-              "V=%g %s (%.0f s)" % (ANGLE_TOL, 100 * PN_TOL, best["dx"],
-                                    best["wall_velocity"], best["start"],
-                                    best["wall_time_s"]))
+        print("cheapest within %.1f deg and %.0f %% of the reference: dx=%g "
+              "V=%g %s (%.3g particle-steps, %.0f s)" % (
+                  ANGLE_TOL, 100 * PN_TOL, best["dx"], best["wall_velocity"],
+                  best["start"], best["particle_steps"],
+                  best["wall_time_s"]))
     os.makedirs(RESULTS, exist_ok=True)
     with open(os.path.join(RESULTS, "retaining_wall_tradeoff.json"), "w") as f:
         json.dump(dict(reference=ref, tolerance=dict(angle_deg=ANGLE_TOL,
@@ -150,7 +155,8 @@ def main(argv=None):
 def _against(rows, rdx, rv, suffix):
     """Errors of every row against the settled run at (rdx, rv), stored as
     ``angle_error<suffix>_deg`` and ``Pn_error<suffix>``; returns that
-    reference row and the fastest row inside the tolerances."""
+    reference row and the cheapest row (fewest particle-steps) inside the
+    tolerances."""
     ka, kp = "angle_error%s_deg" % suffix, "Pn_error%s" % suffix
     ref = [r for r in rows if r["dx"] == rdx and r["wall_velocity"] == rv
            and r["start"] == "settled"]
@@ -163,8 +169,11 @@ def _against(rows, rdx, rv, suffix):
             r[ka] = r[kp] = None
     ok = [r for r in rows if r[ka] is not None and r[ka] <= ANGLE_TOL
           and r[kp] <= PN_TOL]
-    best = min(ok, key=lambda r: r["wall_time_s"]) if ok else None
-    return (dict(ref) if ref else None), (dict(best) if best else None)
+    # cheapest in particle-steps: the wall times come from runs made with
+    # different thread counts and machine loads
+    best = min(ok, key=lambda r: r["particle_steps"]) if ok else None
+    # the rows themselves: a later call adds its errors to them too
+    return ref, best
 
 
 def _f(x, spec):
@@ -181,19 +190,18 @@ def plot(rows, ref, png):
             continue
         lab = "dx=%g V=%g%s" % (r["dx"], r["wall_velocity"],
                                 " K0" if r["start"] == "k0" else "")
-        ax[0].plot(r["wall_time_s"], r["angle_error_deg"], "o")
-        ax[0].annotate(lab, (r["wall_time_s"], r["angle_error_deg"]),
-                       fontsize=7)
-        ax[1].plot(r["wall_time_s"], 100 * r["Pn_error"], "o")
-        ax[1].annotate(lab, (r["wall_time_s"], 100 * r["Pn_error"]),
-                       fontsize=7)
+        c = r["particle_steps"]
+        ax[0].plot(c, r["angle_error_deg"], "o")
+        ax[0].annotate(lab, (c, r["angle_error_deg"]), fontsize=7)
+        ax[1].plot(c, 100 * r["Pn_error"], "o")
+        ax[1].annotate(lab, (c, 100 * r["Pn_error"]), fontsize=7)
     ax[0].axhline(ANGLE_TOL, color="k", ls="--")
     ax[1].axhline(100 * PN_TOL, color="k", ls="--")
     ax[0].set_ylabel("band angle error [deg]")
     ax[1].set_ylabel(r"$P_n$ error at 0.16 m [%]")
     for a in ax:
         a.set_xscale("log")
-        a.set_xlabel("wall time [s]")
+        a.set_xlabel("cost [particle-steps, settling included]")
         a.grid(alpha=0.3)
     fig.suptitle("active retaining wall: cost against error (reference dx=%s,"
                  " V=%s)" % ((ref or {}).get("dx"),

@@ -6,8 +6,9 @@ fidelity presets (``geosph/fidelity.py``: ``paper`` = dx 0.1 m, wall speed
 study inside its tolerances; ``balanced``), each as a subprocess, and
 records for each the wall time of the whole command (settling included),
 of its settling stage, the steps and particle-steps, the band angle at the
-surface and ``P_n`` at 0.16 m, with their errors against the paper-setting
-run of ``benchmarks/results/retaining_wall_tradeoff.json``.
+surface and ``P_n`` at 0.16 m, with their errors against the reference
+run of the trade-off study (``benchmarks/results/retaining_wall_tradeoff.json``:
+its finest, slowest run) and whether they are inside its tolerances.
 
     python benchmarks/time_to_result.py [--cases fast,balanced,paper]
         [--starts preset,k0,reuse] [--threads N] [--out DIR] [--json PATH]
@@ -121,17 +122,8 @@ def main(argv=None):
     for start in a.starts.split(","):
         for level in a.cases.split(","):
             row = run_case(level, start, a.out, a.threads, states, a.timeout)
-            if row is None:
-                continue
-            if row.get("band_angle_deg") is not None:
-                row["angle_error_deg"] = abs(row["band_angle_deg"] -
-                                             ref["band_angle"])
-                row["Pn_error"] = abs(row["Pn_final"] - ref["Pn_final"]) / \
-                    ref["Pn_final"]
-                row["inside_tolerance"] = (
-                    row["angle_error_deg"] <= tol["angle_deg"] and
-                    row["Pn_error"] <= tol["Pn"])
-            rows.append(row)
+            if row is not None:
+                rows.append(row)
     if a.merge and os.path.exists(a.json):
         with open(a.json) as f:
             old = json.load(f)
@@ -141,6 +133,16 @@ def main(argv=None):
         for r in kept:
             r.setdefault("note", old.get("note", ""))
         rows = kept + rows
+    for row in rows:
+        # against the study's reference as it is now (kept rows too)
+        if row.get("band_angle_deg") is not None:
+            row["angle_error_deg"] = abs(row["band_angle_deg"] -
+                                         ref["band_angle"])
+            row["Pn_error"] = abs(row["Pn_final"] - ref["Pn_final"]) / \
+                ref["Pn_final"]
+            row["inside_tolerance"] = (
+                row["angle_error_deg"] <= tol["angle_deg"] and
+                row["Pn_error"] <= tol["Pn"])
     out = dict(
         benchmark="time to result, active retaining wall to 0.16 m",
         date=datetime.datetime.now().astimezone().isoformat(

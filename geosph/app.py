@@ -189,6 +189,8 @@ class GeoApplication(Application):
             # PySPH's command manager (interactive control) broadcasts every
             # step under MPI; geosph does not use it: every 100th step
             solver.command_interval = max(solver.command_interval, 100)
+        #: the step this process started from (non-zero when resumed)
+        self._start_count = int(solver.count)
         self._interrupter = Interrupter(self.comm)
         self._snapshot = Snapshot(self)
         solver.add_pre_step_callback(self._interrupter)
@@ -336,17 +338,22 @@ class GeoApplication(Application):
         total = sum(counts.values())
         wall = getattr(self, "wall_time", None) or 0.0
         steps = int(solver.count)
-        return dict(status="completed",
-                    particles=counts, particles_total=total, steps=steps,
-                    dt=float(solver.dt), t_end=float(solver.t),
-                    wall_time_s=wall,
-                    particle_steps_per_s=(total * steps / wall
-                                          if wall > 0 else None),
-                    ranks=self.num_procs,
-                    openmp=bool(get_config().use_openmp),
-                    omp_threads=(int(os.environ.get("OMP_NUM_THREADS", 0))
-                                 or os.cpu_count()) if get_config().use_openmp
-                    else 1)
+        # a resumed run's wall time is this process's: so is its rate
+        done = steps - getattr(self, "_start_count", 0)
+        out = dict(status="completed",
+                   particles=counts, particles_total=total, steps=steps)
+        if done != steps:
+            out["steps_this_run"] = done
+        out.update(dt=float(solver.dt), t_end=float(solver.t),
+                   wall_time_s=wall,
+                   particle_steps_per_s=(total * done / wall
+                                         if wall > 0 else None),
+                   ranks=self.num_procs,
+                   openmp=bool(get_config().use_openmp),
+                   omp_threads=(int(os.environ.get("OMP_NUM_THREADS", 0))
+                                or os.cpu_count()) if get_config().use_openmp
+                   else 1)
+        return out
 
 
 def signal_name(signum):

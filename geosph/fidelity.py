@@ -12,19 +12,21 @@ keys.  ``tests/test_fidelity.py`` checks every entry against the results
 file it names, so the numbers here cannot drift from the study.
 
 Rules used for the retaining wall (study:
-``benchmarks/retaining_wall_tradeoff.py``, tolerances there: band angle
-within 1 degree, ``P_n`` at 0.16 m within 3 % of the paper setting -- the
-study's ``paper_setting`` errors; against its finest runs, dx = 0.05 m,
-every dx = 0.1 and 0.2 setting, the paper's included, gives a band angle
-1.4-3.3 degrees lower, README "Speed against accuracy"):
+``benchmarks/retaining_wall_tradeoff.py``; its reference is its finest,
+slowest run, dx = 0.05 m at 0.01 m/s, and its tolerances are a band angle
+within 1 degree and ``P_n`` at 0.16 m within 3 % of it; cost is counted
+in particle-steps, settling included, because the study's wall times come
+from runs with different thread counts and machine loads):
 
 * ``paper``: the paper's setting (dx = 0.1 m, wall speed 0.01 m/s, damped
-  settling).
-* ``balanced``: the fastest run at the paper's resolution that is inside the
-  tolerances.
-* ``fast``: the fastest run of any resolution inside the tolerances (the
-  study's ``recommended``).
+  settling).  It is itself 0.98 degrees from the reference: at dx = 0.1
+  every loading rate gives a band 0.6-1.7 degrees flatter than dx = 0.05.
+* ``fast``: the cheapest run inside the tolerances (the study's
+  ``recommended``).
+* ``balanced``: the cheapest run inside half the tolerances.
 
+Each entry states its errors against the reference and against the paper
+setting (the study's ``*_paper`` errors).
 Explicit options always win: ``--fidelity fast --dx 0.1`` runs at dx = 0.1
 with the other options of ``fast``.
 """
@@ -40,23 +42,28 @@ LEVELS = ("fast", "balanced", "paper")
 PRESETS = {
     "retaining_wall": {
         "_source": "benchmarks/results/retaining_wall_tradeoff.json",
-        "_measured_on": "2-core Intel Xeon VM, 2 OpenMP threads, "
-                        "geosph before the neighbour skin",
+        "_measured_on": "2-core Intel Xeon VM, 2 OpenMP threads (dx 0.05 "
+                        "settled cases serial beside other runs)",
         "fast": dict(
-            options={"--dx": 0.2, "--wall-velocity": 0.03},
-            start="settled", wall_time_s=35.8,
-            angle_error_deg=0.20, Pn_error=0.0103),
+            options={"--dx": 0.1, "--wall-velocity": 0.1},
+            start="settled", wall_time_s=76.6, particle_steps=8.60e7,
+            angle_error_deg=0.94, Pn_error=0.0033,
+            angle_error_paper_deg=0.04, Pn_error_paper=0.0079),
         "balanced": dict(
-            options={"--dx": 0.1, "--wall-velocity": 0.1,
+            options={"--dx": 0.05, "--wall-velocity": 0.1,
                      "--k0-start": None},
-            start="k0", wall_time_s=66.8,
-            angle_error_deg=0.72, Pn_error=0.0040),
+            start="k0", wall_time_s=315.2, particle_steps=5.09e8,
+            angle_error_deg=0.08, Pn_error=0.0048,
+            angle_error_paper_deg=1.06, Pn_error_paper=0.0161),
         "paper": dict(
             options={"--dx": 0.1, "--wall-velocity": 0.01},
-            start="settled", wall_time_s=855.6,
-            angle_error_deg=0.0, Pn_error=0.0),
+            start="settled", wall_time_s=855.6, particle_steps=7.02e8,
+            angle_error_deg=0.98, Pn_error=0.0111,
+            angle_error_paper_deg=0.0, Pn_error_paper=0.0),
         "_errors": "band angle {angle_error_deg:.2f} deg and P_n "
-                   "{Pn_error:.1%} from the paper setting",
+                   "{Pn_error:.1%} from the finest run (dx 0.05, 0.01 m/s), "
+                   "{angle_error_paper_deg:.2f} deg and {Pn_error_paper:.1%} "
+                   "from the paper setting",
     },
     # study: benchmarks/fault_study.py tradeoff (the 30-degree reverse
     # fault to 4 m of slip; tolerances: d_cr within max(0.25 m, 25 %), mean

@@ -11,6 +11,7 @@ PySPH writes that step's output, so the files on disk are all from good
 states.
 """
 import numpy as np
+from compyle.profile import profile_ctx
 
 __all__ = ["RunGuard", "Unstable", "padded_box"]
 
@@ -115,7 +116,9 @@ class RunGuard:
         if comm is not None:
             # one small reduction; the details travel only when needed
             from mpi4py import MPI
-            if comm.allreduce(problem is not None, op=MPI.LOR):
+            with profile_ctx("RunGuard.allreduce"):
+                bad = comm.allreduce(problem is not None, op=MPI.LOR)
+            if bad:
                 found = [p for p in comm.allgather(problem)
                          if p is not None]
                 problem = found[0]

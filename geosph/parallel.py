@@ -32,6 +32,7 @@ run to round-off (``tests/test_parallel.py``).
 import inspect
 
 import numpy as np
+from compyle.profile import profile_ctx
 
 __all__ = ["GhostExchange", "GroupSync", "written_props", "source_props",
            "stepped_props", "restrict", "SkinCheck"]
@@ -219,7 +220,8 @@ class GhostExchange:
             zc = plan["zc"]
             zc.set_nbytes(8 * width)
             zc.set_tag(plan["tag"])
-            zc.Comm_Do(send, recv)
+            with profile_ctx("GhostExchange.Comm_Do"):   # waits for the owner
+                zc.Comm_Do(send, recv)
             c = 0
             for arr, s in cols:
                 if s == 1:
@@ -254,7 +256,8 @@ class SkinCheck:
                         break
         if self.comm is not None:
             from mpi4py import MPI
-            moved = self.comm.allreduce(moved, op=MPI.MAX)
+            with profile_ctx("SkinCheck.allreduce"):
+                moved = self.comm.allreduce(moved, op=MPI.MAX)
         return moved > 0.0
 
     def remember(self, particles):

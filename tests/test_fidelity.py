@@ -24,29 +24,40 @@ def _matches(entry, run):
             o["--wall-velocity"] == run["wall_velocity"] and
             entry["start"] == run["start"] and
             abs(entry["wall_time_s"] - run["wall_time_s"]) < 0.1 and
-            abs(entry["angle_error_deg"] - run["angle_error_paper_deg"]) <
-            0.005 and abs(entry["Pn_error"] - run["Pn_error_paper"]) < 5e-5)
+            abs(entry["particle_steps"] - run["particle_steps"]) <
+            0.005 * run["particle_steps"] and
+            abs(entry["angle_error_deg"] - run["angle_error_deg"]) < 0.005
+            and abs(entry["Pn_error"] - run["Pn_error"]) < 5e-5 and
+            abs(entry["angle_error_paper_deg"] -
+                run["angle_error_paper_deg"]) < 0.005 and
+            abs(entry["Pn_error_paper"] - run["Pn_error_paper"]) < 5e-5)
 
 
 def test_retaining_wall_presets_follow_the_study():
     """Each preset is the run its rule picks from the study's results
-    against the paper setting (fidelity.py states the rules), with the cost
-    and errors measured."""
+    (fidelity.py states the rules: cheapest in particle-steps inside the
+    tolerances, inside half of them, and the paper setting), with the cost
+    and both sets of errors measured."""
     d = _study("retaining_wall")
     t = fidelity.PRESETS["retaining_wall"]
-    ref, tol = d["paper_setting"], d["tolerance"]
-    inside = [r for r in d["runs"] if r["angle_error_paper_deg"] is not None
-              and r["angle_error_paper_deg"] <= tol["angle_deg"] and
-              r["Pn_error_paper"] <= tol["Pn"]]
-    assert _matches(t["paper"], ref)
-    assert _matches(t["fast"], min(inside, key=lambda r: r["wall_time_s"]))
-    assert _matches(t["fast"], d["recommended_against_paper_setting"])
-    same_dx = [r for r in inside if r["dx"] == ref["dx"]]
-    assert _matches(t["balanced"], min(same_dx,
-                                        key=lambda r: r["wall_time_s"]))
+    ref, tol = d["reference"], d["tolerance"]
+    assert (ref["dx"], ref["wall_velocity"]) == (0.05, 0.01)
+
+    def inside(f):
+        return [r for r in d["runs"] if r["angle_error_deg"] is not None
+                and r["angle_error_deg"] <= f * tol["angle_deg"] and
+                r["Pn_error"] <= f * tol["Pn"]]
+
+    def cheapest(rows):
+        return min(rows, key=lambda r: r["particle_steps"])
+
+    assert _matches(t["paper"], d["paper_setting"])
+    assert _matches(t["fast"], cheapest(inside(1.0)))
+    assert _matches(t["fast"], d["recommended"])
+    assert _matches(t["balanced"], cheapest(inside(0.5)))
     # the presets are ordered by cost
-    assert (t["fast"]["wall_time_s"] < t["balanced"]["wall_time_s"] <
-            t["paper"]["wall_time_s"])
+    assert (t["fast"]["particle_steps"] < t["balanced"]["particle_steps"] <
+            t["paper"]["particle_steps"])
 
 
 def test_explicit_options_override_the_preset():
@@ -82,12 +93,12 @@ def test_fidelity_reaches_the_run(tmp_path):
                        capture_output=True, text=True, timeout=600,
                        cwd=ROOT, env=dict(os.environ, OMP_NUM_THREADS="1"))
     assert r.returncode == 0, r.stderr[-3000:]
-    assert "fidelity fast: --dx 0.2 --wall-velocity 0.03" in r.stdout
+    assert "fidelity fast: --dx 0.1 --wall-velocity 0.1" in r.stdout
     assert "given explicitly, not from the preset: --k0-start" in r.stdout
     with open(os.path.join(d, "params.json")) as f:
         p = json.load(f)
     assert (p["dx"], p["wall_velocity"], p["fidelity"], p["start"]) == (
-        0.2, 0.03, "fast", "k0")
+        0.1, 0.1, "fast", "k0")
 
 
 def test_fault_presets_follow_the_study():

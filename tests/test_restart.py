@@ -119,7 +119,13 @@ def test_sigterm_writes_final_state_and_resume_matches(tmp_path):
     run(["-d", str(ref), "--tf", "100", "--ke-ratio", "1e-15", "--pfreq",
          "100000", "--max-steps", str(end)])
     assert max_rel_diff(out_file(ref, end), out_file(d, end)) == 0.0
-    assert json.load(open(d / "summary.json"))["status"] == "completed"
+    s = json.load(open(d / "summary.json"))
+    assert s["status"] == "completed"
+    # the resumed process did 40 steps, and its rate counts only those
+    assert s["steps"] == end and s["steps_this_run"] == 40
+    total = s["particles_total"]
+    assert s["particle_steps_per_s"] == pytest.approx(
+        total * 40 / s["wall_time_s"], rel=1e-12)
 
 
 def test_resume_without_output_is_refused(tmp_path):
