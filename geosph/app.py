@@ -172,8 +172,8 @@ class GeoApplication(Application):
         restart = self.options.restart_file
         if restart:
             state = read_extra_state(restart) if self.rank == 0 else None
-            if self.comm is not None:
-                state = self.comm.bcast(state, root=0)
+            if self.mpi_comm is not None:
+                state = self.mpi_comm.bcast(state, root=0)
             scene = state.get("scene")
             if scene not in (None, type(self).__name__):
                 raise UserError("%s was written by scene %s, not %s; resume "
@@ -191,7 +191,7 @@ class GeoApplication(Application):
             solver.command_interval = max(solver.command_interval, 100)
         #: the step this process started from (non-zero when resumed)
         self._start_count = int(solver.count)
-        self._interrupter = Interrupter(self.comm)
+        self._interrupter = Interrupter(self.mpi_comm)
         self._snapshot = Snapshot(self)
         solver.add_pre_step_callback(self._interrupter)
         solver.add_pre_step_callback(self._snapshot)
@@ -247,7 +247,7 @@ class GeoApplication(Application):
         """``(xmin, xmax, ymin, ymax)`` no soil particle may leave: by
         default the box of all particles widened by its larger side on
         every side (scenes with far-moving parts override)."""
-        return padded_box(self.particles, pad=1.0, comm=self.comm)
+        return padded_box(self.particles, pad=1.0, comm=self.mpi_comm)
 
     def _setup_solver_callbacks(self, obj):
         super()._setup_solver_callbacks(obj)
@@ -283,11 +283,11 @@ class GeoApplication(Application):
             push_initial_state(arrays)
             return arrays
         super()._create_particles(factory, *args, **kw)
-        if self.options.restart_file and self.comm is not None:
+        if self.options.restart_file and self.mpi_comm is not None:
             # PySPH sets the restart time and step on rank 0 only; every
             # rank must take the same steps
             s = self.solver
-            s.t, s.dt, s.count = self.comm.bcast(
+            s.t, s.dt, s.count = self.mpi_comm.bcast(
                 (float(s.t), float(s.dt), int(s.count)), root=0)
         # properties and output arrays the scheme needs, on every rank
         self.scheme.setup_properties(self.particles)
@@ -305,12 +305,23 @@ class GeoApplication(Application):
         """Mask of the particles this rank owns (not ghosts)."""
         return pa.tag == 0
 
+    @property
+    def mpi_comm(self):
+        """The communicator of a parallel run, ``None`` on one process
+        (PySPH sets ``comm`` whenever mpi4py is installed; a collective on
+        one rank is pure cost)."""
+        comm = getattr(self, "comm", None)
+        if comm is None or comm.Get_size() < 2:
+            return None
+        return comm
+
     def allreduce_sum(self, value):
         """``value`` summed over the MPI ranks (itself in a serial run)."""
-        if self.comm is None:
+        comm = self.mpi_comm
+        if comm is None:
             return value
         from mpi4py import MPI
-        return self.comm.allreduce(value, op=MPI.SUM)
+        return comm.allreduce(value, op=MPI.SUM)
 
     def output_path(self, name):
         """``name`` inside the run's output folder."""

@@ -112,7 +112,7 @@ class RunGuard:
 
     def __call__(self, solver):
         problem = self._local_problem()
-        comm = self.app.comm
+        comm = self.app.mpi_comm
         if comm is not None:
             # one small reduction; the details travel only when needed
             from mpi4py import MPI

@@ -175,7 +175,7 @@ class Progress:
             return
         now = time.time()
         due = self.printing and now - self.last >= self.every
-        comm = self.app.comm
+        comm = self.app.mpi_comm
         if comm is not None:
             due = comm.bcast(due, root=0)
         if not due:

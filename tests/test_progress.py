@@ -86,7 +86,7 @@ class FakeSolver:
 
 
 def fake_app(rank=0, hook=None):
-    app = SimpleNamespace(rank=rank, comm=None, particles=[],
+    app = SimpleNamespace(rank=rank, comm=None, mpi_comm=None, particles=[],
                           scheme=SimpleNamespace(damping=0.0),
                           allreduce_sum=lambda v: v)
     if hook:
