@@ -35,7 +35,7 @@ import numpy as np
 from compyle.profile import profile_ctx
 
 __all__ = ["GhostExchange", "GroupSync", "written_props", "source_props",
-           "stepped_props", "restrict", "SkinCheck"]
+           "stepped_props", "restrict", "SkinCheck", "order_real_particles"]
 
 _METHODS = ("initialize", "initialize_pair", "loop", "loop_all",
             "post_loop", "reduce")
@@ -144,6 +144,41 @@ class GroupSync:
             self.exchange.refresh(self.props)
 
 
+def order_real_particles(particles, cell):
+    """Put the real particles of every array in cell order (cells of side
+    ``cell``, columns of cells one after the other), the ghosts staying
+    after them; returns, per array, ``new_index[old_index]`` of the real
+    particles.
+
+    Zoltan's migration leaves a rank's arrays in the order particles
+    arrived and holes were filled (at 5,000 particles on two ranks the
+    mean index distance between neighbours was 283 on one rank against
+    62 in the serial lattice order), and the neighbour loops then miss
+    the cache; called after a halo rebuild, before the neighbour lists
+    are built."""
+    from cyarray.carray import LongArray
+    out = []
+    for pa in particles:
+        n = pa.get_number_of_particles(real=True)
+        total = pa.get_number_of_particles()
+        if n < 2:
+            out.append(np.arange(n))
+            continue
+        x, y = pa.x[:n], pa.y[:n]
+        ix = np.floor((x - x.min()) / cell).astype(np.int64)
+        iy = np.floor((y - y.min()) / cell).astype(np.int64)
+        order = np.lexsort((y, iy, ix))
+        full = np.concatenate([order, np.arange(n, total)]).astype(np.int64)
+        idx = LongArray(len(full))
+        idx.set_data(full)
+        for name, arr in pa.properties.items():
+            arr.align_array(idx, pa.stride.get(name, 1))
+        new = np.empty(n, dtype=np.int64)
+        new[order] = np.arange(n)
+        out.append(new)
+    return out
+
+
 class GhostExchange:
     """Refresh the ghosts of every particle array from their owners, using
     the export lists of PySPH's last halo rebuild.
@@ -162,12 +197,17 @@ class GhostExchange:
         self.step_props = step_props
         self.plans = []
 
-    def rebuild(self):
+    def rebuild(self, renumber=None):
+        """New plans after a halo rebuild; ``renumber``: per array,
+        ``new_index[old_index]`` of real particles reordered since PySPH
+        made its export lists (:func:`order_real_particles`)."""
         from pyzoltan.core.zoltan_comm import ZComm
         self.plans = []
         for k, ex in enumerate(self.pm.pa_exchanges):
             pa = ex.pa
             idx = ex.exportParticleLocalids.get_npy_array().astype(np.int64)
+            if renumber is not None:
+                idx = renumber[k][idx]
             procs = ex.exportParticleProcs.get_npy_array().astype(np.int32)
             zc = ZComm(self.pm.comm, _TAG + k, len(idx), procs)
             if zc.nreturn != ex.num_remote:

@@ -174,9 +174,10 @@ class SymplecticEuler(EulerIntegrator):
         return check
 
     def _update_halo(self):
-        """MPI: rebuild the halo and the lists when the skin is used up,
-        otherwise refresh the ghosts' values (:mod:`geosph.parallel`)."""
-        from .parallel import GhostExchange
+        """MPI: rebuild the halo and the lists when the skin is used up
+        (with the real particles put back in cell order), otherwise refresh
+        the ghosts' values (:mod:`geosph.parallel`)."""
+        from .parallel import GhostExchange, order_real_particles
         pm, nnps = self.parallel_manager, self.nnps
         check = self._skin_check(pm.comm)
         exchange = getattr(self, "_exchange", None)
@@ -187,9 +188,13 @@ class SymplecticEuler(EulerIntegrator):
                 sync.exchange = exchange
         if self.skin <= 0.0 or check.stale(nnps.particles):
             pm.update()
+            # cell order for the loops' cache (the ghosts stay behind)
+            hmax = max(float(pa.h.max()) for pa in nnps.particles
+                       if pa.get_number_of_particles())
+            renumber = order_real_particles(nnps.particles, 2.0 * hmax)
             with profile_ctx("nnps.update"):
                 nnps.update()
-            exchange.rebuild()
+            exchange.rebuild(renumber)
             check.remember(nnps.particles)
         else:
             with profile_ctx("GhostExchange.refresh_all"):

@@ -116,3 +116,24 @@ def test_refresh_sends_what_changed(monkeypatch):
         {"wall": ["s00", "s01", "s11"]}]
     kin = written_props(groups[1])["soil"]
     assert "s00" in kin and "eps_acc_p" in kin and "u" not in kin
+
+
+def test_cell_order_keeps_ghosts_and_renumbers():
+    """order_real_particles: real particles in cell order, every property
+    moved with them, the ghosts untouched, and ``new_index[old]`` right
+    (the ghost exchange maps PySPH's export lists with it)."""
+    from pysph.base.utils import get_particle_array
+    from geosph.parallel import order_real_particles
+    rng = np.random.default_rng(3)
+    x, y = rng.uniform(0, 4, 60), rng.uniform(0, 2, 60)
+    pa = get_particle_array(name="soil", x=x, y=y, h=0.1, m=np.arange(60.0))
+    pa.tag[50:] = 2                       # the last ten are ghosts
+    pa.align_particles()
+    before = {p: pa.get(p).copy() for p in ("x", "y", "m", "tag")}
+    new, = order_real_particles([pa], 0.5)
+    for p, old in before.items():
+        got = pa.get(p)
+        assert np.array_equal(got[new], old[:50]), p
+        assert np.array_equal(got[50:], old[50:]), p
+    cells = np.floor((pa.x[:50] - pa.x[:50].min()) / 0.5)
+    assert np.all(np.diff(cells) >= 0)    # columns of cells in order
