@@ -104,7 +104,10 @@ def test_refresh_sends_what_changed(monkeypatch):
     from geosph.materials import DruckerPrager
     from geosph.parallel import written_props
     from geosph.scheme import GeoScheme
-    monkeypatch.setenv("OMPI_COMM_WORLD_SIZE", "2")
+    import geosph.scheme
+    # assemble as on two ranks (MPI may already be initialised, serially,
+    # by an earlier test of the session)
+    monkeypatch.setattr(geosph.scheme, "_mpi_size", lambda: 2)
     m = DruckerPrager(rho=1700.0, E=12e6, nu=0.3, phi=30.0, psi=0.0, c=0.0)
     sc = GeoScheme(["soil"], ["wall"], m, 0.1)
     groups = sc.get_equations()
