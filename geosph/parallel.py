@@ -17,7 +17,7 @@ values the next group reads to the ranks that hold copies:
    (positions, velocities, density: the stress was sent after the group
    that computed it);
 2. after each group but the last, those of them that the group's
-   equations may have changed (their ``d_`` arguments).
+   equations write (the ``d_`` arrays their source assigns to).
 
 A ghost is only ever read as a neighbour (every group loops over real
 destinations), so it then holds its owner's values whenever it is read,
@@ -51,6 +51,7 @@ def _args(e, prefix, methods=_METHODS):
                          .parameters if a.startswith(prefix) and
                          a != prefix + "idx")
     return names
+
 
 def _writes(e, methods=_METHODS):
     """The ``d_`` arrays the methods of ``e`` assign to (``d_p[i] = ...``,
