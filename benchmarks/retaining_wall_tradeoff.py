@@ -3,17 +3,16 @@
 Runs the active case at ``dx`` in {0.2, 0.1, 0.05} m and wall speed in
 {0.01, 0.03, 0.1} m/s (each from its own settled state, plus K0 starts
 instead of settling at dx = 0.1 and, for the fastest loading, at dx =
-0.05), and reports for each: wall time,
-particle-steps, band angle at the surface, localisation onset, ``P_n`` at
-0.16 m, and the errors against the reference run (finest, slowest: dx =
-0.05, 0.01 m/s).  Resumable: a case whose ``summary.json`` exists is not
-rerun.  Writes ``benchmarks/results/retaining_wall_tradeoff.json``, a table
-on stdout and ``retaining_wall_tradeoff.png`` (cost in particle-steps
-against error), and
-names the cheapest setting (fewest particle-steps, settling included:
-the wall times come from runs with different thread counts and machine
-loads) that keeps the band angle within 1 degree and ``P_n`` within 3 % of
-the reference.
+0.05), and reports for each: wall time, particle-steps, band angle at the
+surface, localisation onset, ``P_n`` at 0.16 m, and the errors against the
+reference run (finest, slowest: dx = 0.05, 0.01 m/s) and against the
+paper's setting.  Resumable: a case whose ``summary.json`` exists is not
+rerun.  Writes ``benchmarks/results/retaining_wall_tradeoff.json``, a
+table on stdout and ``retaining_wall_tradeoff.png`` (cost in
+particle-steps against error), and names the cheapest setting (fewest
+particle-steps, settling included: the wall times come from runs with
+different thread counts and machine loads) that keeps the band angle
+within 1 degree and ``P_n`` within 3 % of the reference.
 
     python benchmarks/retaining_wall_tradeoff.py [--out DIR] [--only dx,V ...]
         [--reference dx,V] [--threads N] [--share-settling]
@@ -125,7 +124,7 @@ def main(argv=None):
                                                a.threads, a.share_settling)))
     ref, best = _against(rows, rdx, rv, "")
     # the paper's own setting as a second reference: the --fidelity
-    # presets are chosen and documented against it (geosph/fidelity.py)
+    # presets (chosen against the first) state their errors against both
     paper_ref, paper_best = _against(rows, 0.1, 0.01, "_paper")
     print("%-6s %-6s %-8s %9s %12s %8s %8s %10s %8s %7s" % (
         "dx", "V", "start", "wall s", "p-steps", "angle", "onset", "Pn",
