@@ -197,6 +197,13 @@ class _BenchMixin:
         vmax = self._reduce(vmax, "MAX")
         n_soil = counts.get(soil_name, 0)
         n_all = sum(counts.values())
+        # the distribution of the timed steps' wall times: on a VM whose
+        # vCPUs are stalled now and then (benchmarks/README.md, section 3)
+        # the median step says what the code does between the stalls
+        st = np.diff(self.timing.stamps[max(o.warmup - 1, 0):])
+        if not len(st):                     # one step, no warm-up
+            st = np.array([timed])
+        med = float(np.median(st))
         from compyle.config import get_config
         res = dict(
             scheme=o.scheme, steps=o.steps, warmup=o.warmup,
@@ -216,7 +223,15 @@ class _BenchMixin:
             scale=o.scale, peak_rss_bytes=rss_total,
             particle_array_bytes=nbytes,
             particle_array_bytes_per_particle=nbytes / max(n_all, 1),
-            finite=finite, vmax_soil=vmax)
+            finite=finite, vmax_soil=vmax,
+            step_ms=dict(p50=1e3 * med,
+                         p90=1e3 * float(np.percentile(st, 90)),
+                         p99=1e3 * float(np.percentile(st, 99)),
+                         max=1e3 * float(st.max())),
+            slow_steps=int(np.count_nonzero(st > 3.0 * med)),
+            slow_steps_share_of_time=float(st[st > 3.0 * med].sum() /
+                                           st.sum()),
+            particle_steps_per_s_median_step=n_all / med)
         res.update(extra)
         builds = getattr(self.solver.integrator, "neighbour_builds", None)
         res["neighbour_builds"] = builds() if builds else None
@@ -561,9 +576,12 @@ def _run_config(cfg, a, tmp, tries):
         res["cpu_busy_before"] = busy
         res["foreign_cpu_during"] = foreign
         res["disturbed"] = (foreign or 0.0) > 0.1
-        print(" %6.2f s timed, %.4g p-steps/s, %.4g per CPU-s%s"
+        print(" %6.2f s timed, %.4g p-steps/s, %.4g per CPU-s, at the "
+              "median step %.4g, %d steps > 3x median%s"
               % (res["timed_s"], res["particle_steps_per_s"],
                  res["particle_steps_per_cpu_s"] or 0.0,
+                 res["particle_steps_per_s_median_step"],
+                 res["slow_steps"],
                  "  (other load %.0f%%)" % (100 * foreign)
                  if res["disturbed"] else ""))
         return res, None
@@ -596,6 +614,9 @@ def _run_copies(cfg, a, tmp, tries, busy):
     rs = [json.load(open(x)) for x in paths]
     res = dict(rs[0])
     res["particle_steps_per_s"] = sum(r["particle_steps_per_s"] for r in rs)
+    res["particle_steps_per_s_median_step"] = sum(
+        r["particle_steps_per_s_median_step"] for r in rs)
+    res["slow_steps"] = [r["slow_steps"] for r in rs]
     res["particle_steps_per_cpu_s"] = None
     res["copies_particle_steps_per_s"] = [r["particle_steps_per_s"]
                                           for r in rs]
@@ -695,6 +716,9 @@ def run_driver(argv):
                         c["extra"], c["scale"])),
                     all_particle_steps_per_s=[
                         x["particle_steps_per_s"] for x in rs],
+                    best_particle_steps_per_s_median_step=max(
+                        x.get("particle_steps_per_s_median_step") or 0.0
+                        for x in rs),
                     best_particle_steps_per_cpu_s=max(
                         x["particle_steps_per_cpu_s"] or 0.0 for x in rs),
                     disturbed_runs=sum(x["disturbed"] for x in rs),
@@ -702,14 +726,16 @@ def run_driver(argv):
                         [x.get("foreign_cpu_during") or 0.0 for x in rs]))
         results[c["key"]] = best
 
-    def rate(k, cpu=False):
+    def rate(k, cpu=False, median=False):
         if k not in results:
             return None
+        if median:
+            return results[k]["best_particle_steps_per_s_median_step"]
         return results[k]["best_particle_steps_per_cpu_s" if cpu
                           else "particle_steps_per_s"]
 
-    def ratio(a_, b_, cpu=False):
-        x, y = rate(a_, cpu), rate(b_, cpu)
+    def ratio(a_, b_, cpu=False, median=False):
+        x, y = rate(a_, cpu, median), rate(b_, cpu, median)
         return x / y if x and y else None
 
     mpi = "geosph_mpi%d" % a.ranks
@@ -739,6 +765,14 @@ def run_driver(argv):
         artificial_stress_over_without_serial=ratio("as_serial",
                                                     "geosph_serial"),
         elastic_openmp2_speedup=ratio("elastic_omp2", "elastic_serial"),
+        # the same from the median step of each run (the VM's stalls left
+        # out: what the code reaches between them)
+        geosph_openmp2_speedup_median_step=ratio(
+            "geosph_omp2", "geosph_serial", median=True),
+        geosph_mpi_speedup_20k_median_step=ratio(
+            mpi + "_20k", "geosph_serial_20k", median=True),
+        machine_two_stream_ceiling_20k_median_step=ratio(
+            "two_serial_copies_20k", "geosph_serial_20k", median=True),
     )
     r_omp = rate("geosph_omp2")
     s_ = summary
