@@ -48,12 +48,12 @@ class GeoApplication(Application):
     # -- options -----------------------------------------------------------
     def _setup_argparse(self):
         super()._setup_argparse()
-        # the ghosts are refreshed after every group (geosph.parallel), so
-        # the halo needs one kernel radius (plus the skin): one layer of
-        # cells one kernel radius wide
-        # (the halo is rebuilt rarely, so the partition is rebalanced at
-        # every rebuild)
-        self.arg_parse.set_defaults(ghost_layers=1, parallel_scale_factor=1.0,
+        # the ghosts are refreshed by message (geosph.parallel) and the
+        # walls' groups also run on ghost walls, so the halo needs two
+        # kernel radii (plus the skin): two layers of cells one kernel
+        # radius wide (the halo is rebuilt rarely, so the partition is
+        # rebalanced at every rebuild)
+        self.arg_parse.set_defaults(ghost_layers=2, parallel_scale_factor=1.0,
                                     lb_freq=1)
         self.arg_parse.add_argument(
             "--allow-large-dt", action="store_true", dest="allow_large_dt",
@@ -91,6 +91,12 @@ class GeoApplication(Application):
         if getattr(o, "cfl", None) is not None:
             validate.cfl_factor(o.cfl)
         validate.exclusive(o, "--resume", "--restart-file")
+        if getattr(o, "ghost_layers", 2) < 2:
+            # the walls' groups run on ghost walls (GeoScheme.get_equations)
+            raise UserError("--ghost-layers %g is too thin for geosph; valid: "
+                            ">= 2 (the walls' values on a rank's ghosts are "
+                            "computed from soil up to two kernel radii away)"
+                            % o.ghost_layers)
         if o.resume:
             self._find_resume_file(o)
         if o.restart_file and not os.path.isfile(o.restart_file):

@@ -37,8 +37,8 @@ from pysph.sph.integrator_step import IntegratorStep
 from pysph.sph.scheme import Scheme, add_bool_argument
 
 from . import equations as eq
-from .parallel import (GroupSync, restrict, source_props, stepped_props,
-                       written_props)
+from .parallel import (GroupSync, _args, _writes, restrict, source_props,
+                       stepped_props, written_props)
 
 __all__ = ["GeoScheme", "SoilStep", "WallStep", "SymplecticEuler",
            "SOIL_PROPS", "WALL_PROPS", "OUTPUT_PROPS", "NEIGHBOUR_SKIN"]
@@ -349,7 +349,8 @@ class GeoScheme(Scheme):
                          for w in self.walls]
         kin = [] if mpi else list(wall_velocity)
         if mpi and wall_velocity:
-            groups.append(Group(equations=wall_velocity))
+            # on the ghost walls too (see below)
+            groups.append(Group(equations=wall_velocity, real=False))
         for s in self.soils:
             kin.append(eq.VelocityGradient(
                 dest=s, sources=all_, correct=self.kernel_correction))
@@ -366,7 +367,7 @@ class GeoScheme(Scheme):
                 wall.append(eq.WallStressExtrapolation(
                     dest=w, sources=self.soils, gx=gx, gy=gy))
                 wall.append(eq.WallFriction(dest=w, sources=None))
-            groups.append(Group(equations=wall, real=mpi))
+            groups.append(Group(equations=wall, real=not mpi))
         # pass 2b: momentum with the new stress
         mom = []
         for s in self.soils:
@@ -385,19 +386,34 @@ class GeoScheme(Scheme):
                     dest=s, sources=None,
                     zeta=self.damping * mat.sound_speed / self.h))
         groups.append(Group(equations=mom))
-        # under MPI: after every group but the last, send the ghosts what it
-        # wrote and a later loop reads from a neighbour; at the start of a
-        # step, what the integrator advanced and a loop reads
+        # under MPI: after the soil kinematics, send the ghosts what it wrote
+        # and a later loop reads from a neighbour (the stress); at the start
+        # of a step, what the integrator advanced and a loop reads.  The
+        # walls' groups run on the ghost walls too: with a halo two kernel
+        # radii deep every ghost wall a real particle reads has all its soil
+        # neighbours here, so its values need no message and the ranks do
+        # not meet after those groups; what they read on their own
+        # particles and do not compute (the walls' prescribed motion,
+        # normals, friction) goes with the start-of-step refresh
         del self.ghost_syncs[:]
         self.ghost_step_props.clear()
         if mpi:
             read = source_props(groups)
-            self.ghost_step_props.update(restrict(
-                stepped_props(self._steppers()), read))
+            step = restrict(stepped_props(self._steppers()), read)
+            own, computed = {}, {}
+            for g in groups:
+                for e in (g.equations if not g.real else ()):
+                    own.setdefault(e.dest, set()).update(_args(e, "d_"))
+                    computed.setdefault(e.dest, set()).update(_writes(e))
+            for dest, props in own.items():
+                need = props - computed[dest] - {"idx"}
+                step[dest] = sorted(set(step.get(dest, ())) | need)
+            self.ghost_step_props.update(step)
             for g in groups[:-1]:
-                sync = GroupSync(restrict(written_props(g), read))
-                g.post = sync
-                self.ghost_syncs.append(sync)
+                if g.real:
+                    sync = GroupSync(restrict(written_props(g), read))
+                    g.post = sync
+                    self.ghost_syncs.append(sync)
         return groups
 
     def kernel_at_dx(self):

@@ -37,6 +37,7 @@ def test_unknown_scene():
     (["--width", "0.2"], "holds only 2 particles"),
     (["--dx", "-0.1"], "--dx -0.1 is invalid; valid: > 0 m"),
     (["--cfl", "3"], "--cfl 3 is invalid"),
+    (["--ghost-layers", "1"], "--ghost-layers 1 is too thin for geosph"),
 ])
 def test_bad_input_stops_before_any_step(tmp_path, args, needle):
     out = tmp_path / "out"

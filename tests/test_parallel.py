@@ -95,12 +95,16 @@ def test_two_ranks_match_serial_on_the_fault_scene(tmp_path):
 
 def test_refresh_sends_what_changed(monkeypatch):
     """What the ghosts receive under MPI, read from the equations' and the
-    integrator steps' source: at the start of a step only what the
-    integrator advanced (the stress went out after the kinematics group
-    computed it), after the kinematics only the new stress -- not the
-    properties a loop merely reads (``d_u`` there), nor the rates and
-    matrices no neighbour reads.  (Leaving ``rho`` out of the start-of-step
-    set makes test_two_ranks_match_serial fail on the positions.)"""
+    integrator steps' source: at the start of a step what the integrator
+    advanced (the stress went out after the kinematics group computed it),
+    and for the ghost walls, on which the walls' groups run too, what those
+    groups read on their own particles and do not compute (prescribed
+    motion, normals, friction); after the kinematics only the new stress --
+    not the properties a loop merely reads (``d_u`` there), nor the rates
+    and matrices no neighbour reads; nothing after the walls' groups.
+    (Leaving ``rho`` out of the start-of-step set, or making the halo one
+    kernel radius deep instead of two, makes test_two_ranks_match_serial
+    fail.)"""
     from geosph.materials import DruckerPrager
     from geosph.parallel import written_props
     from geosph.scheme import GeoScheme
@@ -111,12 +115,15 @@ def test_refresh_sends_what_changed(monkeypatch):
     m = DruckerPrager(rho=1700.0, E=12e6, nu=0.3, phi=30.0, psi=0.0, c=0.0)
     sc = GeoScheme(["soil"], ["wall"], m, 0.1)
     groups = sc.get_equations()
-    assert sc.ghost_step_props == {"soil": ["rho", "u", "v", "x", "y"],
-                                   "wall": ["x", "y"]}
-    assert [s.props for s in sc.ghost_syncs] == [
-        {"wall": ["u", "v"]},
-        {"soil": ["s00", "s01", "s11", "s22"]},
-        {"wall": ["s00", "s01", "s11"]}]
+    assert sc.ghost_step_props == {
+        "soil": ["rho", "u", "v", "x", "y"],
+        "wall": ["au", "av", "mu", "nx", "ny", "uw", "vw", "x", "y"]}
+    # walls' velocity, soil kinematics, walls' stress, momentum; only the
+    # kinematics is followed by an exchange
+    assert [g.real for g in groups] == [False, True, False, True]
+    assert [None if g.post is None else g.post.props for g in groups] == [
+        None, {"soil": ["s00", "s01", "s11", "s22"]}, None, None]
+    assert len(sc.ghost_syncs) == 1
     kin = written_props(groups[1])["soil"]
     assert "s00" in kin and "eps_acc_p" in kin and "u" not in kin
 
