@@ -9,25 +9,31 @@ make it several more (``benchmarks/README.md``: at 20,000 particles each
 of two ranks held 4,400 ghosts beside 10,400 real particles, and the
 rebuild took two-thirds as long as the evaluation).
 
-Here every group runs on real particles only, and the owners send the
-values the next group reads to the ranks that hold copies:
+Here the soil's groups run on real particles only, and the owners send
+the values the next group reads to the ranks that hold copies:
 
 1. at the start of a step, those properties any equation reads from a
    neighbour (its ``s_`` arguments) that the integrator has just advanced
    (positions, velocities, density: the stress was sent after the group
    that computed it);
-2. after each group but the last, those of them that the group's
-   equations write (the ``d_`` arrays their source assigns to).
+2. after each real-particle group but the last, those of them that the
+   group's equations write (the ``d_`` arrays their source assigns to).
 
-A ghost is only ever read as a neighbour (every group loops over real
-destinations), so it then holds its owner's values whenever it is read,
-and the halo only has to reach one kernel radius (plus the skin) beyond a
-rank's particles.  The halo (which particles are ghosts, and where they sit in
-the arrays) is rebuilt with PySPH's parallel manager only when the Verlet
-skin of the neighbour lists is used up (some particle anywhere has moved
-half the skin since the last rebuild, :class:`SkinCheck`); between
-rebuilds the neighbour lists are kept too.  Two ranks reproduce a serial
-run to round-off (``tests/test_parallel.py``).
+A soil ghost is only ever read as a neighbour, so it then holds its
+owner's values whenever it is read.  The walls' groups are short and run
+on the ghost walls too (``real=False``): with the halo two kernel radii
+(plus the skin) deep, every ghost wall a real particle can read has all
+its soil neighbours on the rank and computes its owner's values, so the
+ranks need not meet after those groups (the start-of-step refresh also
+carries what those groups read on their own particles and do not
+compute: the walls' prescribed motion, normals, friction; see
+:meth:`geosph.scheme.GeoScheme.get_equations`).  The halo (which
+particles are ghosts, and where they sit in the arrays) is rebuilt with
+PySPH's parallel manager only when the Verlet skin of the neighbour lists
+is used up (some particle anywhere has moved half the skin since the last
+rebuild, :class:`SkinCheck`); between rebuilds the neighbour lists are
+kept too.  Two ranks reproduce a serial run to round-off
+(``tests/test_parallel.py``).
 """
 import inspect
 

@@ -20,9 +20,10 @@ and the momentum needs both (SPEC section 8; a lagged variant changes the
 results and is not offered).  The neighbour lists are cached across the
 groups and, with a Verlet skin, across steps (:class:`SymplecticEuler`).
 
-Under MPI every group runs on real particles only and the ghosts receive
-what each group wrote (:mod:`geosph.parallel`), so the halo is one kernel
-radius deep and is kept across steps like the neighbour lists.
+Under MPI the soil's groups run on real particles only and the ghosts
+receive what they wrote (:mod:`geosph.parallel`); the walls' groups run on
+the ghost walls too, so the halo is two kernel radii deep; it is kept
+across steps like the neighbour lists.
 
 Time integration is symplectic Euler with one evaluation per step
 (``v += dt a; x += dt v``; density and stress advanced with their rates).
@@ -333,18 +334,17 @@ class GeoScheme(Scheme):
     def get_equations(self):
         """The groups of one step, with only the terms this scene needs.
 
-        Under MPI (more than one rank) every group runs on real particles
-        and the ghosts get what each group wrote by message
+        Under MPI (more than one rank) the soil's groups run on real
+        particles and the ghosts get what they wrote by message
         (:mod:`geosph.parallel`); the walls' velocity then has a group of
-        its own, since the soil kinematics reads it on ghost walls."""
+        its own, and the walls' groups run on the ghost walls too."""
         mat = self.material
         gx, gy = self.gravity
         all_ = self.soils + self.walls
         mpi = _mpi_size() > 1
         groups = []
         # pass 1: what the walls show the soil, then the soil kinematics and
-        # the stress update (serial: one group; on ghosts too otherwise
-        # they would be read stale)
+        # the stress update (one group on one process)
         wall_velocity = [eq.WallVelocity(dest=w, sources=self.soils)
                          for w in self.walls]
         kin = [] if mpi else list(wall_velocity)
