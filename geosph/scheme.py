@@ -367,7 +367,7 @@ class GeoScheme(Scheme):
                 wall.append(eq.WallStressExtrapolation(
                     dest=w, sources=self.soils, gx=gx, gy=gy))
                 wall.append(eq.WallFriction(dest=w, sources=None))
-            groups.append(Group(equations=wall, real=not mpi))
+            groups.append(Group(equations=wall, real=False))
         # pass 2b: momentum with the new stress
         mom = []
         for s in self.soils:

@@ -155,7 +155,7 @@ def test_scheme_assembles_only_what_is_needed():
         GeoScheme(["soil"], ["wall"], MAT, dx=0.1, damping=0.1))
     off = GeoScheme(["soil"], ["wall"], MAT, dx=0.1, kernel_correction=False)
     assert correcting(off) == [False]
-    # kinematics (with ghosts), walls only (with ghosts), momentum
+    # one process: kinematics, walls only, momentum (MPI: test_parallel)
     groups = GeoScheme(["soil"], ["wall"], MAT, dx=0.1).get_equations()
     assert [g.real for g in groups] == [False, False, True]
     assert {e.dest for e in groups[1].equations} == {"wall"}
