@@ -41,7 +41,8 @@ import numpy as np
 from compyle.profile import profile_ctx
 
 __all__ = ["GhostExchange", "GroupSync", "written_props", "source_props",
-           "stepped_props", "restrict", "SkinCheck", "order_real_particles"]
+           "stepped_props", "ghost_inputs", "restrict", "SkinCheck",
+           "order_real_particles"]
 
 _METHODS = ("initialize", "initialize_pair", "loop", "loop_all",
             "post_loop", "reduce")
@@ -124,6 +125,22 @@ def stepped_props(steppers):
     ``steppers`` (``{array name: IntegratorStep}``) write: between two
     evaluations only these change."""
     return {k: sorted(_writes(st, _STAGES)) for k, st in steppers.items()}
+
+
+def ghost_inputs(groups):
+    """``{array name: [property, ...]}`` that the groups run on ghosts too
+    (``real=False``) read on their own destination particles (their
+    ``d_`` arguments) and that none of them computes: a ghost must hold
+    its owner's values of these for its own result to be its owner's."""
+    reads, computed = {}, {}
+    for g in groups:
+        if g.real:
+            continue
+        for e in g.equations:
+            reads.setdefault(e.dest, set()).update(_args(e, "d_"))
+            computed.setdefault(e.dest, set()).update(_writes(e))
+    return {k: sorted(v - computed[k]) for k, v in reads.items()
+            if v - computed[k]}
 
 
 def restrict(props, allowed):

@@ -38,7 +38,7 @@ from pysph.sph.integrator_step import IntegratorStep
 from pysph.sph.scheme import Scheme, add_bool_argument
 
 from . import equations as eq
-from .parallel import (GroupSync, _args, _writes, restrict, source_props,
+from .parallel import (GroupSync, ghost_inputs, restrict, source_props,
                        stepped_props, written_props)
 
 __all__ = ["GeoScheme", "SoilStep", "WallStep", "SymplecticEuler",
@@ -400,14 +400,8 @@ class GeoScheme(Scheme):
         if mpi:
             read = source_props(groups)
             step = restrict(stepped_props(self._steppers()), read)
-            own, computed = {}, {}
-            for g in groups:
-                for e in (g.equations if not g.real else ()):
-                    own.setdefault(e.dest, set()).update(_args(e, "d_"))
-                    computed.setdefault(e.dest, set()).update(_writes(e))
-            for dest, props in own.items():
-                need = props - computed[dest] - {"idx"}
-                step[dest] = sorted(set(step.get(dest, ())) | need)
+            for dest, props in ghost_inputs(groups).items():
+                step[dest] = sorted(set(step.get(dest, ())) | set(props))
             self.ghost_step_props.update(step)
             for g in groups[:-1]:
                 if g.real:
