@@ -782,6 +782,15 @@ def run_driver(argv):
         is None else s_["geosph_openmp2_speedup"] >= 1.7,
         mpi2_20k_at_least_1_6=None if s_["geosph_mpi_speedup_20k"] is None
         else s_["geosph_mpi_speedup_20k"] >= 1.6)
+    # the same two ratios between the VM's stalls (benchmarks/README.md,
+    # section 3); the targets above count the stalls
+    summary["targets_at_the_median_step"] = dict(
+        openmp_speedup_at_least_1_7=None
+        if s_["geosph_openmp2_speedup_median_step"] is None
+        else s_["geosph_openmp2_speedup_median_step"] >= 1.7,
+        mpi2_20k_at_least_1_6=None
+        if s_["geosph_mpi_speedup_20k_median_step"] is None
+        else s_["geosph_mpi_speedup_20k_median_step"] >= 1.6)
     # scaling: cost per particle-step and memory against particle count
     scaling = []
     for k in (1, 2, 4, 8):
@@ -859,9 +868,10 @@ def _print_tables(out, configs, a):
                                 out["failures"] else "not run"))
     print()
     for k, v in s.items():
-        if k != "targets":
+        if not k.startswith("targets"):
             print("%-44s %s" % (k, _fmt(v, "%.3g")))
     print("targets: %s" % s["targets"])
+    print("targets at the median step: %s" % s["targets_at_the_median_step"])
     if out["scaling"]:
         print("\nscaling (serial): particles, us per particle-step, "
               "peak RSS MB, particle-array bytes per particle")
