@@ -616,7 +616,9 @@ def _run_copies(cfg, a, tmp, tries, busy):
     res["particle_steps_per_s"] = sum(r["particle_steps_per_s"] for r in rs)
     res["particle_steps_per_s_median_step"] = sum(
         r["particle_steps_per_s_median_step"] for r in rs)
-    res["slow_steps"] = [r["slow_steps"] for r in rs]
+    # the step-time distribution of each copy (not the first one's alone)
+    for k in ("step_ms", "slow_steps", "slow_steps_share_of_time"):
+        res[k] = [r[k] for r in rs]
     res["particle_steps_per_cpu_s"] = None
     res["copies_particle_steps_per_s"] = [r["particle_steps_per_s"]
                                           for r in rs]
