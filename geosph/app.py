@@ -53,8 +53,14 @@ class GeoApplication(Application):
         # kernel radii (plus the skin): two layers of cells one kernel
         # radius wide (the halo is rebuilt rarely, so the partition is
         # rebalanced at every rebuild)
+        # OpenMP: each thread takes one contiguous block of every array in
+        # every loop (PySPH's default hands out chunks of 64 on demand), so
+        # a thread finds its particles and most of their neighbours in its
+        # own cache from one loop to the next and the short per-particle
+        # loops cost no chunk hand-out (benchmarks/README.md: 5-10 % a
+        # step with 2 threads)
         self.arg_parse.set_defaults(ghost_layers=2, parallel_scale_factor=1.0,
-                                    lb_freq=1)
+                                    lb_freq=1, omp_schedule="static")
         self.arg_parse.add_argument(
             "--allow-large-dt", action="store_true", dest="allow_large_dt",
             default=False,
@@ -91,6 +97,7 @@ class GeoApplication(Application):
         if getattr(o, "cfl", None) is not None:
             validate.cfl_factor(o.cfl)
         validate.exclusive(o, "--resume", "--restart-file")
+        validate.omp_schedule(getattr(o, "omp_schedule", None))
         if getattr(o, "ghost_layers", 2) < 2:
             # the walls' groups run on ghost walls (GeoScheme.get_equations)
             raise UserError("--ghost-layers %g is too thin for geosph; valid: "

@@ -22,7 +22,7 @@ import tempfile
 __all__ = ["UserError", "MIN_ACROSS", "MAX_WALL_MACH", "MAX_CFL",
            "positive", "non_negative", "at_least", "open_fraction",
            "particles_across", "exclusive", "writable_dir", "wall_speed",
-           "cfl_factor", "contact"]
+           "cfl_factor", "contact", "omp_schedule"]
 
 
 class UserError(ValueError):
@@ -175,3 +175,24 @@ def contact(name, value):
         raise UserError("%s %r is invalid; valid: 'rough', 'free' or a "
                         "wall friction angle 0 <= delta < 90 degrees"
                         % (name, value))
+
+
+def omp_schedule(value):
+    """``--omp-schedule``: ``KIND`` or ``KIND,CHUNK`` with ``KIND`` one of
+    ``static``, ``dynamic``, ``guided`` and ``CHUNK`` a positive integer
+    (``None``: not given)."""
+    if value is None:
+        return None
+    parts = str(value).split(",")
+    ok = 1 <= len(parts) <= 2 and parts[0].strip().lower() in (
+        "static", "dynamic", "guided")
+    if ok and len(parts) == 2:
+        try:
+            ok = int(parts[1]) >= 1
+        except ValueError:
+            ok = False
+    if not ok:
+        raise UserError("--omp-schedule %s is invalid; valid: static, dynamic "
+                        "or guided, optionally with a chunk size (e.g. "
+                        "dynamic,64); geosph's default is static" % value)
+    return value

@@ -49,6 +49,9 @@ COLUMN = [
     (["--nu", "0.5"], "nu (Poisson's ratio) = 0.5 is invalid"),
     (["--phi", "0", "--psi", "0", "--cohesion", "0"], "phi = 0 and c = 0 leave the "
      "material no strength"),
+    (["--omp-schedule", "dynamic,0"], "--omp-schedule dynamic,0 is invalid; "
+     "valid: static, dynamic or guided"),
+    (["--omp-schedule", "fastest"], "--omp-schedule fastest is invalid"),
 ]
 
 
@@ -116,3 +119,22 @@ def test_command_line_prints_one_line(tmp_path, args, needle):
     assert r.stderr.strip().splitlines() == [r.stderr.strip()]
     assert r.stderr.startswith("geosph: error: ") and needle in r.stderr
     assert not os.listdir(tmp_path)
+
+
+def test_openmp_schedule_default_is_static():
+    """geosph's OpenMP loops give each thread one contiguous block
+    (benchmarks/README.md: 5-20 % a step faster with 2 threads than
+    PySPH's dynamic chunks); a given ``--omp-schedule`` still wins."""
+    from compyle.config import get_config
+    mod = _load(os.path.join(applications_dir(), "geostatic_column.py"))
+    cfg = get_config()
+    old = cfg.omp_schedule
+    try:
+        for argv, want in (([], ("static", None)),
+                           (["--omp-schedule", "dynamic,64"], ("dynamic", 64))):
+            app = mod.GeostaticColumn()
+            app.check_options(argv)
+            app._configure_global_config()   # what PySPH's setup does
+            assert cfg.omp_schedule == want
+    finally:
+        cfg.omp_schedule = old
