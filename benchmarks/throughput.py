@@ -457,14 +457,19 @@ def _command(scheme, openmp, ranks, steps, warmup, result, outdir, extra,
 
 
 def _proc_stat_busy_s():
-    """CPU-seconds all CPUs spent busy since boot (/proc/stat)."""
+    """``(busy, steal)``: CPU-seconds all CPUs of this VM spent busy since
+    boot, and the seconds the hypervisor took them away for other guests
+    (the ``steal`` column of /proc/stat; a stolen vCPU does not run, so
+    that is not counted as busy); ``(None, None)`` where unreadable."""
     try:
         with open("/proc/stat") as f:
             v = [float(x) for x in f.readline().split()[1:]]
-        busy = sum(v[:8]) - v[3] - (v[4] if len(v) > 4 else 0.0)
-        return busy / os.sysconf("SC_CLK_TCK")
+        steal = v[7] if len(v) > 7 else 0.0
+        busy = sum(v[:7]) - v[3] - v[4]
+        tck = os.sysconf("SC_CLK_TCK")
+        return busy / tck, steal / tck
     except (OSError, ValueError, IndexError):
-        return None
+        return None, None
 
 
 def _children_cpu_s():
@@ -474,13 +479,15 @@ def _children_cpu_s():
 
 
 def _run(cmd, threads, timeout):
-    """Run ``cmd``; returns (rc, stdout, stderr, wall, foreign), where
-    ``foreign`` is the CPU used by other processes during the run, as a
-    fraction of all CPUs (a load check: should be close to 0)."""
+    """Run ``cmd``; returns (rc, stdout, stderr, wall, foreign, steal),
+    where ``foreign`` is the CPU used by other processes during the run and
+    ``steal`` the CPU time the hypervisor took from this VM, both as
+    fractions of all CPUs over the run (load checks: close to 0 on a
+    quiet machine)."""
     env = dict(os.environ)
     env["OMP_NUM_THREADS"] = str(threads)
     env.setdefault("PYTHONPATH", ROOT)
-    b0, c0 = _proc_stat_busy_s(), _children_cpu_s()
+    (b0, s0), c0 = _proc_stat_busy_s(), _children_cpu_s()
     t0 = time.time()
     try:
         p = subprocess.run(cmd, env=env, cwd=ROOT, capture_output=True,
@@ -493,12 +500,13 @@ def _run(cmd, threads, timeout):
         if isinstance(err, bytes):
             err = err.decode(errors="replace")
     wall = time.time() - t0
-    b1, c1 = _proc_stat_busy_s(), _children_cpu_s()
-    foreign = None
+    (b1, s1), c1 = _proc_stat_busy_s(), _children_cpu_s()
+    foreign = steal = None
     if b0 is not None and b1 is not None and wall > 0:
-        foreign = max(0.0, ((b1 - b0) - (c1 - c0)) /
-                      (wall * (os.cpu_count() or 1)))
-    return rc, out, err, wall, foreign
+        ncpu = wall * (os.cpu_count() or 1)
+        foreign = max(0.0, ((b1 - b0) - (c1 - c0)) / ncpu)
+        steal = max(0.0, (s1 - s0) / ncpu)
+    return rc, out, err, wall, foreign, steal
 
 
 def _git_commit():
@@ -569,19 +577,20 @@ def _run_config(cfg, a, tmp, tries):
     print("running %-36s ..." % cfg["label"], end="", flush=True)
     if cfg.get("copies", 1) > 1:
         return _run_copies(cfg, a, tmp, tries, busy)
-    rc, out, err, dur, foreign = _run(cmd, cfg["threads"], a.timeout)
+    rc, out, err, dur, foreign, steal = _run(cmd, cfg["threads"], a.timeout)
     if rc == 0 and os.path.exists(res_path):
         with open(res_path) as f:
             res = json.load(f)
         res["cpu_busy_before"] = busy
         res["foreign_cpu_during"] = foreign
+        res["steal_during"] = steal
         res["disturbed"] = (foreign or 0.0) > 0.1
         print(" %6.2f s timed, %.4g p-steps/s, %.4g per CPU-s, at the "
-              "median step %.4g, %d steps > 3x median%s"
+              "median step %.4g, %d steps > 3x median, steal %.0f%%%s"
               % (res["timed_s"], res["particle_steps_per_s"],
                  res["particle_steps_per_cpu_s"] or 0.0,
                  res["particle_steps_per_s_median_step"],
-                 res["slow_steps"],
+                 res["slow_steps"], 100 * (steal or 0.0),
                  "  (other load %.0f%%)" % (100 * foreign)
                  if res["disturbed"] else ""))
         return res, None
@@ -595,6 +604,7 @@ def _run_copies(cfg, a, tmp, tries, busy):
     env = dict(os.environ, OMP_NUM_THREADS=str(cfg["threads"]))
     env.setdefault("PYTHONPATH", ROOT)
     procs, paths = [], []
+    s0, t0 = _proc_stat_busy_s()[1], time.time()
     for k in range(cfg["copies"]):
         path = os.path.join(tmp, "%s_%d_%d.json" % (cfg["key"], tries, k))
         cmd = _command(cfg["scheme"], cfg["openmp"], cfg["ranks"],
@@ -606,6 +616,7 @@ def _run_copies(cfg, a, tmp, tries, busy):
                                       stderr=subprocess.PIPE, text=True))
         paths.append(path)
     errs = [p.communicate(timeout=a.timeout)[1] for p in procs]
+    s1, wall = _proc_stat_busy_s()[1], time.time() - t0
     if any(p.returncode != 0 for p in procs) or not all(
             os.path.exists(x) for x in paths):
         print(" FAILED")
@@ -624,10 +635,14 @@ def _run_copies(cfg, a, tmp, tries, busy):
                                           for r in rs]
     res["cpu_busy_before"] = busy
     res["foreign_cpu_during"] = None
+    res["steal_during"] = (None if s0 is None or s1 is None else
+                           max(0.0, (s1 - s0) / (wall * (os.cpu_count()
+                                                         or 1))))
     res["disturbed"] = False
-    print(" %.4g p-steps/s together (%s)" % (
+    print(" %.4g p-steps/s together (%s), steal %.0f%%" % (
         res["particle_steps_per_s"], ", ".join(
-            "%.4g" % r for r in res["copies_particle_steps_per_s"])))
+            "%.4g" % r for r in res["copies_particle_steps_per_s"]),
+        100 * (res["steal_during"] or 0.0)))
     return res, None
 
 
@@ -684,7 +699,7 @@ def run_driver(argv):
             print("compiling %s (openmp=%s, mpi=%s %s) ..."
                   % (c["scheme"], c["openmp"], c["ranks"] > 1,
                      " ".join(eqs)), flush=True)
-            rc, out, err, dur, _ = _run(
+            rc, out, err, dur, _, _ = _run(
                 _command(c["scheme"], c["openmp"], c["ranks"], 1, 0, None,
                          os.path.join(tmp, "compile"), list(eqs)), 1,
                 a.timeout)
@@ -725,7 +740,8 @@ def run_driver(argv):
                         x["particle_steps_per_cpu_s"] or 0.0 for x in rs),
                     disturbed_runs=sum(x["disturbed"] for x in rs),
                     max_foreign_cpu_during=max(
-                        [x.get("foreign_cpu_during") or 0.0 for x in rs]))
+                        [x.get("foreign_cpu_during") or 0.0 for x in rs]),
+                    steal_during=[x.get("steal_during") for x in rs])
         results[c["key"]] = best
 
     def rate(k, cpu=False, median=False):
@@ -813,6 +829,8 @@ def run_driver(argv):
             (hi["particles"] - lo["particles"]))
     busy = [x.get("foreign_cpu_during") or 0.0 for rs in runs.values()
             for x in rs]
+    steal = [x["steal_during"] for rs in runs.values() for x in rs
+             if x.get("steal_during") is not None]
     out = dict(
         benchmark="geosph throughput",
         date=datetime.datetime.now().astimezone().isoformat(
@@ -823,7 +841,10 @@ def run_driver(argv):
                      hostname=platform.node(),
                      other_load_mean=(sum(busy) / len(busy) if busy
                                       else None),
-                     other_load_max=max(busy) if busy else None),
+                     other_load_max=max(busy) if busy else None,
+                     steal_mean=(sum(steal) / len(steal) if steal
+                                 else None),
+                     steal_max=max(steal) if steal else None),
         settings=dict(steps=a.steps, warmup=a.warmup, repeats=a.repeats,
                       width=WIDTH, height=HEIGHT, dx=DX, hdx=HDX,
                       groups=sorted(groups)),
@@ -846,11 +867,14 @@ def run_driver(argv):
 def _print_tables(out, configs, a):
     results, s = out["results"], out["summary"]
     print()
+    m = out["machine"]
     print("%s, %s CPUs, %s; other load during the runs: mean %s, max %s "
-          "of all CPUs" % (out["machine"]["cpu_model"],
-                           out["machine"]["cpu_count"], out["date"],
-                           _fmt(out["machine"]["other_load_mean"], "%.2f"),
-                           _fmt(out["machine"]["other_load_max"], "%.2f")))
+          "of all CPUs; taken by the hypervisor (steal): mean %s, max %s"
+          % (m["cpu_model"], m["cpu_count"], out["date"],
+             _fmt(m["other_load_mean"], "%.2f"),
+             _fmt(m["other_load_max"], "%.2f"),
+             _fmt(m.get("steal_mean"), "%.2f"),
+             _fmt(m.get("steal_max"), "%.2f")))
     hdr = "%-36s %7s %5s %6s %10s %10s %8s" % (
         "configuration", "parts", "thr", "steps", "p-steps/s",
         "per CPU-s", "RSS MB")
