@@ -105,12 +105,14 @@ class _Timing:
     def __init__(self, marks=()):
         self.stamps = []
         self.cpu = {}
+        self.steal = {}
         self.marks = set(marks)
 
     def __call__(self, solver):
         self.stamps.append(time.perf_counter())
         if len(self.stamps) in self.marks:
             self.cpu[len(self.stamps)] = time.process_time()
+            self.steal[len(self.stamps)] = _proc_stat_busy_s()[1]
 
 
 def _bench_options(group, steps=1000, warmup=10):
@@ -158,6 +160,12 @@ class _BenchMixin:
         start = st[o.warmup - 1] if o.warmup > 0 else t0
         cpu = self.timing.cpu
         self._cpu_timed = cpu[o.warmup + o.steps] - cpu[max(o.warmup, 1)]
+        # CPU time the hypervisor took from this VM (all its vCPUs) during
+        # the timed steps
+        s0 = self.timing.steal.get(max(o.warmup, 1))
+        s1 = self.timing.steal.get(o.warmup + o.steps)
+        self._steal_timed = (None if s0 is None or s1 is None
+                             else s1 - s0)
         return st[-1] - start, t1 - t0
 
     def _reduce(self, value, op):
@@ -231,7 +239,10 @@ class _BenchMixin:
             slow_steps=int(np.count_nonzero(st > 3.0 * med)),
             slow_steps_share_of_time=float(st[st > 3.0 * med].sum() /
                                            st.sum()),
-            particle_steps_per_s_median_step=n_all / med)
+            particle_steps_per_s_median_step=n_all / med,
+            steal_timed_s=self._steal_timed,
+            steal_timed=(None if self._steal_timed is None else
+                         self._steal_timed / (timed * (os.cpu_count() or 1))))
         res.update(extra)
         builds = getattr(self.solver.integrator, "neighbour_builds", None)
         res["neighbour_builds"] = builds() if builds else None
@@ -586,11 +597,13 @@ def _run_config(cfg, a, tmp, tries):
         res["steal_during"] = steal
         res["disturbed"] = (foreign or 0.0) > 0.1
         print(" %6.2f s timed, %.4g p-steps/s, %.4g per CPU-s, at the "
-              "median step %.4g, %d steps > 3x median, steal %.0f%%%s"
+              "median step %.4g, %d steps > 3x median, steal %.0f%% "
+              "(%.0f%% in the timed steps)%s"
               % (res["timed_s"], res["particle_steps_per_s"],
                  res["particle_steps_per_cpu_s"] or 0.0,
                  res["particle_steps_per_s_median_step"],
                  res["slow_steps"], 100 * (steal or 0.0),
+                 100 * (res.get("steal_timed") or 0.0),
                  "  (other load %.0f%%)" % (100 * foreign)
                  if res["disturbed"] else ""))
         return res, None
