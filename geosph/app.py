@@ -238,8 +238,9 @@ class GeoApplication(Application):
             self._fail(e)
 
     def _stop_unstable(self, e):
-        """Report, write the last good state (the start of the failing
-        step), record how the run ended, exit 3."""
+        """Report, write the last good state (the latest snapshot: at
+        most ``Snapshot.every`` steps before the failing one), record how
+        the run ended, exit 3."""
         self._snapshot.write(self.solver, self._extra_state())
         stats = self.run_statistics()
         if self.rank == 0:

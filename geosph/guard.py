@@ -10,6 +10,8 @@ has left it has passed through a wall or been flung off).  It runs before
 PySPH writes that step's output, so the files on disk are all from good
 states.
 """
+import math
+
 import numpy as np
 from compyle.profile import profile_ctx
 
@@ -72,25 +74,34 @@ class RunGuard:
 
     def _array_problem(self, pa):
         """The first problem of one array (real particles), or ``None``.
-        Fast path: one sum per property (NaN and Inf survive a sum), the
-        largest speed component and the extent; the exact particle is
-        looked for only when something is wrong."""
+        Fast path: one reduction or two per property -- the extremes of
+        positions and velocities (NaN propagates through them, and they
+        are what the speed and box checks need), the sum of the stresses
+        (NaN and Inf survive a sum); the exact particle is looked for only
+        when something is wrong."""
         n = pa.get_number_of_particles(real=True)    # real ones come first
         if n == 0:
             return None
+        ext = {}
         for p in self.props:
             if p not in pa.properties:
                 continue
             a = pa.properties[p].get_npy_array()[:n]
-            if not np.isfinite(a.sum()):
+            if p in ("x", "y", "u", "v"):
+                ext[p] = lo, hi = float(a.min()), float(a.max())
+                finite = math.isfinite(lo) and math.isfinite(hi)
+            else:
+                finite = math.isfinite(a.sum())
+            if not finite:
                 bad = ~np.isfinite(a)
                 if bad.any():
                     k = int(np.argmax(bad))
                     return (pa.name,) + self._where(pa, k) + (
                         p, repr(float(a[k])))
-        u = pa.properties["u"].get_npy_array()[:n]
-        v = pa.properties["v"].get_npy_array()[:n]
-        if max(np.abs(u).max(), np.abs(v).max()) > self.vmax / np.sqrt(2.0):
+        umax = max(-ext["u"][0], ext["u"][1], -ext["v"][0], ext["v"][1])
+        if umax > self.vmax / np.sqrt(2.0):
+            u = pa.properties["u"].get_npy_array()[:n]
+            v = pa.properties["v"].get_npy_array()[:n]
             speed2 = u ** 2 + v ** 2
             if speed2.max() > self.vmax ** 2:
                 k = int(np.argmax(speed2))
@@ -99,9 +110,10 @@ class RunGuard:
                     "%.4g m/s" % np.sqrt(speed2[k]))
         if self.box is not None:
             x0, x1, y0, y1 = self.box
-            x = pa.properties["x"].get_npy_array()[:n]
-            y = pa.properties["y"].get_npy_array()[:n]
-            if x.min() < x0 or x.max() > x1 or y.min() < y0 or y.max() > y1:
+            if (ext["x"][0] < x0 or ext["x"][1] > x1 or ext["y"][0] < y0 or
+                    ext["y"][1] > y1):
+                x = pa.properties["x"].get_npy_array()[:n]
+                y = pa.properties["y"].get_npy_array()[:n]
                 out = (x < x0) | (x > x1) | (y < y0) | (y > y1)
                 k = int(np.argmax(out))
                 return (pa.name,) + self._where(pa, k) + (

@@ -10,8 +10,9 @@ restart.
   the settling criterion's peak kinetic energy) travels inside each output
   file, in an HDF5 group ``geosph`` that PySPH's ``load`` ignores; a
   restarted run gets it back (:func:`read_extra_state`).
-* :class:`Snapshot` keeps a copy of the state at the start of each step, so
-  a run stopped by the guard can write the last good state.
+* :class:`Snapshot` keeps a copy of the state at the start of every tenth
+  step (a state the run guard has passed), so a run stopped by the guard
+  can write its last good state.
 * :class:`Interrupter` turns SIGTERM and SIGINT (Ctrl-C) into a clean stop
   at the next step boundary: a final output is written and the run can be
   continued from it (``--resume DIR``).
@@ -135,11 +136,19 @@ def latest_output(directory, fname):
 
 
 class Snapshot:
-    """Pre-step callback: a copy of every array's output properties (real
-    particles) and of ``t``, ``dt``, ``count`` -- the last state the guard
-    passed, written by :meth:`write` if the next step goes wrong.  The copy
-    goes into buffers kept between steps (a plain memory copy, a few
-    hundredths of a millisecond for 5,000 particles)."""
+    """Pre-step callback: every :attr:`every` steps (and at the first) a
+    copy of every array's output properties (real particles) and of ``t``,
+    ``dt``, ``count`` -- a state the run guard passed (it checks every
+    step), written by :meth:`write` if a later step goes wrong.  The copy
+    goes into buffers kept between copies."""
+
+    #: steps between two copies.  A copy is a plain memory copy of all
+    #: output properties, 0.04-0.09 ms at 5,000 particles (4 % of a step
+    #: with 2 threads, benchmarks/README.md); every tenth step it costs
+    #: nothing measurable, and the state written after a failure is at
+    #: most this many steps before the failing one (the guard still names
+    #: the exact step)
+    every = 10
 
     def __init__(self, app):
         self.app = app
@@ -147,6 +156,8 @@ class Snapshot:
         self.solver_data = None
 
     def __call__(self, solver):
+        if self.buffers is not None and solver.count % self.every:
+            return
         old = self.buffers or {}
         bufs = {}
         for pa in self.app.particles:

@@ -110,8 +110,8 @@ Thrown(fname="geostatic_column").run(sys.argv[1:])
 def test_particle_escaping_the_domain_stops_the_run(tmp_path):
     """The escape check: exit 3, the message names time, step, array,
     particle and the box; summary.json says how the run ended; the last
-    good state (the start of the failing step) is written and is inside
-    the box."""
+    good state (the latest snapshot, at most ``Snapshot.every`` steps
+    before the failing one) is written and is inside the box."""
     import json
     import glob
     from pysph.solver.utils import load
@@ -141,5 +141,8 @@ def test_particle_escaping_the_domain_stops_the_run(tmp_path):
     files = sorted(glob.glob(str(out / "geostatic_column_*.hdf5")))
     assert s["last_good_output"] == files[-1]
     last = load(files[-1])
-    assert int(last["solver_data"]["count"]) == info["step"] - 1
+    from geosph.restart import Snapshot
+    count = int(last["solver_data"]["count"])
+    assert info["step"] - Snapshot.every <= count < info["step"]
+    assert count % Snapshot.every == 0
     assert last["arrays"]["soil"].y.max() <= 4.1 + 1e-9
