@@ -57,8 +57,8 @@ class GeoApplication(Application):
         # every loop (PySPH's default hands out chunks of 64 on demand), so
         # a thread finds its particles and most of their neighbours in its
         # own cache from one loop to the next and the short per-particle
-        # loops cost no chunk hand-out (benchmarks/README.md: 5-10 % a
-        # step with 2 threads)
+        # loops cost no chunk hand-out (benchmarks/README.md, section 3:
+        # 6-16 % a step at 5k particles with 2 threads, 4-22 % at 20k)
         self.arg_parse.set_defaults(ghost_layers=2, parallel_scale_factor=1.0,
                                     lb_freq=1, omp_schedule="static")
         self.arg_parse.add_argument(

@@ -184,7 +184,7 @@ def omp_schedule(value):
     if value is None:
         return None
     parts = str(value).split(",")
-    ok = 1 <= len(parts) <= 2 and parts[0].strip().lower() in (
+    ok = 1 <= len(parts) <= 2 and parts[0].lower() in (
         "static", "dynamic", "guided")
     if ok and len(parts) == 2:
         try:
