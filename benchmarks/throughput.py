@@ -29,9 +29,10 @@ Two modes:
   kernel correction off, artificial stress on; ``scaling`` -- serial at
   80k and 320k particles (with the 5k and 20k of ``main``: the scaling
   table, with peak memory and bytes per particle).  Every run records
-  wall time, CPU seconds (all threads and ranks), peak RSS and the CPU
-  load of other processes during it; on a shared machine use
-  ``--wait-idle 0`` and compare ratios within one run.
+  wall time, CPU seconds (all threads and ranks), peak RSS, the CPU
+  load of other processes during it and the CPU time the hypervisor took
+  from the VM (steal, also over the timed steps alone); on a shared
+  machine use ``--wait-idle 0`` and compare ratios within one run.
 * single run (any PySPH option, or ``--scheme``, or under ``mpirun``)::
 
       python benchmarks/throughput.py --scheme geosph --openmp --steps 1000
@@ -98,9 +99,10 @@ def _lattice(scale=1):
 # ---------------------------------------------------------------------------
 class _Timing:
     """Post-step callback recording a wall-clock stamp after every step,
-    and the CPU time at the first step, at the end of the warm-up and at the
-    last step only (``process_time`` costs about 1 ms a call in an MPI
-    process, which would be counted against the step)."""
+    and the CPU time and the hypervisor's steal (/proc/stat) at the first
+    step, at the end of the warm-up and at the last step only
+    (``process_time`` costs about 1 ms a call in an MPI process, which
+    would be counted against the step)."""
 
     def __init__(self, marks=()):
         self.stamps = []

@@ -123,8 +123,9 @@ def test_command_line_prints_one_line(tmp_path, args, needle):
 
 def test_openmp_schedule_default_is_static():
     """geosph's OpenMP loops give each thread one contiguous block
-    (benchmarks/README.md: 5-20 % a step faster with 2 threads than
-    PySPH's dynamic chunks); a given ``--omp-schedule`` still wins."""
+    (benchmarks/README.md, section 3: with 2 threads 6-16 % a step faster
+    at 5k particles and 4-22 % at 20k than PySPH's dynamic chunks); a
+    given ``--omp-schedule`` still wins."""
     from compyle.config import get_config
     mod = _load(os.path.join(applications_dir(), "geostatic_column.py"))
     cfg = get_config()
