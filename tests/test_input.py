@@ -131,8 +131,9 @@ def test_openmp_schedule_default_is_static():
     cfg = get_config()
     old = cfg.omp_schedule
     try:
-        for argv, want in (([], ("static", None)),
-                           (["--omp-schedule", "dynamic,64"], ("dynamic", 64))):
+        cases = (([], ("static", None)),
+                 (["--omp-schedule", "dynamic,64"], ("dynamic", 64)))
+        for argv, want in cases:
             app = mod.GeostaticColumn()
             app.check_options(argv)
             app._configure_global_config()   # what PySPH's setup does
