@@ -1,6 +1,6 @@
 """What geosph needs to run on PySPH's OpenCL/CUDA backends.
 
-Two things:
+Three things:
 
 1. :func:`push_initial_state` (called by
    :meth:`geosph.scheme.GeoScheme.setup_properties`, i.e. once the scene
@@ -9,28 +9,67 @@ Two things:
    values set on the host afterwards (the initial stress, a wall's
    friction, normals and part codes) stay on the host, and the first pull
    from the device (PySPH's neighbour search does one) overwrites them with
-   zeros.  All properties are pushed again.
+   zeros.  All properties are pushed again, with the number of real
+   particles (zero on the device for an array read from a file).
 2. :func:`enable_gpu_workarounds` (called by
    :class:`geosph.scheme.SymplecticEuler` when it is handed a GPU neighbour
-   search).  PySPH 1.0b2's GPU neighbour search (``ZOrderGPUNNPS.set_context``) casts a
-one-element device array fetched with ``Array.get()`` to an integer.  NumPy
-2 refuses that conversion ("only 0-dimensional arrays can be converted to
-Python scalars"), so ``--opencl`` stops in the first step.  The fix here is
-local: one-element arrays fetched from a device come back as a
-:class:`_OneElement` array, which behaves as the ordinary one-element
-array in every way and also converts to ``int`` / ``float`` as NumPy 1 did.
-Nothing changes on the Cython backend or for arrays of other sizes.
+   search).  PySPH 1.0b2's GPU neighbour search
+   (``ZOrderGPUNNPS.set_context``) casts a one-element device array
+   fetched with ``Array.get()`` to an integer.  NumPy 2 refuses that
+   conversion ("only 0-dimensional arrays can be converted to Python
+   scalars"), so ``--opencl`` stops in the first step.  The fix here is
+   local: one-element arrays fetched from a device come back as a
+   :class:`_OneElement` array, which behaves as the ordinary one-element
+   array in every way and also converts to ``int`` / ``float`` as NumPy 1
+   did.  Nothing changes on the Cython backend or for arrays of other
+   sizes.
+3. The per-step callbacks that read particle values (the run guard, the
+   snapshot of the last good state, the settling criterion) must see the
+   device's values: PySPH refreshes the host copy only when it writes
+   output.  :func:`on_device` tells them where the values live, and
+   :func:`device_reduction` gives them a reduction that runs on the device
+   (one small kernel, one number back), so nothing the size of the
+   particle arrays crosses the bus at every step.
 """
 import numpy as np
 
-__all__ = ["enable_gpu_workarounds", "push_initial_state"]
+__all__ = ["enable_gpu_workarounds", "push_initial_state", "on_device",
+           "device_reduction"]
+
+
+def on_device(pa):
+    """True when the particle array ``pa`` lives on a GPU backend's device
+    (its host copy is then current only right after an output)."""
+    return getattr(pa, "gpu", None) is not None
 
 
 def push_initial_state(arrays):
-    """Copy every property of ``arrays`` from the host to the device."""
+    """Copy every property of ``arrays`` from the host to the device, and
+    the number of real particles (an array read from a file, a saved
+    geostatic state, has its device copy made while it is still empty: the
+    device would count no real particle, the loops would skip them all and
+    the next pull would empty the host copy)."""
     for pa in arrays:
-        if getattr(pa, "gpu", None) is not None:
+        if on_device(pa):
+            pa.gpu.num_real_particles = pa.get_number_of_particles(real=True)
             pa.gpu.push()
+
+
+_reductions = {}
+
+
+def device_reduction(map_func, reduce_expr, backend):
+    """A compyle ``Reduction`` of ``map_func(i, ...)`` by ``reduce_expr``
+    (for example ``"a + b"``) on ``backend``, made (and compiled) once per
+    function and backend; call it with the device arrays and scalars that
+    ``map_func`` takes after ``i``."""
+    key = (map_func, reduce_expr, backend)
+    red = _reductions.get(key)
+    if red is None:
+        from compyle.api import Reduction
+        red = _reductions[key] = Reduction(reduce_expr, map_func=map_func,
+                                           backend=backend)
+    return red
 
 
 class _OneElement(np.ndarray):

@@ -8,12 +8,17 @@ the speed of sound is a run that has gone wrong), and for a particle
 outside ``box`` (the scene's domain, generously padded: a particle that
 has left it has passed through a wall or been flung off).  It runs before
 PySPH writes that step's output, so the files on disk are all from good
-states.
+states.  On a GPU backend the same three checks run on the device, one
+reduction a step (:func:`_device_bad`); the values are fetched only when
+it finds something, to name the particle.
 """
 import math
 
 import numpy as np
+from compyle.api import annotate
 from compyle.profile import profile_ctx
+
+from .gpu import device_reduction, on_device
 
 __all__ = ["RunGuard", "Unstable", "padded_box"]
 
@@ -45,6 +50,23 @@ class Unstable(RuntimeError):
             "run became unstable at t = %(t).6g s (step %(step)d): %(array)s "
             "particle %(index)d at (%(x).4g, %(y).4g) m has %(quantity)s = "
             "%(value)s" % info)
+
+
+@annotate(i="int", doublep="x, y, u, v, s00, s01, s11, s22",
+          double="vmax2, x0, x1, y0, y1", return_="double")
+def _device_bad(i, x, y, u, v, s00, s01, s11, s22, vmax2, x0, x1, y0, y1):
+    """1 for a particle the guard must stop on, else 0 (device side; the
+    host side is :meth:`RunGuard._array_problem`).  NaN and Inf survive the
+    sum (Inf - Inf is NaN); a NaN fails every comparison, hence the sum."""
+    t = x[i] + y[i] + u[i] + v[i] + s00[i] + s01[i] + s11[i] + s22[i]
+    bad = 0.0
+    if t != t or t > 1e300 or t < -1e300:
+        bad = 1.0
+    if u[i] * u[i] + v[i] * v[i] > vmax2:
+        bad = 1.0
+    if x[i] < x0 or x[i] > x1 or y[i] < y0 or y[i] > y1:
+        bad = 1.0
+    return bad
 
 
 class RunGuard:
@@ -82,6 +104,10 @@ class RunGuard:
         n = pa.get_number_of_particles(real=True)    # real ones come first
         if n == 0:
             return None
+        if on_device(pa):
+            if not self._device_problem(pa):
+                return None
+            pa.gpu.pull()          # something is wrong: find it on the host
         ext = {}
         for p in self.props:
             if p not in pa.properties:
@@ -121,6 +147,16 @@ class RunGuard:
                     "y in [%.4g, %.4g] m)" % tuple(self.box),
                     "(%.4g, %.4g) m" % (x[k], y[k]))
         return None
+
+    def _device_problem(self, pa):
+        """Whether any particle of ``pa`` fails a check, on the device."""
+        big = 1e300                    # no box: nothing is outside
+        x0, x1, y0, y1 = self.box if self.box is not None else (
+            -big, big, -big, big)
+        g = pa.gpu
+        red = device_reduction(_device_bad, "a > b ? a : b", pa.backend)
+        return red(g.x, g.y, g.u, g.v, g.s00, g.s01, g.s11, g.s22,
+                   self.vmax ** 2, x0, x1, y0, y1) > 0.0
 
     def __call__(self, solver):
         problem = self._local_problem()

@@ -25,6 +25,8 @@ import signal
 import numpy as np
 from pysph.solver.utils import dump
 
+from .gpu import on_device
+
 __all__ = ["atomic_dump", "install_atomic_output", "read_extra_state",
            "latest_output", "output_count", "Snapshot", "Interrupter",
            "Interrupted"]
@@ -140,7 +142,9 @@ class Snapshot:
     copy of every array's output properties (real particles) and of ``t``,
     ``dt``, ``count`` -- a state the run guard passed (it checks every
     step), written by :meth:`write` if a later step goes wrong.  The copy
-    goes into buffers kept between copies."""
+    goes into buffers kept between copies; on a GPU backend it is a copy
+    on the device (the host copy is stale between outputs), fetched only
+    by :meth:`write`."""
 
     #: steps between two copies.  A copy is a plain memory copy of all
     #: output properties, 0.04-0.09 ms at 5,000 particles (4 % of a step
@@ -163,6 +167,10 @@ class Snapshot:
         for pa in self.app.particles:
             n = pa.get_number_of_particles(real=True)
             props = list(pa.output_property_arrays) or list(pa.properties)
+            if on_device(pa):
+                bufs[pa.name] = dict(n=n, device={
+                    p: pa.gpu.get_device_array(p).copy() for p in props})
+                continue
             b = old.get(pa.name)
             if b is None or b["n"] != n or set(b["data"]) != set(props):
                 b = dict(n=n, data={
@@ -182,6 +190,9 @@ class Snapshot:
         out = []
         for pa in self.app.particles:
             b = self.buffers[pa.name]
+            if "device" in b:
+                b = dict(n=b["n"], data={p: a.get()[:b["n"]]
+                                         for p, a in b["device"].items()})
             copy = get_particle_array(name=pa.name, **b["data"])
             for k, v in pa.constants.items():
                 copy.add_constant(k, v.get_npy_array().copy())

@@ -13,10 +13,21 @@ import json
 import os
 
 import numpy as np
+from compyle.api import annotate
 from pysph.solver.utils import dump, load
+
+from .gpu import device_reduction, on_device
 
 __all__ = ["KineticEnergySettling", "save_state", "load_state",
            "reset_accumulators", "check_state"]
+
+
+@annotate(i="int", tag="intp", doublep="m, u, v", return_="double")
+def _device_ke(i, tag, m, u, v):
+    """Kinetic energy of real particle ``i`` (device side)."""
+    if tag[i] != 0:
+        return 0.0
+    return 0.5 * m[i] * (u[i] * u[i] + v[i] * v[i])
 
 
 class KineticEnergySettling:
@@ -51,7 +62,15 @@ class KineticEnergySettling:
         """Total kinetic energy of the watched soil arrays (all ranks)."""
         ke = 0.0
         for pa in self.app.particles:
-            if pa.name in self.arrays:
+            if pa.name not in self.arrays:
+                continue
+            if on_device(pa):
+                # GPU backend: summed on the device (the host copy is stale
+                # between outputs)
+                g = pa.gpu
+                red = device_reduction(_device_ke, "a + b", pa.backend)
+                ke += float(red(g.tag, g.m, g.u, g.v))
+            else:
                 real = pa.tag == 0
                 ke += 0.5 * float(np.sum(pa.m[real] * (pa.u[real] ** 2 +
                                                        pa.v[real] ** 2)))
@@ -104,13 +123,19 @@ class KineticEnergySettling:
 
 def reset_accumulators(pa):
     """Zero plastic strain, volumetric strain and displacement; the current
-    positions become the reference positions."""
-    for p in ("eps_acc_p", "eps_vol", "ux", "uy"):
-        if p in pa.properties:
-            pa.get(p, only_real_particles=False)[:] = 0.0
+    positions become the reference positions.  An array on a GPU backend
+    (a file read in a ``--opencl`` run is) gets the values on its device
+    too: writing it pulls the device copy over the host's."""
+    changed = [p for p in ("eps_acc_p", "eps_vol", "ux", "uy")
+               if p in pa.properties]
+    for p in changed:
+        pa.get(p, only_real_particles=False)[:] = 0.0
     if "x0" in pa.properties:
         pa.x0[:] = pa.x
         pa.y0[:] = pa.y
+        changed += ["x0", "y0"]
+    if on_device(pa) and changed:
+        pa.gpu.push(*changed)
 
 
 def save_state(output_file, state_path, metadata):
