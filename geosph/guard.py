@@ -154,7 +154,7 @@ class RunGuard:
         x0, x1, y0, y1 = self.box if self.box is not None else (
             -big, big, -big, big)
         g = pa.gpu
-        red = device_reduction(_device_bad, "a > b ? a : b", pa.backend)
+        red = device_reduction(_device_bad, "max(a, b)", pa.backend)
         return red(g.x, g.y, g.u, g.v, g.s00, g.s01, g.s11, g.s22,
                    self.vmax ** 2, x0, x1, y0, y1) > 0.0
 
