@@ -98,6 +98,8 @@ class GeoApplication(Application):
             validate.cfl_factor(o.cfl)
         validate.exclusive(o, "--resume", "--restart-file")
         validate.omp_schedule(getattr(o, "omp_schedule", None))
+        validate.gpu_backend(opencl=getattr(o, "with_opencl", False),
+                             cuda=getattr(o, "with_cuda", False))
         if getattr(o, "ghost_layers", 2) < 2:
             # the walls' groups run on ghost walls (GeoScheme.get_equations)
             raise UserError("--ghost-layers %g is too thin for geosph; valid: "

@@ -22,7 +22,7 @@ import tempfile
 __all__ = ["UserError", "MIN_ACROSS", "MAX_WALL_MACH", "MAX_CFL",
            "positive", "non_negative", "at_least", "open_fraction",
            "particles_across", "exclusive", "writable_dir", "wall_speed",
-           "cfl_factor", "contact", "omp_schedule"]
+           "cfl_factor", "contact", "omp_schedule", "gpu_backend"]
 
 
 class UserError(ValueError):
@@ -196,3 +196,44 @@ def omp_schedule(value):
                         "or guided, optionally with a chunk size (e.g. "
                         "dynamic,64); geosph's default is static" % value)
     return value
+
+
+def gpu_backend(opencl=False, cuda=False):
+    """``--opencl`` / ``--cuda``: the Python package and a device must be
+    there (PySPH would otherwise stop with a traceback from deep inside its
+    set-up).  Returns the device's name, or ``None`` when neither is
+    asked for."""
+    if opencl:
+        try:
+            import pyopencl as cl
+            devices = [d for p in cl.get_platforms() for d in p.get_devices()]
+        except ImportError as e:
+            raise UserError("--opencl needs pyopencl (%s); install it (pip "
+                            "install pyopencl) and an OpenCL driver, or run "
+                            "without --opencl" % e)
+        except Exception as e:          # no ICD loader / no platform
+            devices, why = [], str(e)
+        else:
+            why = "no device on any platform"
+        if not devices:
+            raise UserError("--opencl: no OpenCL device (%s); install a "
+                            "driver (on a CPU: apt-get install "
+                            "pocl-opencl-icd), or run without --opencl"
+                            % why)
+        return devices[0].name.strip()
+    if cuda:
+        try:
+            import pycuda.driver as drv
+            drv.init()
+            count = drv.Device.count()
+        except ImportError as e:
+            raise UserError("--cuda needs pycuda (%s); install it (pip "
+                            "install pycuda) with the CUDA toolkit, or run "
+                            "without --cuda" % e)
+        except Exception as e:          # no driver / no device
+            raise UserError("--cuda: no CUDA device (%s); run without "
+                            "--cuda" % e)
+        if count == 0:
+            raise UserError("--cuda: no CUDA device; run without --cuda")
+        return drv.Device(0).name()
+    return None

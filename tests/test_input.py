@@ -121,6 +121,36 @@ def test_command_line_prints_one_line(tmp_path, args, needle):
     assert not os.listdir(tmp_path)
 
 
+def _has_module(name):
+    import importlib.util
+    return importlib.util.find_spec(name) is not None
+
+
+@pytest.mark.parametrize("flag,env,needle", [
+    # no pycuda on this machine: the package is named
+    ("--cuda", {}, "--cuda needs pycuda"),
+    # an ICD loader that finds no driver: the missing device is named
+    ("--opencl", {"OCL_ICD_VENDORS": "/nonexistent"},
+     "--opencl: no OpenCL device"),
+])
+def test_gpu_backend_without_device(tmp_path, flag, env, needle):
+    """``--cuda`` / ``--opencl`` where the package or the device is missing
+    stops with one line before anything is made (PySPH would stop with a
+    traceback from inside its set-up)."""
+    if flag == "--cuda" and _has_module("pycuda"):
+        pytest.skip("pycuda is installed here")
+    if flag == "--opencl" and not _has_module("pyopencl"):
+        pytest.skip("pyopencl is not installed here")
+    r = subprocess.run([sys.executable, "-m", "geosph.cli", "run",
+                        "geostatic_column", "-d", str(tmp_path), flag],
+                       capture_output=True, text=True, timeout=120,
+                       env=dict(os.environ, **env))
+    assert r.returncode == 2, r.stderr[-2000:]
+    assert r.stderr.strip().splitlines() == [r.stderr.strip()], r.stderr
+    assert r.stderr.startswith("geosph: error: ") and needle in r.stderr
+    assert not os.listdir(tmp_path)
+
+
 def test_openmp_schedule_default_is_static():
     """geosph's OpenMP loops give each thread one contiguous block
     (benchmarks/README.md, section 3: with 2 threads 6-16 % a step faster
