@@ -59,8 +59,13 @@ class GeoApplication(Application):
         # own cache from one loop to the next and the short per-particle
         # loops cost no chunk hand-out (benchmarks/README.md, section 3:
         # 6-16 % a step at 5k particles with 2 threads, 4-22 % at 20k)
+        # GPU backends always in double precision: in single precision a
+        # position near 10 m is resolved to 1e-6 m, about what a particle
+        # moves in one step at the paper's wall speed (0.01 m/s x 1.3e-4 s
+        # at dx = 0.1 m), so slow loading would be lost to round-off
         self.arg_parse.set_defaults(ghost_layers=2, parallel_scale_factor=1.0,
-                                    lb_freq=1, omp_schedule="static")
+                                    lb_freq=1, omp_schedule="static",
+                                    use_double=True)
         self.arg_parse.add_argument(
             "--allow-large-dt", action="store_true", dest="allow_large_dt",
             default=False,

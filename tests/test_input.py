@@ -151,6 +151,24 @@ def test_gpu_backend_without_device(tmp_path, flag, env, needle):
     assert not os.listdir(tmp_path)
 
 
+def test_gpu_runs_in_double_precision():
+    """``--opencl`` without ``--use-double`` still runs in double precision
+    (in single precision a step's movement at the paper's wall speed, about
+    1e-6 m, is the round-off of a position near 10 m)."""
+    from compyle.config import get_config
+    mod = _load(os.path.join(applications_dir(), "geostatic_column.py"))
+    cfg = get_config()
+    old = cfg.use_double
+    try:
+        cfg.use_double = False
+        app = mod.GeostaticColumn()
+        app.check_options([])
+        app._configure_global_config()   # what PySPH's setup does
+        assert cfg.use_double is True
+    finally:
+        cfg.use_double = old
+
+
 def test_openmp_schedule_default_is_static():
     """geosph's OpenMP loops give each thread one contiguous block
     (benchmarks/README.md, section 3: with 2 threads 6-16 % a step faster
