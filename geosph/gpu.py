@@ -10,7 +10,7 @@ Three things:
    friction, normals and part codes) stay on the host, and the first pull
    from the device (PySPH's neighbour search does one) overwrites them with
    zeros.  All properties are pushed again, with the number of real
-   particles (zero on the device for an array read from a file).
+   particles (zero for an array read from a file).
 2. :func:`enable_gpu_workarounds` (called by
    :class:`geosph.scheme.SymplecticEuler` when it is handed a GPU neighbour
    search).  PySPH 1.0b2's GPU neighbour search
@@ -45,13 +45,18 @@ def on_device(pa):
 
 def push_initial_state(arrays):
     """Copy every property of ``arrays`` from the host to the device, and
-    the number of real particles (an array read from a file, a saved
-    geostatic state, has its device copy made while it is still empty: the
-    device would count no real particle, the loops would skip them all and
-    the next pull would empty the host copy)."""
+    set the number of real particles on both.  An array read from a file
+    (a saved geostatic state, the output a ``--resume`` continues from) has
+    its device copy made while it is still empty: the device counts no
+    real particle, the loops would skip them all, and PySPH's first pull
+    hands that count to the host, whose property views then show no
+    particle.  The real ones (tag 0) come first."""
     for pa in arrays:
         if on_device(pa):
-            pa.gpu.num_real_particles = pa.get_number_of_particles(real=True)
+            tag = pa.properties["tag"].get_npy_array()
+            n = int(np.count_nonzero(tag == 0))
+            pa.set_num_real_particles(n)
+            pa.gpu.num_real_particles = n
             pa.gpu.push()
 
 

@@ -253,3 +253,26 @@ def test_opencl_settles_and_loads_as_cython(tmp_path):
         assert np.abs(so.eps_acc_p[io] - sc.eps_acc_p[ic]).max() < 1e-12
     assert np.all(runs["opencl"][1].eps_acc_p == 0.0)
     assert runs["cython"][2].eps_acc_p.max() > 1e-6   # the wall has yielded it
+
+
+def test_opencl_resume_continues_exactly(tmp_path):
+    """``--resume`` on OpenCL (the arrays come from an output file, as a
+    saved state's do) gives the uninterrupted run's state bit for bit."""
+    name, why = _opencl_device()
+    if name is None:
+        pytest.skip(why)
+    from pysph.solver.utils import load
+    gpu = ["--opencl", "--k0-start", "--pfreq", str(STEPS // 2)]
+    whole, parts = str(tmp_path / "whole"), str(tmp_path / "parts")
+    for d, extra in ((whole, []), (parts, ["--max-steps", str(STEPS // 2)]),
+                     (parts, ["--resume", parts])):
+        r = _run(d, gpu + extra)
+        assert r.returncode == 0, r.stderr[-3000:]
+    name = "retaining_wall_%05d.hdf5" % STEPS
+    a = load(os.path.join(whole, name))["arrays"]["soil"]
+    b = load(os.path.join(parts, name))["arrays"]["soil"]
+    ia, ib = _matched(a), _matched(b)
+    assert len(ia) == len(ib) == 1250
+    for p in ("x", "y", "u", "v", "s00", "s11", "s22", "s01", "eps_acc_p"):
+        assert np.array_equal(a.get(p)[ia], b.get(p)[ib]), p
+    assert np.abs(a.u).max() > 1e-4           # it moved
