@@ -276,3 +276,31 @@ def test_opencl_resume_continues_exactly(tmp_path):
     for p in ("x", "y", "u", "v", "s00", "s11", "s22", "s01", "eps_acc_p"):
         assert np.array_equal(a.get(p)[ia], b.get(p)[ib]), p
     assert np.abs(a.u).max() > 1e-4           # it moved
+
+
+def test_opencl_unstable_run_stops_where_cython_does(tmp_path):
+    """A time step 23x above the CFL bound (as in tests/test_cli.py): on
+    OpenCL the guard, reading the device, stops at the Cython run's step
+    with the same particle (by position), quantity and value, exit 3."""
+    name, why = _opencl_device()
+    if name is None:
+        pytest.skip(why)
+    import json
+    infos = []
+    for key, extra in (("cython", []), ("opencl", ["--opencl"])):
+        d = str(tmp_path / key)
+        r = subprocess.run(
+            [sys.executable, "-m", "geosph.cli", "run", "geostatic_column",
+             "-d", d, "-q", "--timestep", "3e-3", "--allow-large-dt",
+             "--pfreq", "5"] + extra, capture_output=True, text=True,
+            cwd=ROOT, timeout=600,
+            env=dict(os.environ, PYOPENCL_COMPILER_OUTPUT="0"))
+        assert r.returncode == 3, r.stderr[-3000:]
+        infos.append(json.load(open(os.path.join(d, "summary.json")))[
+            "unstable"])
+    c, o = infos
+    assert (o["step"], o["quantity"]) == (c["step"], c["quantity"])
+    assert o["x"] == pytest.approx(c["x"], abs=1e-9)
+    assert o["y"] == pytest.approx(c["y"], abs=1e-9)
+    assert float(o["value"].split()[0]) == pytest.approx(
+        float(c["value"].split()[0]), rel=1e-6)
