@@ -83,12 +83,18 @@ def _material():
                          c=0.0)
 
 
+def _size(scale=1):
+    """Length and height of the backfill ``scale`` times as long and as high
+    as the 10 m x 5 m one, in whole particle spacings."""
+    return (DX * round(WIDTH * scale / DX), DX * round(HEIGHT * scale / DX))
+
+
 def _lattice(scale=1):
     """Soil cell centres and the wall parts (base + both sides) of the
     backfill ``scale`` times as long and as high (``scale**2`` times the
     particles; the same dx, h and time step)."""
     from geosph.geometry import box_walls, rectangle, wall_layers_needed
-    w, hgt = WIDTH * scale, HEIGHT * scale
+    w, hgt = _size(scale)
     x, y = rectangle(0.0, w, 0.0, hgt, DX)
     parts = box_walls(w, hgt, DX, wall_layers_needed(HDX))
     return x, y, parts
@@ -129,9 +135,10 @@ def _bench_options(group, steps=1000, warmup=10):
     group.add_argument("--result", default=None,
                        help="write the result as JSON to this path "
                        "(rank 0)")
-    group.add_argument("--scale", type=int, default=1,
+    group.add_argument("--scale", type=float, default=1,
                        help="backfill SCALE times as long and high "
-                       "(SCALE^2 x 5,000 soil particles; default 1)")
+                       "(SCALE^2 x 5,000 soil particles; default 1; "
+                       "4.47: 100k, 14.14: 1M)")
     group.add_argument("--artificial-stress", action="store_true",
                        dest="artificial_stress", default=False,
                        help="geosph: assemble the artificial stress too "
@@ -194,6 +201,8 @@ class _BenchMixin:
         finite = True
         vmax = 0.0
         for pa in self.particles:
+            if getattr(pa, "gpu", None) is not None:
+                pa.gpu.pull("tag", "u", "v")   # the host copy is stale
             real = pa.tag == 0
             counts[pa.name] = int(self._reduce(int(np.count_nonzero(real)),
                                                "SUM"))
@@ -292,7 +301,7 @@ def _geosph_app():
             hdx = self.scheme.hdx
             x, y, parts = _lattice(self.options.scale)
             k0 = mat.k0_jaky
-            syy = -mat.rho * G * (HEIGHT * self.options.scale - y)
+            syy = -mat.rho * G * (_size(self.options.scale)[1] - y)
             soil = soil_array("soil", x, y, mat, DX, hdx,
                               stress=(k0 * syy, syy, k0 * syy, 0.0))
             wall = wall_array("wall", parts, mat.rho, DX, hdx)
