@@ -18,18 +18,13 @@ STEPS = 40
 
 
 def _opencl_device():
-    """Name of the first OpenCL device, or None and why not."""
+    """Name of the first OpenCL device, or None and why not (the check
+    ``--opencl`` makes before a run)."""
+    from geosph.validate import UserError, gpu_backend
     try:
-        import pyopencl as cl
-    except ImportError as e:
-        return None, "pyopencl is not installed (%s)" % e
-    try:
-        devs = [d for p in cl.get_platforms() for d in p.get_devices()]
-    except Exception as e:   # no ICD / no platform: pyopencl raises
-        return None, "no OpenCL platform (%s)" % e
-    if not devs:
-        return None, "no OpenCL device"
-    return devs[0].name.strip(), None
+        return gpu_backend(opencl=True), None
+    except UserError as e:
+        return None, str(e)
 
 
 def _run(d, extra):
