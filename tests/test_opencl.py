@@ -252,7 +252,7 @@ def test_opencl_settles_and_loads_as_cython(tmp_path):
 
 def test_opencl_resume_continues_exactly(tmp_path):
     """``--resume`` on OpenCL (the arrays come from an output file, as a
-    saved state's do) gives the uninterrupted run's state bit for bit."""
+    saved state's do) gives the uninterrupted run's state (to round-off)."""
     name, why = _opencl_device()
     if name is None:
         pytest.skip(why)
@@ -268,8 +268,15 @@ def test_opencl_resume_continues_exactly(tmp_path):
     b = load(os.path.join(parts, name))["arrays"]["soil"]
     ia, ib = _matched(a), _matched(b)
     assert len(ia) == len(ib) == 1250
-    for p in ("x", "y", "u", "v", "s00", "s11", "s22", "s01", "eps_acc_p"):
-        assert np.array_equal(a.get(p)[ia], b.get(p)[ib]), p
+    # bit for bit here, usually; the GPU search does not promise one order
+    # of the neighbours from run to run, so round-off is allowed (as
+    # against Cython above)
+    scale = np.abs(a.s11).max()
+    for p in ("s00", "s11", "s22", "s01"):
+        assert np.abs(a.get(p)[ia] - b.get(p)[ib]).max() < 1e-9 * scale, p
+    for p, tol in (("x", 1e-12), ("y", 1e-12), ("u", 1e-10), ("v", 1e-10),
+                   ("eps_acc_p", 1e-12)):
+        assert np.abs(a.get(p)[ia] - b.get(p)[ib]).max() < tol, p
     assert np.abs(a.u).max() > 1e-4           # it moved
 
 
