@@ -27,9 +27,9 @@ def _opencl_device():
         return None, str(e)
 
 
-def _run(d, extra):
-    cmd = [sys.executable, "-m", "geosph.cli", "run", "retaining_wall",
-           "--dx", "0.2", "--max-steps", str(STEPS),
+def _run(d, extra, scene="retaining_wall", dx="0.2"):
+    cmd = [sys.executable, "-m", "geosph.cli", "run", scene,
+           "--dx", dx, "--max-steps", str(STEPS),
            "--pfreq", str(STEPS), "-q", "-d", d] + extra
     env = dict(os.environ, OMP_NUM_THREADS="1", PYOPENCL_COMPILER_OUTPUT="0")
     return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT,
@@ -306,3 +306,32 @@ def test_opencl_unstable_run_stops_where_cython_does(tmp_path):
     assert o["y"] == pytest.approx(c["y"], abs=1e-9)
     assert float(o["value"].split()[0]) == pytest.approx(
         float(c["value"].split()[0]), rel=1e-6)
+
+
+def test_opencl_fault_matches_cython(tmp_path):
+    """The fault scene (its moving footwall and fault walls) on OpenCL gives
+    the Cython state after 40 steps from K0 (dx = 4 m: 380 soil
+    particles)."""
+    name, why = _opencl_device()
+    if name is None:
+        pytest.skip(why)
+    from pysph.solver.utils import load
+    out = {}
+    for key, extra in (("cython", []), ("opencl", ["--opencl"])):
+        d = str(tmp_path / key)
+        r = _run(d, ["--k0-start"] + extra, scene="fault_propagation",
+                 dx="4")
+        assert r.returncode == 0, r.stderr[-3000:]
+        out[key] = load(os.path.join(d, "fault_propagation_%05d.hdf5"
+                                     % STEPS))["arrays"]["soil"]
+    sc, so = out["cython"], out["opencl"]
+    ic, io = _matched(sc), _matched(so)
+    assert len(ic) == len(io) == 380
+    assert np.abs(sc.u).max() > 1e-3            # the footwall has moved
+    scale = np.abs(sc.s11).max()
+    for p in ("s00", "s11", "s22", "s01"):
+        assert np.abs(so.get(p)[io] - sc.get(p)[ic]).max() < 1e-9 * scale, p
+    for p in ("x", "y"):
+        assert np.abs(so.get(p)[io] - sc.get(p)[ic]).max() < 1e-11, p
+    for p in ("u", "v"):
+        assert np.abs(so.get(p)[io] - sc.get(p)[ic]).max() < 1e-10, p
