@@ -52,25 +52,28 @@ def output_files(directory, fname="retaining_wall"):
 
 # -- forces ----------------------------------------------------------------
 class WallForce:
-    """The force the soil exerts on a wall part, from output files.  One
-    PySPH evaluator is built and reused for every file of a run."""
+    """The force the soil exerts on a wall part, from the arrays of output
+    files.  One PySPH evaluator is built and reused for every file of a
+    run."""
 
     def __init__(self, material, part=MOBILE):
         self.material = material
         self.part = part
         self.ev = None
 
-    def _arrays(self, fname):
-        arrays = load(fname)["arrays"]
+    @staticmethod
+    def _arrays(arrays):
         soil, wall = arrays["soil"], arrays["wall"]
         for p in ("bl00", "bl01", "bl10", "bl11", "au", "av", "aw"):
             if p not in wall.properties:
                 wall.add_property(p)
         return soil, wall
 
-    def __call__(self, fname):
-        """``(Fx, Fy)`` [N/m] on the wall particles of ``part``."""
-        soil, wall = self._arrays(fname)
+    def __call__(self, arrays):
+        """``(Fx, Fy)`` [N/m] on the wall particles of ``part``; ``arrays``
+        as an output file's ``load(f)["arrays"]`` (the wall gets the
+        evaluator's properties)."""
+        soil, wall = self._arrays(arrays)
         if self.ev is None:
             from pysph.base.kernels import WendlandQuintic
             from pysph.sph.equation import Group
@@ -95,18 +98,15 @@ class WallForce:
                 float(np.sum(wall.m[sel] * wall.av[sel])))
 
 
-def force_history(files, material, mode, velocity):
-    """Rows ``(t, wall displacement, P_n, P_v, Fx, Fy)``.  The soil is on
-    the +x side of the mobile wall in both modes, so it pushes the wall
-    towards -x: ``P_n = -Fx``; ``P_v = -Fy`` is positive when the soil
-    drags the wall down."""
-    force = WallForce(material)
-    rows = []
-    for f in files:
-        t = float(load(f)["solver_data"]["t"])
-        fx, fy = force(f)
-        rows.append((t, velocity * t, -fx, -fy, fx, fy))
-    return rows
+def force_row(force, data, velocity):
+    """The row ``(t, wall displacement, P_n, P_v, Fx, Fy)`` of one loaded
+    output file (``data = load(f)``).  The soil is on the +x side of the
+    mobile wall in both modes, so it pushes the wall towards -x:
+    ``P_n = -Fx``; ``P_v = -Fy`` is positive when the soil drags the wall
+    down."""
+    t = float(data["solver_data"]["t"])
+    fx, fy = force(data["arrays"])
+    return (t, velocity * t, -fx, -fy, fx, fy)
 
 
 # -- band ------------------------------------------------------------------
@@ -240,19 +240,19 @@ def analyse(directory, params=None, figures=True):
     files = output_files(directory)
     if not files:
         raise ValueError("no retaining_wall output files in %s" % directory)
-    rows = force_history(files, mat, mode, V)
-    with open(os.path.join(directory, "wall_force.csv"), "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["time_s", "wall_displacement_m", "Pn_N_per_m",
-                    "Pv_N_per_m", "Fx_N_per_m", "Fy_N_per_m"])
-        for r in rows:
-            w.writerow(["%.6g" % v for v in r])
+    # one pass over the files, each read once (reading is most of the
+    # analysis): the wall force, then the band's progress
+    force = WallForce(mat)
     sign = -1.0 if mode == "active" else 1.0
+    rows = []
     onset = full = None
     history = []
     prev = None
-    for f, r in zip(files, rows):
-        soil = load(f)["arrays"]["soil"]
+    for f in files:
+        data = load(f)
+        r = force_row(force, data, V)
+        rows.append(r)
+        soil = data["arrays"]["soil"]
         order = _ordered(soil)
         eps = soil.eps_acc_p[order]
         if prev is None:
@@ -271,7 +271,13 @@ def analyse(directory, params=None, figures=True):
             full = r[1]
         history.append(dict(wall_displacement=r[1], localised=loc,
                             traced_fraction=frac))
-    soil = load(files[-1])["arrays"]["soil"]
+    with open(os.path.join(directory, "wall_force.csv"), "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["time_s", "wall_displacement_m", "Pn_N_per_m",
+                    "Pv_N_per_m", "Fx_N_per_m", "Fy_N_per_m"])
+        for r in rows:
+            w.writerow(["%.6g" % v for v in r])
+    # the last file's soil is the final state
     wall_x = sign * rows[-1][1]
     pts, thr = band_centres(soil, wall_x, L, H, dx, h)
     angle, line = band_angle(pts, H)
