@@ -103,8 +103,16 @@ class GeoApplication(Application):
             validate.cfl_factor(o.cfl)
         validate.exclusive(o, "--resume", "--restart-file")
         validate.omp_schedule(getattr(o, "omp_schedule", None))
-        validate.gpu_backend(opencl=getattr(o, "with_opencl", False),
-                             cuda=getattr(o, "with_cuda", False))
+        opencl = getattr(o, "with_opencl", False)
+        cuda = getattr(o, "with_cuda", False)
+        if (opencl or cuda) and self.num_procs > 1:
+            # PySPH 1.0b2's parallel manager moves particles on the host
+            # only (with device arrays it stops in its first update)
+            raise UserError("--opencl / --cuda run on one process; this run "
+                            "has %d MPI ranks: run the GPU on one rank, or "
+                            "the ranks without --opencl / --cuda"
+                            % self.num_procs)
+        validate.gpu_backend(opencl=opencl, cuda=cuda)
         if getattr(o, "ghost_layers", 2) < 2:
             # the walls' groups run on ghost walls (GeoScheme.get_equations)
             raise UserError("--ghost-layers %g is too thin for geosph; valid: "

@@ -147,3 +147,21 @@ def test_cell_order_keeps_ghosts_and_renumbers():
         assert np.array_equal(got[50:], old[50:]), p
     cells = np.floor((pa.x[:50] - pa.x[:50].min()) / 0.5)
     assert np.all(np.diff(cells) >= 0)    # columns of cells in order
+
+
+def test_gpu_with_several_ranks_is_refused(tmp_path):
+    """PySPH's parallel manager moves particles on the host only (with
+    device arrays it stops with a traceback in its first update): two
+    ranks with ``--opencl`` stop at once with one line, exit 2, nothing
+    made."""
+    cmd = ["mpirun", "--allow-run-as-root", "--oversubscribe", "-np", "2"] \
+        + RUN + ["-d", str(tmp_path / "out"), "--opencl"]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300,
+                       env=dict(os.environ, OMP_NUM_THREADS="1"))
+    assert r.returncode == 2, r.stderr[-3000:]
+    lines = [l for l in r.stderr.splitlines() if l.startswith("geosph:")]
+    assert lines == ["geosph: error: --opencl / --cuda run on one process; "
+                     "this run has 2 MPI ranks: run the GPU on one rank, or "
+                     "the ranks without --opencl / --cuda"], r.stderr
+    assert "Traceback" not in r.stderr
+    assert not (tmp_path / "out").exists()
