@@ -184,6 +184,7 @@ class _BenchMixin:
         return self.comm.allreduce(value, op=getattr(MPI, op))
 
     def _report(self, soil_name, wall_name, evaluations, extra):
+        from geosph.gpu import on_device
         o = self.options
         timed, total = self._bench_solve()
         timed = self._reduce(timed, "MAX")
@@ -201,7 +202,7 @@ class _BenchMixin:
         finite = True
         vmax = 0.0
         for pa in self.particles:
-            if getattr(pa, "gpu", None) is not None:
+            if on_device(pa):
                 pa.gpu.pull("tag", "u", "v")   # the host copy is stale
             real = pa.tag == 0
             counts[pa.name] = int(self._reduce(int(np.count_nonzero(real)),

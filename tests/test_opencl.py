@@ -1,5 +1,9 @@
-"""The retaining-wall scene on PySPH's OpenCL backend (double precision)
-gives the Cython result.
+"""geosph on PySPH's OpenCL backend: the retaining-wall scene (from K0,
+from a saved state, resumed, the whole default path) and the fault scene
+give the Cython result; the per-step callbacks (run guard, settling
+criterion, snapshot) read the device; an unstable run stops where the
+Cython run does.  Runs are in double precision, geosph's default on GPU
+backends (single precision would miss the tolerances here).
 
 Runs on whatever OpenCL device is present (on a CPU-only machine Debian's
 ``pocl-opencl-icd`` driver); skipped, with the reason, when pyopencl or an
@@ -59,16 +63,14 @@ def test_opencl_matches_cython(tmp_path, start):
         c = _run(cython, [])
         gpu_start = ["--init-from", os.path.join(cython, "geostatic")]
     assert c.returncode == 0, c.stderr[-3000:]
-    o = _run(str(tmp_path / "opencl"), ["--opencl", "--use-double"] +
-             gpu_start)
+    o = _run(str(tmp_path / "opencl"), ["--opencl"] + gpu_start)
     assert o.returncode == 0, o.stderr[-3000:]
     sc, wc, fc = _final(str(tmp_path / "cython"))
     so, wo, fo = _final(str(tmp_path / "opencl"))
     assert os.path.basename(fc) == os.path.basename(fo)   # same step
     # the GPU search may order particles and neighbours differently: match
-    # soil particles by their initial position
-    ic = np.lexsort((sc.x0, sc.y0))
-    io = np.lexsort((so.x0, so.y0))
+    # soil particles by their reference position
+    ic, io = _matched(sc), _matched(so)
     assert len(ic) == len(io) == 1250
     scale = np.abs(sc.s11).max()
     assert scale > 5e4                  # a loaded backfill (rho g H ~ 1e5)
@@ -225,8 +227,7 @@ def test_opencl_settles_and_loads_as_cython(tmp_path):
         pytest.skip(why)
     from pysph.solver.utils import load
     runs = {}
-    for key, extra in (("cython", []), ("opencl", ["--opencl",
-                                                   "--use-double"])):
+    for key, extra in (("cython", []), ("opencl", ["--opencl"])):
         d = str(tmp_path / key)
         r = _run(d, extra)
         assert r.returncode == 0, r.stderr[-3000:]
