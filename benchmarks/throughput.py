@@ -451,6 +451,14 @@ def _configs(ranks):
              extra=["--artificial-stress"], group="variants"),
         _cfg("as_omp2", "geosph 2 thr, artificial stress",
              extra=["--artificial-stress"], group="variants", **omp),
+        # the ranks waiting the way MPI does (polling all the time) instead
+        # of geosph's poll-then-sleep (geosph.parallel)
+        _cfg("geosph_mpi%d_poll" % ranks, "geosph mpirun -np %d, MPI's "
+             "waiting" % ranks, ranks=ranks, extra=["--mpi-wait", "poll"],
+             group="variants"),
+        _cfg("geosph_mpi%d_20k_poll" % ranks, "geosph mpirun -np %d, 20k, "
+             "MPI's waiting" % ranks, ranks=ranks, scale=2,
+             extra=["--mpi-wait", "poll"], group="variants"),
     ]
     # 5k and 20k serial are in "main"
     for k in (4, 8):
@@ -758,6 +766,10 @@ def run_driver(argv):
                         c["extra"], c["scale"])),
                     all_particle_steps_per_s=[
                         x["particle_steps_per_s"] for x in rs],
+                    all_particle_steps_per_s_median_step=[
+                        x.get("particle_steps_per_s_median_step")
+                        for x in rs],
+                    all_steal_timed=[x.get("steal_timed") for x in rs],
                     best_particle_steps_per_s_median_step=max(
                         x.get("particle_steps_per_s_median_step") or 0.0
                         for x in rs),
@@ -797,6 +809,8 @@ def run_driver(argv):
                                              "geosph_serial_20k"),
         geosph_mpi_speedup_5k=ratio(mpi, "geosph_serial"),
         geosph_mpi_speedup_20k=ratio(mpi + "_20k", "geosph_serial_20k"),
+        mpi_sleep_over_poll_5k=ratio(mpi, mpi + "_poll"),
+        mpi_sleep_over_poll_20k=ratio(mpi + "_20k", mpi + "_20k_poll"),
         skin_over_search_every_step_serial=ratio(
             "geosph_serial", "geosph_noskin_serial"),
         skin_over_search_every_step_omp2=ratio(

@@ -16,6 +16,7 @@ from pysph.solver.application import Application
 
 from . import validate
 from .guard import RunGuard, Unstable, padded_box
+from .parallel import MPI_WAIT_MODES, SPIN_S, set_mpi_wait
 from .progress import add_progress_options, attach_progress
 from .restart import (PARTIAL, Interrupted, Interrupter, Snapshot,
                       install_atomic_output, latest_output, read_extra_state)
@@ -70,6 +71,14 @@ class GeoApplication(Application):
             "--allow-large-dt", action="store_true", dest="allow_large_dt",
             default=False,
             help="accept a --timestep above the CFL bound a h / c")
+        self.arg_parse.add_argument(
+            "--mpi-wait", choices=MPI_WAIT_MODES, default="sleep",
+            dest="mpi_wait",
+            help="how an MPI rank waits for the others: 'sleep' polls for "
+            "up to %g ms, then sleeps between polls (default: on a VM a "
+            "rank polling for a late one makes the hypervisor take more CPU "
+            "time, geosph.parallel); 'poll' uses MPI's own waiting"
+            % (1e3 * SPIN_S))
         add_progress_options(self.arg_parse)
         self.arg_parse.add_argument(
             "--resume", default=None, dest="resume", metavar="DIR",
@@ -89,6 +98,7 @@ class GeoApplication(Application):
     def _process_command_line(self):
         """Checks common to every scene, before the scene's own."""
         self.check_run_options(self.options)
+        set_mpi_wait(self.options.mpi_wait)
         super()._process_command_line()
 
     def check_run_options(self, o):

@@ -164,8 +164,9 @@ class RunGuard:
         if comm is not None:
             # one small reduction; the details travel only when needed
             from mpi4py import MPI
+            from .parallel import allreduce
             with profile_ctx("RunGuard.allreduce"):
-                bad = comm.allreduce(problem is not None, op=MPI.LOR)
+                bad = allreduce(comm, problem is not None, MPI.MAX) > 0.0
             if bad:
                 found = [p for p in comm.allgather(problem)
                          if p is not None]

@@ -34,15 +34,73 @@ is used up (some particle anywhere has moved half the skin since the last
 rebuild, :class:`SkinCheck`); between rebuilds the neighbour lists are
 kept too.  Two ranks reproduce a serial run to round-off
 (``tests/test_parallel.py``).
+
+How a rank waits for the others (``--mpi-wait``, :func:`set_mpi_wait`):
+Open MPI's blocking calls poll without pause until the message is there,
+so a rank that arrives first keeps its CPU busy for as long as the other
+is late.  On a VM the hypervisor then takes more CPU time from the guest
+(steal), and a stalled rank stalls the other at the next exchange.  By
+default geosph's exchanges and reductions poll for at most
+:data:`SPIN_S` and then sleep :data:`NAP_S` between polls
+(:func:`wait_all`); ``--mpi-wait poll`` keeps MPI's own waiting.  On the
+2-core VM of ``benchmarks/README.md`` (section 3, "MPI: sleeping while
+waiting") two ranks lost 3-18 % of the CPUs to steal in the timed steps
+with MPI's waiting and 0-8 % with geosph's, and their mean rate at 5,000
+and 20,000 particles was 1.06-1.23x that with MPI's waiting (the median
+ratio over the rounds of each of two interleaved runs, 16 rounds).
 """
 import inspect
+import time
 
 import numpy as np
 from compyle.profile import profile_ctx
 
 __all__ = ["GhostExchange", "GroupSync", "written_props", "source_props",
            "stepped_props", "ghost_inputs", "restrict", "SkinCheck",
-           "order_real_particles"]
+           "order_real_particles", "set_mpi_wait", "wait_all", "allreduce",
+           "MPI_WAIT_MODES"]
+
+#: ``sleep``: poll for up to :data:`SPIN_S`, then sleep between polls;
+#: ``poll``: MPI's own waiting (polls until done)
+MPI_WAIT_MODES = ("sleep", "poll")
+#: longest a waiting rank polls before it starts to sleep (s): longer than
+#: the usual difference in arrival between ranks within a step
+SPIN_S = 3e-3
+#: sleep between polls after that (s; the kernel adds its timer slack)
+NAP_S = 5e-5
+_mpi_wait = "sleep"
+
+
+def set_mpi_wait(mode):
+    """How this process waits for messages from here on: one of
+    :data:`MPI_WAIT_MODES`."""
+    global _mpi_wait
+    if mode not in MPI_WAIT_MODES:
+        raise ValueError("MPI wait mode %r is invalid; valid: %s"
+                         % (mode, ", ".join(MPI_WAIT_MODES)))
+    _mpi_wait = mode
+
+
+def wait_all(requests):
+    """Wait for the MPI ``requests`` to complete, the way
+    :func:`set_mpi_wait` chose."""
+    from mpi4py import MPI
+    if _mpi_wait == "poll":
+        MPI.Request.Waitall(requests)
+        return
+    t0 = time.perf_counter()
+    while not MPI.Request.Testall(requests):
+        if time.perf_counter() - t0 > SPIN_S:
+            time.sleep(NAP_S)
+
+
+def allreduce(comm, value, op):
+    """``comm.allreduce`` of one number (returned as a float), waiting as
+    :func:`wait_all` does."""
+    send = np.array([float(value)])
+    recv = np.empty(1)
+    wait_all([comm.Iallreduce(send, recv, op=op)])
+    return float(recv[0])
 
 _METHODS = ("initialize", "initialize_pair", "loop", "loop_all",
             "post_loop", "reduce")
@@ -210,8 +268,12 @@ class GhostExchange:
     ``pm`` is PySPH's parallel manager.  After every ``pm.update()`` call
     :meth:`rebuild`; then :meth:`refresh` sends, for each array, the chosen
     floating-point properties of the exported particles in one message per
-    array and writes them over the ghost slots, in the order PySPH's own
-    exchange put the ghosts there.
+    array and pair of ranks and writes them over the ghost slots, in the
+    order PySPH's own exchange put the ghosts there (by sending rank; tested
+    against Zoltan's exchange on three ranks in ``tests/test_parallel.py``).
+    The messages are plain MPI sends and receives, waited for by
+    :func:`wait_all`; Zoltan's exchange, which PySPH uses, begins each one
+    with a reduction over all ranks.
     """
 
     def __init__(self, pm, step_props=None):
@@ -225,22 +287,29 @@ class GhostExchange:
         """New plans after a halo rebuild; ``renumber``: per array,
         ``new_index[old_index]`` of real particles reordered since PySPH
         made its export lists (:func:`order_real_particles`)."""
-        from pyzoltan.core.zoltan_comm import ZComm
+        comm = self.pm.comm
+        size = comm.Get_size()
         self.plans = []
         for k, ex in enumerate(self.pm.pa_exchanges):
             pa = ex.pa
             idx = ex.exportParticleLocalids.get_npy_array().astype(np.int64)
             if renumber is not None:
                 idx = renumber[k][idx]
-            procs = ex.exportParticleProcs.get_npy_array().astype(np.int32)
-            zc = ZComm(self.pm.comm, _TAG + k, len(idx), procs)
-            if zc.nreturn != ex.num_remote:
+            procs = ex.exportParticleProcs.get_npy_array().astype(np.int64)
+            # PySPH's exchange (Zoltan's) sent each rank its particles in
+            # export order and put what arrived in order of the sending
+            # rank: the same order here
+            order = np.argsort(procs, kind="stable")
+            nsend = np.bincount(procs, minlength=size)
+            nrecv = np.array(comm.alltoall([int(c) for c in nsend]))
+            if nrecv.sum() != ex.num_remote:
                 raise RuntimeError(
                     "ghost exchange of %r: %d ghosts expected, %d sent"
-                    % (pa.name, ex.num_remote, zc.nreturn))
+                    % (pa.name, ex.num_remote, nrecv.sum()))
             doubles = [p for p in ex.lb_props
                        if pa.properties[p].get_c_type() == "double"]
-            self.plans.append(dict(pa=pa, idx=idx, zc=zc, tag=_TAG + k,
+            self.plans.append(dict(pa=pa, idx=idx[order], tag=_TAG + k,
+                                   nsend=nsend, nrecv=nrecv,
                                    nlocal=int(ex.num_local),
                                    nremote=int(ex.num_remote),
                                    doubles=doubles))
@@ -281,11 +350,8 @@ class GhostExchange:
                     send[:, c:c + s] = arr.reshape(-1, s)[idx]
                 c += s
             recv = np.empty((nr, width))
-            zc = plan["zc"]
-            zc.set_nbytes(8 * width)
-            zc.set_tag(plan["tag"])
-            with profile_ctx("GhostExchange.Comm_Do"):   # waits for the owner
-                zc.Comm_Do(send, recv)
+            with profile_ctx("GhostExchange.exchange"):  # waits for the owner
+                self._exchange(plan, send, recv)
             c = 0
             for arr, s in cols:
                 if s == 1:
@@ -293,6 +359,22 @@ class GhostExchange:
                 else:
                     arr.reshape(-1, s)[n0:n0 + nr] = recv[:, c:c + s]
                 c += s
+
+
+    def _exchange(self, plan, send, recv):
+        """Rows of ``send`` (grouped by destination rank, in rank order) to
+        the ranks that hold them as ghosts; ``recv`` is filled in order of
+        the sending rank."""
+        comm, tag = self.pm.comm, plan["tag"]
+        requests = []
+        for rows, buf, post in ((plan["nrecv"], recv, comm.Irecv),
+                                (plan["nsend"], send, comm.Isend)):
+            start = 0
+            for rank, n in enumerate(rows):
+                if n:
+                    requests.append(post(buf[start:start + n], rank, tag))
+                    start += n
+        wait_all(requests)
 
 
 class SkinCheck:
@@ -321,7 +403,7 @@ class SkinCheck:
         if self.comm is not None:
             from mpi4py import MPI
             with profile_ctx("SkinCheck.allreduce"):
-                moved = self.comm.allreduce(moved, op=MPI.MAX)
+                moved = allreduce(self.comm, moved, MPI.MAX)
         return moved > 0.0
 
     def remember(self, particles):

@@ -52,6 +52,8 @@ COLUMN = [
     (["--omp-schedule", "dynamic,0"], "--omp-schedule dynamic,0 is invalid; "
      "valid: static, dynamic or guided"),
     (["--omp-schedule", "fastest"], "--omp-schedule fastest is invalid"),
+    (["--mpi-wait", "spin"], "argument --mpi-wait: invalid choice: 'spin' "
+     "(choose from 'sleep', 'poll')"),
 ]
 
 

@@ -1,5 +1,7 @@
 """Two MPI ranks reproduce a serial run (geosph.parallel), on both loading
-scenes.
+scenes; the ghost exchange places the ghosts where PySPH's own exchange
+does, on three ranks; a rank waiting for a late one sleeps (by default) or
+polls (``--mpi-wait poll``).
 
 The active retaining wall, coarse (dx 0.25 m) and fast (0.5 m/s, the wall
 moves 0.1 m in 600 steps): the wall drags the soil, the backfill yields and
@@ -30,6 +32,10 @@ RUN = [sys.executable, "-m", "geosph.cli", "run", "retaining_wall",
        "--wall-velocity", "0.5", "--wall-displacement", "0.1", "-q"]
 FIELDS = ("x", "y", "u", "v", "rho", "s00", "s01", "s11", "s22",
           "eps_acc_p")
+
+
+PROBE = os.path.join(os.path.dirname(os.path.abspath(__file__)),
+                     "exchange_probe.py")
 
 
 def run(out, extra=(), mpi=0, env=None):
@@ -165,3 +171,45 @@ def test_gpu_with_several_ranks_is_refused(tmp_path):
                      "the ranks without --opencl / --cuda"], r.stderr
     assert "Traceback" not in r.stderr
     assert not (tmp_path / "out").exists()
+
+
+def mpirun_probe(ranks, *args):
+    r = subprocess.run(["mpirun", "--allow-run-as-root", "--oversubscribe",
+                        "-np", str(ranks), sys.executable, PROBE] +
+                       list(args), capture_output=True, text=True,
+                       env=dict(os.environ, OMP_NUM_THREADS="1"),
+                       timeout=300)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    return r.stdout.split()
+
+
+@pytest.mark.parametrize("mode", ["sleep", "poll"])
+def test_ghost_exchange_places_ghosts_as_zoltan_does(mode):
+    """geosph's exchange (mpi4py messages, one a pair of ranks) fills the
+    ghost slots in the order PySPH's own exchange (Zoltan's) put the
+    ghosts there: by sending rank, each rank's in export order.  Three
+    ranks, every rank sending to both others, the export list shuffled and
+    some particles sent to two ranks, a plain and a stride-2 property: the
+    values must be equal, not close (they are copies).  Grouping the sends
+    by export order instead of by rank, or posting the ranks in reverse
+    order, makes every rank differ."""
+    words = mpirun_probe(3, mode, "order")
+    assert sorted(words[0::3]) == ["OK"] * 3, words
+    assert all(int(n) > 0 for n in words[2::3])
+
+
+def test_a_waiting_rank_sleeps_unless_told_to_poll():
+    """Rank 0 waits 1 s for rank 1 (a message, then a reduction).  With
+    MPI's own waiting it polls all that time (measured 0.999 s of CPU);
+    with geosph's default it polls 3 ms and then sleeps between polls
+    (measured 0.24 s of CPU: every 50 us sleep costs this VM about 40 us
+    of CPU to wake from).  0.5 s lies between the two; the wall time shows
+    both waited for rank 1."""
+    cpu = {}
+    for mode in ("sleep", "poll"):
+        words = mpirun_probe(2, mode, "late")
+        assert words[0] == "WAIT", words
+        wall, cpu[mode] = float(words[1]), float(words[2])
+        assert 0.99 < wall < 5.0, (mode, wall)
+    assert cpu["sleep"] < 0.5, cpu
+    assert cpu["poll"] > 0.7, cpu
