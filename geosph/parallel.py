@@ -45,9 +45,9 @@ default geosph's exchanges and reductions poll for at most
 (:func:`wait_all`); ``--mpi-wait poll`` keeps MPI's own waiting.  On the
 2-core VM of ``benchmarks/README.md`` (section 3, "MPI: sleeping while
 waiting") two ranks lost 3-18 % of the CPUs to steal in the timed steps
-with MPI's waiting and 0-8 % with geosph's, and their mean rate at 5,000
-and 20,000 particles was 1.06-1.23x that with MPI's waiting (the median
-ratio over the rounds of each of two interleaved runs, 16 rounds).
+with MPI's waiting and 0-8 % with geosph's; their mean rate at 5,000
+and 20,000 particles was 0.98-1.23x that with MPI's waiting (the median
+ratio over the rounds of each of three interleaved runs, 22 rounds).
 """
 import inspect
 import time
