@@ -360,7 +360,9 @@ class GeoApplication(Application):
         if comm is None:
             return value
         from mpi4py import MPI
-        return comm.allreduce(value, op=MPI.SUM)
+        from .parallel import allreduce
+        total = allreduce(comm, value, MPI.SUM)     # waits as --mpi-wait says
+        return int(total) if isinstance(value, (int, np.integer)) else total
 
     def output_path(self, name):
         """``name`` inside the run's output folder."""

@@ -360,7 +360,6 @@ class GhostExchange:
                     arr.reshape(-1, s)[n0:n0 + nr] = recv[:, c:c + s]
                 c += s
 
-
     def _exchange(self, plan, send, recv):
         """Rows of ``send`` (grouped by destination rank, in rank order) to
         the ranks that hold them as ghosts; ``recv`` is filled in order of

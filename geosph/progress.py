@@ -177,7 +177,12 @@ class Progress:
         due = self.printing and now - self.last >= self.every
         comm = self.app.mpi_comm
         if comm is not None:
-            due = comm.bcast(due, root=0)
+            # rank 0's clock decides (a reduction, waited for as
+            # --mpi-wait says)
+            from mpi4py import MPI
+            from .parallel import allreduce
+            due = allreduce(comm, bool(due) and comm.Get_rank() == 0,
+                            MPI.MAX) > 0.0
         if not due:
             return
         t = solver.t + solver.dt   # the callback runs before t advances

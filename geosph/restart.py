@@ -269,6 +269,7 @@ class Interrupter:
             if solver.count % self.every:
                 return
             from mpi4py import MPI
-            signum = self.comm.allreduce(signum, op=MPI.MAX)
+            from .parallel import allreduce
+            signum = int(allreduce(self.comm, signum, MPI.MAX))
         if signum:
             raise Interrupted(signum)
