@@ -42,7 +42,10 @@ is late.  On a VM the hypervisor then takes more CPU time from the guest
 (steal), and a stalled rank stalls the other at the next exchange.  By
 default geosph's exchanges and reductions poll for at most
 :data:`SPIN_S` and then sleep :data:`NAP_S` between polls
-(:func:`wait_all`); ``--mpi-wait poll`` keeps MPI's own waiting.  On the
+(:func:`wait_all`, :func:`allreduce`: the ghost refreshes, the skin
+check, the run guard and the periodic checks); ``--mpi-wait poll`` keeps
+MPI's own waiting, which PySPH's own collective steps (the halo rebuild,
+every few hundred steps; writing output) always use.  On the
 2-core VM of ``benchmarks/README.md`` (section 3, "MPI: sleeping while
 waiting") two ranks lost 3-18 % of the CPUs to steal in the timed steps
 with MPI's waiting and 0-8 % with geosph's; their mean rate at 5,000
