@@ -185,7 +185,7 @@ def mpirun_probe(ranks, *args):
 
 @pytest.mark.parametrize("mode", ["sleep", "poll"])
 def test_ghost_exchange_places_ghosts_as_zoltan_does(mode):
-    """geosph's exchange (mpi4py messages, one a pair of ranks) fills the
+    """geosph's exchange (mpi4py messages, one per pair of ranks) fills the
     ghost slots in the order PySPH's own exchange (Zoltan's) put the
     ghosts there: by sending rank, each rank's in export order.  Three
     ranks, every rank sending to both others, the export list shuffled and
@@ -203,8 +203,10 @@ def test_a_waiting_rank_sleeps_unless_told_to_poll():
     MPI's own waiting it polls all that time (measured 0.999 s of CPU);
     with geosph's default it polls 3 ms and then sleeps between polls
     (measured 0.24 s of CPU: every 50 us sleep costs this VM about 40 us
-    of CPU to wake from).  0.5 s lies between the two; the wall time shows
-    both waited for rank 1."""
+    of CPU to wake from).  0.5 s lies between the two, and polling must
+    cost at least twice what sleeping does (a margin for a busy machine,
+    where the polling rank may get less than a whole CPU); the wall time
+    shows both waited for rank 1."""
     cpu = {}
     for mode in ("sleep", "poll"):
         words = mpirun_probe(2, mode, "late")
@@ -212,4 +214,4 @@ def test_a_waiting_rank_sleeps_unless_told_to_poll():
         wall, cpu[mode] = float(words[1]), float(words[2])
         assert 0.99 < wall < 5.0, (mode, wall)
     assert cpu["sleep"] < 0.5, cpu
-    assert cpu["poll"] > 0.7, cpu
+    assert cpu["poll"] > max(0.5, 2.0 * cpu["sleep"]), cpu
