@@ -50,7 +50,7 @@ every few hundred steps; writing output) always use.  On the
 waiting") two ranks lost 3-18 % of the CPUs to steal in the timed steps
 with MPI's waiting and 0-8 % with geosph's; their mean rate at 5,000
 and 20,000 particles was 0.98-1.23x that with MPI's waiting (the median
-ratio over the rounds of each of three interleaved runs, 22 rounds).
+ratio over the rounds of each of five interleaved runs, 34 rounds).
 """
 import inspect
 import time
