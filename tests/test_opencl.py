@@ -21,14 +21,14 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 STEPS = 40
 
 
-def _opencl_device():
-    """Name of the first OpenCL device, or None and why not (the check
-    ``--opencl`` makes before a run)."""
+def _need_opencl():
+    """Skip the test, saying why, unless an OpenCL device is there (the
+    check ``--opencl`` makes before a run)."""
     from geosph.validate import UserError, gpu_backend
     try:
-        return gpu_backend(opencl=True), None
+        gpu_backend(opencl=True)
     except UserError as e:
-        return None, str(e)
+        pytest.skip(str(e))
 
 
 def _run(d, extra, scene="retaining_wall", dx="0.2"):
@@ -51,9 +51,7 @@ def _final(d):
 def test_opencl_matches_cython(tmp_path, start):
     """From a K0 state, and from a settled state read from its file (the
     scene's default path: settle, save, load)."""
-    name, why = _opencl_device()
-    if name is None:
-        pytest.skip(why)
+    _need_opencl()
     cython = str(tmp_path / "cython")
     if start == "k0":
         c = _run(cython, ["--k0-start"])
@@ -96,9 +94,7 @@ def test_opencl_matches_cython(tmp_path, start):
 def device_soil():
     """A 10 x 5 lattice of soil on the OpenCL device (double precision),
     host and device alike and clean."""
-    name, why = _opencl_device()
-    if name is None:
-        pytest.skip(why)
+    _need_opencl()
     from compyle.config import get_config
     from pysph.base.utils import get_particle_array
     cfg = get_config()
@@ -222,9 +218,7 @@ def test_opencl_settles_and_loads_as_cython(tmp_path):
     kinetic-energy criterion at the Cython run's step, the saved state has
     its accumulators reset, and the loading from it gives the Cython
     result (about a minute on pocl)."""
-    name, why = _opencl_device()
-    if name is None:
-        pytest.skip(why)
+    _need_opencl()
     from pysph.solver.utils import load
     runs = {}
     for key, extra in (("cython", []), ("opencl", ["--opencl"])):
@@ -254,9 +248,7 @@ def test_opencl_settles_and_loads_as_cython(tmp_path):
 def test_opencl_resume_continues_exactly(tmp_path):
     """``--resume`` on OpenCL (the arrays come from an output file, as a
     saved state's do) gives the uninterrupted run's state (to round-off)."""
-    name, why = _opencl_device()
-    if name is None:
-        pytest.skip(why)
+    _need_opencl()
     from pysph.solver.utils import load
     gpu = ["--opencl", "--k0-start", "--pfreq", str(STEPS // 2)]
     whole, parts = str(tmp_path / "whole"), str(tmp_path / "parts")
@@ -285,9 +277,7 @@ def test_opencl_unstable_run_stops_where_cython_does(tmp_path):
     """A time step 23x above the CFL bound (as in tests/test_cli.py): on
     OpenCL the guard, reading the device, stops at the Cython run's step
     with the same particle (by position), quantity and value, exit 3."""
-    name, why = _opencl_device()
-    if name is None:
-        pytest.skip(why)
+    _need_opencl()
     import json
     infos = []
     for key, extra in (("cython", []), ("opencl", ["--opencl"])):
@@ -313,9 +303,7 @@ def test_opencl_fault_matches_cython(tmp_path):
     """The fault scene (its moving footwall and fault walls) on OpenCL gives
     the Cython state after 40 steps from K0 (dx = 4 m: 380 soil
     particles)."""
-    name, why = _opencl_device()
-    if name is None:
-        pytest.skip(why)
+    _need_opencl()
     from pysph.solver.utils import load
     out = {}
     for key, extra in (("cython", []), ("opencl", ["--opencl"])):
