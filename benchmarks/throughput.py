@@ -25,7 +25,10 @@ Two modes:
   ``benchmarks/results/throughput.json``.  Groups: ``main`` -- geosph
   serial, ``--openmp`` with 1 and 2 threads, ``mpirun -np 2`` at 5k and
   20k particles, the step as it was before the neighbour skin (search
-  every step), PySPH's elastic scheme serial / 2 threads; ``variants`` --
+  every step), PySPH's elastic scheme serial / 2 threads, two serial
+  runs side by side and the lock-step job of ``lockstep.py`` with 1 and 2
+  threads at 5k and 20k (the machine's ceilings for two independent and
+  for two synchronised streams of work); ``variants`` --
   kernel correction off, artificial stress on; ``scaling`` -- serial at
   80k and 320k particles (with the 5k and 20k of ``main``: the scaling
   table, with peak memory and bytes per particle).  Every run records
@@ -443,6 +446,16 @@ def _configs(ranks):
         _cfg("two_serial_copies", "2 serial runs side by side", copies=2),
         _cfg("two_serial_copies_20k", "2 serial runs side by side, 20k",
              scale=2, copies=2),
+        # the ceiling for threads or ranks that meet within every step: a
+        # lock-step job with no overhead, 1 and 2 threads (lockstep.py)
+        _cfg("lockstep_serial", "lock-step ceiling job, 1 thread",
+             "lockstep"),
+        _cfg("lockstep_omp2", "lock-step ceiling job, 2 threads",
+             "lockstep", **omp),
+        _cfg("lockstep_serial_20k", "lock-step ceiling job, 1 thr, 20k",
+             "lockstep", scale=2),
+        _cfg("lockstep_omp2_20k", "lock-step ceiling job, 2 thr, 20k",
+             "lockstep", scale=2, **omp),
         _cfg("nocorr_serial", "geosph serial, no correction",
              extra=["--no-kernel-correction"], group="variants"),
         _cfg("nocorr_omp2", "geosph 2 thr, no correction",
@@ -474,6 +487,11 @@ SCALING_KEYS = {1: "geosph_serial", 2: "geosph_serial_20k", 4: "scaling_80k",
 
 def _command(scheme, openmp, ranks, steps, warmup, result, outdir, extra,
              scale=1):
+    if scheme == "lockstep":    # the machine's ceiling (lockstep.py)
+        cmd = [sys.executable, os.path.join(HERE, "lockstep.py"),
+               "--steps", str(steps), "--warmup", str(warmup),
+               "--scale", str(scale)]
+        return cmd + (["--result", result] if result else [])
     cmd = [sys.executable, os.path.abspath(__file__), "--scheme", scheme,
            "--steps", str(steps), "--warmup", str(warmup),
            "--disable-output", "-q", "-d", outdir, "--scale", str(scale)]
@@ -830,9 +848,40 @@ def run_driver(argv):
             mpi + "_20k", "geosph_serial_20k", median=True),
         machine_two_stream_ceiling_20k_median_step=ratio(
             "two_serial_copies_20k", "geosph_serial_20k", median=True),
+        # a job of the same step length whose two threads meet 15 times a
+        # step and do nothing else: what any such code reaches here now
+        machine_lockstep_ceiling=ratio("lockstep_omp2", "lockstep_serial"),
+        machine_lockstep_ceiling_20k=ratio("lockstep_omp2_20k",
+                                           "lockstep_serial_20k"),
+        machine_lockstep_ceiling_median_step=ratio(
+            "lockstep_omp2", "lockstep_serial", median=True),
+        machine_lockstep_ceiling_20k_median_step=ratio(
+            "lockstep_omp2_20k", "lockstep_serial_20k", median=True),
     )
-    r_omp = rate("geosph_omp2")
     s_ = summary
+
+    def share(x, y):
+        return s_[x] / s_[y] if s_[x] and s_[y] else None
+
+    summary.update(
+        geosph_openmp2_share_of_lockstep_ceiling=share(
+            "geosph_openmp2_speedup", "machine_lockstep_ceiling"),
+        geosph_mpi_20k_share_of_lockstep_ceiling=share(
+            "geosph_mpi_speedup_20k", "machine_lockstep_ceiling_20k"))
+
+    def per_round(a_, b_):
+        xs = [x["particle_steps_per_s"] for x in runs.get(a_, [])]
+        ys = [y["particle_steps_per_s"] for y in runs.get(b_, [])]
+        return [x / y for x, y in zip(xs, ys)] or None
+
+    # every round's own ratio (its runs follow each other within minutes)
+    summary["per_round"] = dict(
+        openmp2_speedup=per_round("geosph_omp2", "geosph_serial"),
+        mpi_speedup_20k=per_round(mpi + "_20k", "geosph_serial_20k"),
+        lockstep_ceiling=per_round("lockstep_omp2", "lockstep_serial"),
+        lockstep_ceiling_20k=per_round("lockstep_omp2_20k",
+                                       "lockstep_serial_20k"))
+    r_omp = rate("geosph_omp2")
     summary["targets"] = dict(
         omp2_at_least_1_5M=None if r_omp is None else r_omp >= 1.5e6,
         openmp_speedup_at_least_1_7=None if s_["geosph_openmp2_speedup"]
@@ -933,7 +982,12 @@ def _print_tables(out, configs, a):
                                 out["failures"] else "not run"))
     print()
     for k, v in s.items():
-        if not k.startswith("targets"):
+        if k == "per_round":
+            for q, xs in v.items():
+                if xs:
+                    print("%-44s %s" % ("per round: " + q, ", ".join(
+                        "%.3g" % x for x in xs)))
+        elif not k.startswith("targets"):
             print("%-44s %s" % (k, _fmt(v, "%.3g")))
     print("targets: %s" % s["targets"])
     print("targets at the median step: %s" % s["targets_at_the_median_step"])
