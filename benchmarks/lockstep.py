@@ -1,28 +1,33 @@
 """The machine's own ceiling for a parallel speed-up: a lock-step job.
 
-``lockstep.c`` does per step what one geosph step does to its threads --
-fifteen OpenMP loops over the throughput scene's particle count (two long
-ones, like the kinematics and momentum passes, and thirteen short ones),
-each ended by a barrier -- but with nothing else: pure arithmetic on each
-item's own value, a static schedule, no serial part, no memory traffic,
-no imbalance.  Its speed-up from 1 to 2 threads is the most any code that
-synchronises its threads (or ranks) within every step can reach on this
-machine at that moment: on a VM, each stall of either vCPU stops both at
-the next barrier (``benchmarks/README.md``, section 3).  The throughput
-driver runs it beside geosph in every round (rows ``lockstep_*``) and
-reports geosph's speed-ups as a share of it.
+``lockstep.c`` does per step what one geosph step does to its threads and
+to the memory, with nothing else: fifteen OpenMP loops over the
+throughput scene's particle count, each ended by a barrier -- two
+neighbour loops that gather from the 28 lattice neighbours of every item
+(like the kinematics and momentum passes; the same neighbour count as
+geosph's lists) and thirteen short per-item loops (the initialize,
+post_loop, walls and integrator loops), in the order of a geosph step; a
+static schedule, no serial part, no imbalance, no Python.  Its speed-up
+from 1 to 2 threads is the most a code of this loop structure can reach
+on this machine at that moment: each stall of either vCPU stops both at
+the next barrier, every barrier costs what it costs on this VM, and both
+threads share the caches and memory of the host
+(``benchmarks/README.md``, section 3).  The throughput driver runs it
+beside geosph in every round (rows ``lockstep_*``) and reports geosph's
+speed-ups as a share of it.
 
 Single run (``OMP_NUM_THREADS`` sets the threads)::
 
     OMP_NUM_THREADS=2 python benchmarks/lockstep.py [--scale K]
         [--steps N] [--warmup W] [--result PATH]
 
-``--scale K`` uses the particle count of the throughput scene at scale K
-(5,408 at 1, 20,808 at 2) and ``--steps`` is the same as the throughput
-rows'; the arithmetic per step is fixed so that one thread takes about as
-long per step as geosph serial (about 4 ms at 5k on this machine).  The
-program is compiled once with the C compiler Python was built with
-(``-O2 -fopenmp``, as PySPH compiles) into ``~/.cache/geosph``.
+``--scale K`` uses the particle count and lattice height of the
+throughput scene at scale K (5,408 items 50 high at 1, 20,808 items 100
+high at 2) and ``--steps`` the same as the throughput rows'; the
+arithmetic per step is fixed so that one thread takes about as long per
+step as geosph serial (3.5-4 ms at 5k on this machine).  The program is
+compiled once with the C compiler Python was built with (``-O2
+-fopenmp``, as PySPH compiles) into ``~/.cache/geosph``.
 """
 import argparse
 import hashlib
@@ -37,24 +42,30 @@ import sysconfig
 HERE = os.path.dirname(os.path.abspath(__file__))
 SOURCE = os.path.join(HERE, "lockstep.c")
 
-#: multiply-adds per item in each loop of a step: two long loops (the
-#: kinematics and momentum passes of geosph) and thirteen short ones (the
-#: initialize, post_loop, walls and integrator loops)
-WORK = (240, 260) + (12,) * 13
+#: the loops of a step, in a geosph step's order: ``pW`` a neighbour loop
+#: (W multiply-adds per neighbour and output), ``eW`` a per-item loop (W
+#: per item and array).  geosph's step: the walls' and soil's initialize
+#: loops, the wall-soil loop and the walls' post_loop, the kinematics
+#: pass, the soil-wall loop, the stress update, the walls pass (3 loops),
+#: the momentum pass, its soil-wall loop and the integrator (2 arrays)
+LOOPS = ("e4",) * 4 + ("p6",) + ("e4",) * 6 + ("p6",) + ("e4",) * 3
 
 
 def particles(scale=1):
-    """Particles of the throughput scene at ``scale`` (soil and walls)."""
+    """Particles of the throughput scene at ``scale`` (soil and walls), and
+    the height of its soil lattice in particles."""
     sys.path.insert(0, HERE)
     import throughput as tp
     x, _, parts = tp._lattice(scale)
-    return int(x.size + sum(len(p[0]) for p in parts.values()))
+    n = int(x.size + sum(len(p[0]) for p in parts.values()))
+    return n, int(round(tp._size(scale)[1] / tp.DX))
 
 
 def build(cache=None):
     """Compile ``lockstep.c`` (once per version of the source); returns the
-    executable's path.  Raises ``RuntimeError`` with the compiler's message
-    when it fails."""
+    executable's path.  Raises ``FileNotFoundError`` when there is no C
+    compiler and ``RuntimeError`` with the compiler's message when the
+    compilation fails."""
     with open(SOURCE, "rb") as f:
         tag = hashlib.sha1(f.read()).hexdigest()[:12]
     cache = cache or os.path.join(os.path.expanduser("~"), ".cache",
@@ -66,6 +77,9 @@ def build(cache=None):
     cc = (sysconfig.get_config_var("CC") or "cc").split()[0]
     if not shutil.which(cc):
         cc = "cc"
+    if not shutil.which(cc):
+        raise FileNotFoundError("no C compiler (%s) to build %s"
+                                % (cc, SOURCE))
     tmp = exe + ".%d" % os.getpid()
     p = subprocess.run([cc, "-O2", "-fopenmp", "-o", tmp, SOURCE],
                        capture_output=True, text=True)
@@ -79,9 +93,9 @@ def build(cache=None):
 def run(scale=1, steps=1000, warmup=10, exe=None):
     """One timed run; returns the throughput driver's result keys."""
     exe = exe or build()
-    n = particles(scale)
-    p = subprocess.run([exe, str(n), str(steps), str(warmup),
-                        ",".join(str(w) for w in WORK)],
+    n, ny = particles(scale)
+    p = subprocess.run([exe, str(n), str(ny), str(steps), str(warmup),
+                        ",".join(LOOPS)],
                        capture_output=True, text=True, check=True)
     r = json.loads(p.stdout)
     ncpu = os.cpu_count() or 1
@@ -90,7 +104,7 @@ def run(scale=1, steps=1000, warmup=10, exe=None):
     return dict(
         scheme="lockstep", steps=r["steps"], warmup=warmup,
         threads=r["threads"], loops_per_step=r["loops_per_step"],
-        work_per_loop=list(WORK), scale=scale,
+        loops=list(LOOPS), neighbours_per_item=r["pairs"] / n, scale=scale,
         particles=dict(total=n, soil=n, wall=0),
         timed_s=r["timed_s"], cpu_timed_s=r["cpu_timed_s"],
         particle_steps_per_s=ps / r["timed_s"],

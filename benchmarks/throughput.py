@@ -447,7 +447,8 @@ def _configs(ranks):
         _cfg("two_serial_copies_20k", "2 serial runs side by side, 20k",
              scale=2, copies=2),
         # the ceiling for threads or ranks that meet within every step: a
-        # lock-step job with no overhead, 1 and 2 threads (lockstep.py)
+        # lock-step job with geosph's loop structure and no overhead, 1 and
+        # 2 threads (lockstep.py)
         _cfg("lockstep_serial", "lock-step ceiling job, 1 thread",
              "lockstep"),
         _cfg("lockstep_omp2", "lock-step ceiling job, 2 threads",
@@ -848,8 +849,8 @@ def run_driver(argv):
             mpi + "_20k", "geosph_serial_20k", median=True),
         machine_two_stream_ceiling_20k_median_step=ratio(
             "two_serial_copies_20k", "geosph_serial_20k", median=True),
-        # a job of the same step length whose two threads meet 15 times a
-        # step and do nothing else: what any such code reaches here now
+        # a job with geosph's loops, neighbour gathers and step length and
+        # nothing else (lockstep.py): what such a code reaches here now
         machine_lockstep_ceiling=ratio("lockstep_omp2", "lockstep_serial"),
         machine_lockstep_ceiling_20k=ratio("lockstep_omp2_20k",
                                            "lockstep_serial_20k"),

@@ -1,14 +1,15 @@
 """The benchmarks' own yardsticks measure what they say they measure.
 
 ``benchmarks/lockstep.py`` is the machine's ceiling for a parallel
-speed-up (a lock-step job with no overhead); its rate is only a ceiling if
-every run does the same, full amount of arithmetic on one thread and on
-two.  Each item follows ``v <- a v + b`` for ``K`` = (warm-up + timed
-steps) x (multiply-adds per step) iterations, whose closed form is ``c +
-(v0 - c) a^K`` with ``c = b / (1 - a)``; the program's checksum (the sum of
-all items) must match it to rounding, which one iteration more or less
-per item would miss by five times the tolerance.
+speed-up (a lock-step job with geosph's loop structure and no overhead);
+its rate is only a ceiling if every run does the same, full work on one
+thread and on two.  A plain-Python transcription of the program's
+arithmetic (its lattice neighbours, gathers and chains) on a small
+lattice must give the program's checksum to rounding, which one
+iteration or one neighbour less per item would miss by orders of
+magnitude.
 """
+import json
 import math
 import os
 import subprocess
@@ -22,47 +23,85 @@ sys.path.insert(0, os.path.join(os.path.dirname(HERE), "benchmarks"))
 import lockstep  # noqa: E402
 
 
-def _checksum_expected(n, iterations):
-    a, b = 0.999999, 1e-6            # the constants of lockstep.c
-    c = b / (1.0 - a)
-    v0_sum = sum(1.0 + 1e-9 * i for i in range(n))
-    return n * c + a ** iterations * (v0_sum - n * c)
+def _reference(n, ny, steps, loops):
+    """The checksum ``lockstep.c`` must print, computed item by item."""
+    nx = -(-n // ny)
+    nbrs = []
+    for i in range(n):
+        c, r = divmod(i, ny)
+        nbrs.append([(c + dc) * ny + r + dr for dc in range(-3, 4)
+                     for dr in range(-3, 4)
+                     if dc * dc + dr * dr <= 9 and 0 <= c + dc < nx and
+                     0 <= r + dr < ny and (c + dc) * ny + r + dr < n])
+    a = [[[1.0 + 1e-3 * m + 1e-9 * i for i in range(n)] for m in range(4)]
+         for _ in range(2)]
+    s = 0
+    for _ in range(steps):
+        for spec in loops:
+            w = int(spec[1:])
+            if spec[0] == "p":
+                for m in range(4):
+                    src, out = a[s][m], a[1 - s][m]
+                    for i in range(n):
+                        acc = 0.0
+                        for j in nbrs[i]:
+                            v = src[j] - 0.5 * src[i]
+                            for _ in range(w):
+                                v = v * 0.999 + 1e-3
+                            acc += v
+                        out[i] = acc / len(nbrs[i]) + 0.5 * src[i]
+                s = 1 - s
+            else:
+                for m in range(4):
+                    x = a[s][m]
+                    for i in range(n):
+                        for _ in range(w):
+                            x[i] = x[i] * 0.999999 + 1e-6
+    return sum(sum(col) for half in a for col in half), sum(map(len, nbrs))
 
 
 @pytest.fixture(scope="module")
 def exe():
     try:
         return lockstep.build()
-    except RuntimeError as e:           # no C compiler: nothing to measure
+    except FileNotFoundError as e:      # no C compiler: nothing to measure
         pytest.skip(str(e))
 
 
 @pytest.mark.parametrize("threads", [1, 2])
-def test_lockstep_does_all_its_work_on_any_thread_count(exe, threads,
-                                                        monkeypatch):
-    monkeypatch.setenv("OMP_NUM_THREADS", str(threads))
-    steps, warmup = 5, 1
-    res = lockstep.run(scale=1, steps=steps, warmup=warmup, exe=exe)
-    n = res["particles"]["total"]
-    assert n == lockstep.particles(1) == 5408
-    assert res["threads"] == threads
-    assert res["loops_per_step"] == len(lockstep.WORK) == 15
-    k = (steps + warmup) * sum(lockstep.WORK)
-    expected = _checksum_expected(n, k)
-    one_iteration = abs(_checksum_expected(n, k + 1) - expected)
-    assert one_iteration > 1e-8
-    assert abs(res["checksum"] - expected) < 0.2 * one_iteration
-    # the rates count what was timed: the timed steps only
+def test_lockstep_does_all_its_work_on_any_thread_count(exe, threads):
+    n, ny, steps, warmup, loops = 70, 6, 2, 1, ("e3", "p2", "e1", "p1")
+    env = dict(os.environ, OMP_NUM_THREADS=str(threads))
+    p = subprocess.run([exe, str(n), str(ny), str(steps), str(warmup),
+                        ",".join(loops)], env=env, capture_output=True,
+                       text=True, check=True)
+    r = json.loads(p.stdout)
+    expected, pairs = _reference(n, ny, steps + warmup, loops)
+    assert r["threads"] == threads and r["loops_per_step"] == 4
+    assert r["pairs"] == pairs
+    assert r["checksum"] == pytest.approx(expected, rel=1e-12)
+    # one chain iteration less in one loop moves it by far more
+    fewer, _ = _reference(n, ny, steps + warmup, ("e3", "p1", "e1", "p1"))
+    assert abs(fewer - expected) > 1e6 * 1e-12 * expected
+
+
+def test_lockstep_runs_the_throughput_scene(exe, monkeypatch):
+    monkeypatch.setenv("OMP_NUM_THREADS", "2")
+    res = lockstep.run(scale=1, steps=3, warmup=1, exe=exe)
+    assert lockstep.particles(1) == (5408, 50)
+    assert res["particles"]["total"] == 5408 and res["threads"] == 2
+    assert res["loops_per_step"] == len(lockstep.LOOPS) == 15
+    # geosph's lists hold 28.5-28.7 soil neighbours per particle
+    assert 27.0 < res["neighbours_per_item"] < 29.0
     assert res["particle_steps_per_s"] == pytest.approx(
-        n * steps / res["timed_s"])
-    assert res["step_ms"]["p50"] <= res["step_ms"]["max"]
+        5408 * 3 / res["timed_s"])
 
 
 def test_lockstep_gives_the_same_numbers_on_one_thread_and_two(exe):
     out = []
     for threads in (1, 2):
         env = dict(os.environ, OMP_NUM_THREADS=str(threads))
-        p = subprocess.run([exe, "1000", "3", "0", "50,7"], env=env,
+        p = subprocess.run([exe, "1000", "20", "3", "0", "p3,e7"], env=env,
                            capture_output=True, text=True, check=True)
         out.append(p.stdout.split('"checksum": ')[1].strip(" }\n"))
     assert out[0] == out[1]            # each item computed alike, bitwise
@@ -70,6 +109,7 @@ def test_lockstep_gives_the_same_numbers_on_one_thread_and_two(exe):
 
 
 def test_lockstep_refuses_bad_arguments(exe):
-    p = subprocess.run([exe, "0", "3", "0", "5"], capture_output=True,
-                       text=True)
-    assert p.returncode == 2 and "bad arguments" in p.stderr
+    for args in (["0", "5", "3", "0", "e5"], ["10", "5", "3", "0", "x5"],
+                 ["10", "5", "3", "0", "p0"]):
+        p = subprocess.run([exe] + args, capture_output=True, text=True)
+        assert p.returncode == 2 and "bad arguments" in p.stderr
