@@ -62,6 +62,22 @@ static double steal_seconds(void)
     return v[7] < 0 ? -1.0 : v[7] / sysconf(_SC_CLK_TCK);
 }
 
+/* peak resident memory of this program in kB (VmHWM: of this image alone;
+ * getrusage's ru_maxrss keeps the peak of the process before its exec) */
+static long peak_rss_kb(void)
+{
+    FILE *f = fopen("/proc/self/status", "r");
+    char line[256];
+    long kb = -1;
+    if (!f)
+        return -1;
+    while (fgets(line, sizeof line, f))
+        if (sscanf(line, "VmHWM: %ld", &kb) == 1)
+            break;
+    fclose(f);
+    return kb;
+}
+
 static int cmp(const void *a, const void *b)
 {
     double x = *(const double *)a, y = *(const double *)b;
@@ -196,10 +212,11 @@ int main(int argc, char **argv)
            "\"cpu_timed_s\": %.9g, \"steal_timed_s\": %.9g, "
            "\"step_ms\": {\"p50\": %.9g, \"p90\": %.9g, \"p99\": %.9g, "
            "\"max\": %.9g}, \"slow_steps\": %d, "
-           "\"slow_steps_share_of_time\": %.9g, \"checksum\": %.17g}\n",
+           "\"slow_steps_share_of_time\": %.9g, \"peak_rss_kb\": %ld, "
+           "\"checksum\": %.17g}\n",
            n, ny, start[n], steps, nloops, omp_get_max_threads(), timed,
            cpu, steal, 1e3 * p50, 1e3 * dt[(int)(0.9 * (steps - 1))],
            1e3 * dt[(int)(0.99 * (steps - 1))], 1e3 * dt[steps - 1], nslow,
-           total > 0 ? slow / total : 0.0, check);
+           total > 0 ? slow / total : 0.0, peak_rss_kb(), check);
     return 0;
 }

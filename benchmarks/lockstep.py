@@ -33,7 +33,6 @@ import argparse
 import hashlib
 import json
 import os
-import resource
 import shutil
 import subprocess
 import sys
@@ -118,9 +117,9 @@ def run(scale=1, steps=1000, warmup=10, exe=None):
         steal_timed=r["steal_timed_s"] / (ncpu * r["timed_s"])
         if r["steal_timed_s"] >= 0 else None,
         checksum=r["checksum"],
-        peak_rss_bytes=resource.getrusage(
-            resource.RUSAGE_CHILDREN).ru_maxrss * 1024,
-        particle_array_bytes_per_particle=8.0)
+        peak_rss_bytes=1024 * r["peak_rss_kb"] if r["peak_rss_kb"] > 0
+        else None,
+        particle_array_bytes_per_particle=8.0 * 8)     # 8 arrays of doubles
 
 
 def main(argv=None):

@@ -977,7 +977,7 @@ def _print_tables(out, configs, a):
                 "%dx%d" % (c["ranks"], c["threads"]), r["steps"],
                 r["particle_steps_per_s"],
                 r["best_particle_steps_per_cpu_s"],
-                r["peak_rss_bytes"] / 2 ** 20))
+                (r["peak_rss_bytes"] or 0) / 2 ** 20))
         else:
             print("%-36s %s" % (c["label"], "FAILED" if c["key"] in
                                 out["failures"] else "not run"))
