@@ -46,7 +46,8 @@ SOURCE = os.path.join(HERE, "lockstep.c")
 #: per item and array).  geosph's step: the walls' and soil's initialize
 #: loops, the wall-soil loop and the walls' post_loop, the kinematics
 #: pass, the soil-wall loop, the stress update, the walls pass (3 loops),
-#: the momentum pass, its soil-wall loop and the integrator (2 arrays)
+#: the momentum pass's initialize, the momentum pass, its soil-wall loop
+#: and the integrator (2 arrays)
 LOOPS = ("e4",) * 4 + ("p6",) + ("e4",) * 6 + ("p6",) + ("e4",) * 3
 
 
