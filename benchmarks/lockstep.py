@@ -54,7 +54,8 @@ LOOPS = ("e4",) * 4 + ("p6",) + ("e4",) * 6 + ("p6",) + ("e4",) * 3
 def particles(scale=1):
     """Particles of the throughput scene at ``scale`` (soil and walls), and
     the height of its soil lattice in particles."""
-    sys.path.insert(0, HERE)
+    if HERE not in sys.path:
+        sys.path.insert(0, HERE)
     import throughput as tp
     x, _, parts = tp._lattice(scale)
     n = int(x.size + sum(len(p[0]) for p in parts.values()))
