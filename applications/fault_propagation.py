@@ -102,7 +102,8 @@ class FaultPropagation(StagedApplication):
     def create_scheme(self):
         return GeoScheme(soils=["soil"], walls=["wall"],
                          material=DruckerPrager(**TABLE2, c=0.0, psi=0.0),
-                         dx=1.0, damping=self.damping)
+                         dx=1.0, damping=self.damping,
+                         rough_walls=["wall"])   # the basement sticks
 
     # Material (Table 2) and geometry, checked before anything runs.
     def consume_user_options(self):

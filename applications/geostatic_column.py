@@ -75,6 +75,8 @@ class GeostaticColumn(GeoApplication):
 
     def consume_user_options(self):
         o = self.options
+        # rough side walls: every wall particle sticks (no friction check)
+        self.scheme.rough_walls = ["wall"] if o.rough_walls else []
         # whole numbers of particles: the column is n dx wide and high
         o.width = validate.particles_across("--width", o.width, o.dx) * o.dx
         o.height = validate.particles_across("--height", o.height,

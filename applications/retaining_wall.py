@@ -23,7 +23,8 @@ from geosph import fidelity
 from geosph import retaining as rw
 from geosph import validate
 from geosph.app import UserError
-from geosph.geometry import (box_walls, rectangle, soil_array, wall_array,
+from geosph.geometry import (PART_CODES, box_walls, friction_coefficient,
+                             rectangle, soil_array, wall_array,
                              wall_layers_needed)
 from geosph.materials import DruckerPrager
 from geosph.scheme import GeoScheme
@@ -116,6 +117,9 @@ class RetainingWall(StagedApplication):
         validate.non_negative("--fine-until", o.fine_until, "m")
         validate.open_fraction("--ke-ratio", o.ke_ratio)
         validate.contact("--wall-friction", o.wall_friction)
+        # base and static wall are rough; the mobile wall as asked
+        self.scheme.rough_walls = (["wall"] if o.wall_friction in
+                                   (None, "rough") else [])
         # whole numbers of particles (dx = 0.15 gives 10.05 m x 4.95 m)
         o.length = validate.particles_across("--length", o.length, o.dx,
                                              minimum=10) * o.dx
@@ -162,10 +166,8 @@ class RetainingWall(StagedApplication):
         layers = wall_layers_needed(s.hdx)
         parts = box_walls(o.length, o.height, o.dx, layers,
                           top_extra=0.3 * o.height)
-        travel = o.wall_displacement if o.mode == "active" else 0.0
-        n_extra = int(np.ceil(travel / o.dx)) + 1
         t = layers * o.dx
-        parts["base"] = rectangle(-t - n_extra * o.dx, o.length + t, -t, 0.0,
+        parts["base"] = rectangle(self.base_x_min(), o.length + t, -t, 0.0,
                                   o.dx)
         wall = wall_array("wall", parts, mat.rho, o.dx, s.hdx,
                           contact={"left": o.wall_friction})
@@ -189,7 +191,40 @@ class RetainingWall(StagedApplication):
             v = -o.wall_velocity if o.mode == "active" else o.wall_velocity
             wall.uw[mobile] = v
             wall.vw[mobile] = 0.0
+            if self.state:
+                self.check_base_reach(wall)
+                # the contact of this loading, whatever the settling had
+                mu = friction_coefficient(o.wall_friction)
+                wall.mu[mobile] = mu
+                wall.slid[mobile] = 1.0 if mu == 0.0 else 0.0
         return [soil, wall]
+
+    def base_x_min(self):
+        """Left end of the base this run needs: under the wall's whole
+        travel (active) and the wall's own layers."""
+        o = self.options
+        t = wall_layers_needed(self.scheme.hdx) * o.dx
+        travel = o.wall_displacement if o.mode == "active" else 0.0
+        n_extra = int(np.ceil(travel / o.dx)) + 1
+        return -t - n_extra * o.dx
+
+    def check_base_reach(self, wall):
+        """Refuse a saved state whose base ends before this loading's
+        wall travel does (it was settled for a shorter displacement)."""
+        o = self.options
+        base = wall.part == PART_CODES["base"]
+        have = float(wall.x[base].min()) - 0.5 * o.dx
+        need = self.base_x_min()
+        if have > need + 1e-9 * o.dx:
+            reach = max(0.0, -have - wall_layers_needed(self.scheme.hdx)
+                        * o.dx - o.dx)
+            raise UserError(
+                "--init-from %s: the base of that state reaches %.3g m "
+                "behind the wall, enough for about %.3g m of active wall "
+                "movement; --wall-displacement %g needs %.3g m.  Settle "
+                "again with --wall-displacement %g (the base is laid for "
+                "it)" % (self.state, -have, reach, o.wall_displacement,
+                         -need, o.wall_displacement))
 
     loading_label = "wall displacement [m]"
 

@@ -290,7 +290,8 @@ def _geosph_app():
         def create_scheme(self):
             return GeoScheme(soils=["soil"], walls=["wall"],
                              material=_material(), dx=DX, hdx=HDX,
-                             gravity=(0.0, -G), kernel_correction=True)
+                             gravity=(0.0, -G), kernel_correction=True,
+                             rough_walls=["wall"])
 
         def consume_user_options(self):
             if self.options.artificial_stress:

@@ -155,8 +155,9 @@ class VelocityGradient(Equation):
     :class:`MomentumEquation` (``correct=True``): PySPH recomputes ``DWIJ``
     in every group, so the correction is applied explicitly where wanted.
 
-    With ``correct=False`` ``L`` stays the identity (set once by the scheme)
-    and this is the paper's plain eq. 30.  Wall particles enter with the
+    With ``correct=False`` ``L`` is neither formed nor applied (``bl*`` are
+    not read, so a state file from a corrected run cannot leak its ``L``
+    in) and this is the paper's plain eq. 30.  Wall particles enter with the
     velocity :class:`WallVelocity` gave them.  The rate of deformation and
     the spin (eqs. 33, 34) are the symmetric and skew parts of ``l``, formed
     where they are used (:func:`jaumann_elastic_trial`).
@@ -201,24 +202,24 @@ class VelocityGradient(Equation):
     def post_loop(self, d_idx, d_v00, d_v01, d_v10, d_v11, d_bl00, d_bl01,
                   d_bl10, d_bl11):
         L = declare('matrix(4)')
-        L[0] = d_bl00[d_idx]
-        L[1] = d_bl01[d_idx]
-        L[2] = d_bl10[d_idx]
-        L[3] = d_bl11[d_idx]
         if self.correct:
+            L[0] = d_bl00[d_idx]
+            L[1] = d_bl01[d_idx]
+            L[2] = d_bl10[d_idx]
+            L[3] = d_bl11[d_idx]
             invert_correction(L)
             d_bl00[d_idx] = L[0]
             d_bl01[d_idx] = L[1]
             d_bl10[d_idx] = L[2]
             d_bl11[d_idx] = L[3]
-        r00 = d_v00[d_idx]
-        r01 = d_v01[d_idx]
-        r10 = d_v10[d_idx]
-        r11 = d_v11[d_idx]
-        d_v00[d_idx] = r00 * L[0] + r01 * L[1]
-        d_v01[d_idx] = r00 * L[2] + r01 * L[3]
-        d_v10[d_idx] = r10 * L[0] + r11 * L[1]
-        d_v11[d_idx] = r10 * L[2] + r11 * L[3]
+            r00 = d_v00[d_idx]
+            r01 = d_v01[d_idx]
+            r10 = d_v10[d_idx]
+            r11 = d_v11[d_idx]
+            d_v00[d_idx] = r00 * L[0] + r01 * L[1]
+            d_v01[d_idx] = r00 * L[2] + r01 * L[3]
+            d_v10[d_idx] = r10 * L[0] + r11 * L[1]
+            d_v11[d_idx] = r10 * L[2] + r11 * L[3]
 
 
 class Continuity(Equation):
@@ -489,6 +490,21 @@ class WallVelocity(Equation):
         else:
             d_u[d_idx] = d_uw[d_idx]
             d_v[d_idx] = d_vw[d_idx]
+
+
+class RoughWallVelocity(Equation):
+    r"""The velocity a rough wall shows the soil: its prescribed
+    ``(uw, vw)`` (no slip).
+
+    For wall arrays whose every particle is rough (``mu < 0``, declared to
+    the scheme as ``rough_walls``) this replaces :class:`WallVelocity`,
+    whose soil sum such a wall would throw away, and needs no neighbour
+    loop.
+    """
+
+    def post_loop(self, d_idx, d_u, d_v, d_uw, d_vw):
+        d_u[d_idx] = d_uw[d_idx]
+        d_v[d_idx] = d_vw[d_idx]
 
 
 class WallFriction(Equation):

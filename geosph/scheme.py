@@ -4,12 +4,13 @@ A step is three groups: two neighbour passes over the soil and a short
 one over the walls (``benchmarks/README.md`` says where the time goes):
 
 1. kinematics -- the velocity every wall particle shows the soil
-   (:class:`~geosph.equations.WallVelocity`), then for the soil the
+   (:class:`~geosph.equations.WallVelocity`; for walls declared rough
+   their prescribed velocity, with no neighbour loop), then for the soil the
    velocity gradient with the Bonet-Lok matrix summed in the same loop,
    continuity from it, and in ``post_loop`` the Drucker-Prager stress
    update.
 2. walls -- the wall stress extrapolated from the new soil stress, and
-   wall friction.
+   wall friction (not for walls declared rough).
 3. momentum -- stress divergence and gravity with artificial viscosity
    (plus artificial stress only when the material has cohesion, plus
    damping only in the settling stage).
@@ -29,6 +30,8 @@ Time integration is symplectic Euler with one evaluation per step
 (``v += dt a; x += dt v``; density and stress advanced with their rates).
 """
 import os
+
+import numpy as np
 
 from compyle.profile import profile_ctx
 from pysph.base.kernels import WendlandQuintic
@@ -238,13 +241,18 @@ class GeoScheme(Scheme):
     damping : ``xi`` of eq. 46 while settling (0 = no damping term)
     neighbour_skin : Verlet skin of the neighbour lists as a fraction of
         ``h`` (0 = search every step; see :class:`SymplecticEuler`)
+    rough_walls : names of wall arrays all of whose particles are rough
+        (no slip, ``mu < 0``): they show the soil their prescribed
+        velocity (:class:`~geosph.equations.RoughWallVelocity`, no
+        neighbour loop) and need no friction check; checked against the
+        particles in :meth:`setup_properties`
     """
 
     def __init__(self, soils, walls, material, dx, hdx=1.5,
                  gravity=(0.0, -9.81), kernel_correction=True,
                  correct_momentum=False, artificial_stress=None, alpha=0.2,
                  beta=0.4, eps_as=0.2, n_as=4, cfl=0.1, damping=0.0,
-                 neighbour_skin=NEIGHBOUR_SKIN):
+                 neighbour_skin=NEIGHBOUR_SKIN, rough_walls=()):
         self.soils = list(soils)
         self.walls = list(walls)
         self.material = material
@@ -261,6 +269,7 @@ class GeoScheme(Scheme):
         self.cfl = cfl
         self.damping = damping
         self.neighbour_skin = neighbour_skin
+        self.rough_walls = list(rough_walls)
         #: the ``post`` callables of the groups under MPI, and what the
         #: ghosts receive at the start of a step (geosph.parallel)
         self.ghost_syncs = []
@@ -345,8 +354,19 @@ class GeoScheme(Scheme):
         groups = []
         # pass 1: what the walls show the soil, then the soil kinematics and
         # the stress update (one group on one process)
-        wall_velocity = [eq.WallVelocity(dest=w, sources=self.soils)
-                         for w in self.walls]
+        if self.correct_momentum and not self.kernel_correction:
+            raise ValueError("correct_momentum needs kernel_correction: the "
+                             "momentum is corrected with the matrix the "
+                             "kinematics pass forms only when the kernel "
+                             "correction is on")
+        unknown = sorted(set(self.rough_walls) - set(self.walls))
+        if unknown:
+            raise ValueError("rough_walls %s are not wall arrays of this "
+                             "scheme (walls: %s)" % (unknown, self.walls))
+        wall_velocity = [
+            eq.RoughWallVelocity(dest=w, sources=None)
+            if w in self.rough_walls else
+            eq.WallVelocity(dest=w, sources=self.soils) for w in self.walls]
         kin = [] if mpi else list(wall_velocity)
         if mpi and wall_velocity:
             # on the ghost walls too (see below)
@@ -366,7 +386,8 @@ class GeoScheme(Scheme):
             for w in self.walls:
                 wall.append(eq.WallStressExtrapolation(
                     dest=w, sources=self.soils, gx=gx, gy=gy))
-                wall.append(eq.WallFriction(dest=w, sources=None))
+                if w not in self.rough_walls:
+                    wall.append(eq.WallFriction(dest=w, sources=None))
             groups.append(Group(equations=wall, real=False))
         # pass 2b: momentum with the new stress
         mom = []
@@ -451,6 +472,15 @@ class GeoScheme(Scheme):
                 # L = identity until (unless) the correction computes it
                 pa.bl00[:] = 1.0
                 pa.bl11[:] = 1.0
+            if pa.name in self.rough_walls:
+                sliding = int(np.count_nonzero(pa.mu >= 0.0))
+                if sliding:
+                    raise ValueError(
+                        "wall array '%s' is declared rough (rough_walls) but "
+                        "%d of its particles are free-slip or frictional "
+                        "(mu >= 0); leave it out of rough_walls"
+                        % (pa.name, sliding))
+                pa.slid[:] = 0.0
             pa.set_output_arrays([p for p in OUTPUT_PROPS[kind]
                                   if p in pa.properties])
         # on a GPU backend the device copies are made before the scene sets

@@ -157,3 +157,30 @@ def test_jaumann_rotation_keeps_invariants():
     assert out[1] == pytest.approx(sig[0], rel=2e-3)
     assert out[3] == pytest.approx(-sig[3], rel=2e-3)
     assert out[2] == sig[2]
+
+
+def test_jaumann_spin_turns_the_stress_with_the_body():
+    """An eighth of a turn tells the direction of the rotation (a quarter
+    turn cannot: a symmetric tensor turned by +90 or -90 degrees is the
+    same).  Counter-clockwise by pi/4, R s R^T has
+    s_xx' = (s_xx + s_yy)/2 - s_xy and s_xy' = (s_xx - s_yy)/2: here
+    -95 and +25 kPa; the opposite spin would give -55 and -25 kPa."""
+    mat = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=30, psi=0, c=1e9)
+    W = 2.0
+    l = [0.0, -W, W, 0.0]     # counter-clockwise rigid rotation
+    sig = np.array([-50e3, -100e3, -40e3, 20e3])
+    dt = 1e-4
+    n = int(round((math.pi / 4) / (W * dt)))
+    out = sig.copy()
+    for _ in range(n):
+        out, _, _ = update(mat, out, l, dt)
+    c = math.cos(math.pi / 4)
+    R = np.array([[c, -c], [c, c]])
+    S = np.array([[sig[0], sig[3]], [sig[3], sig[1]]])
+    exact = R @ S @ R.T
+    # first-order rotation: |s| grows by n (W dt)^2 = 3e-4 at most
+    tol = 2 * n * (W * dt) ** 2 * np.abs(S).max()
+    assert out[0] == pytest.approx(exact[0, 0], abs=tol)     # -95 kPa
+    assert out[1] == pytest.approx(exact[1, 1], abs=tol)     # -55 kPa
+    assert out[3] == pytest.approx(exact[0, 1], abs=tol)     # +25 kPa
+    assert abs(out[3] - 25e3) < 1e3 and abs(out[0] + 95e3) < 1e3

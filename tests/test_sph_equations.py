@@ -74,6 +74,20 @@ def test_wall_stress_continues_lithostatic_gradient():
     assert err < 1e-10
     # walls out of reach of any soil carry no stress
     assert np.all(wall.s11[~reached] == 0.0)
+    # the hydrostatic term enters every normal component: sigma_xx and
+    # sigma_zz of a wall are its sigma_yy plus the kernel average of the
+    # soil's (K0 - 1) sigma_v (without the term on them they would be
+    # K0 times that average, off by up to rho g 2h)
+    k, h = s.kernel(), s.h
+    avg = np.empty(reached.sum())
+    for n, i in enumerate(np.flatnonzero(reached)):
+        dxw, dyw = wall.x[i] - soil.x, wall.y[i] - soil.y
+        w = np.array([k.kernel([a, b, 0.0], np.hypot(a, b), h)
+                      for a, b in zip(dxw, dyw)])
+        avg[n] = (soil.s00 - soil.s11) @ w / w.sum()
+    for comp in (wall.s00, wall.s22):
+        assert np.abs(comp[reached] - wall.s11[reached] - avg).max() < \
+            1e-9 * MAT.rho * G * height
 
 
 def test_lithostatic_column_is_in_equilibrium():
@@ -113,6 +127,7 @@ def test_rough_wall_shows_prescribed_velocity_free_slip_the_soil_tangent():
     evaluate(GeoScheme(["soil"], ["wall"], MAT, dx=0.1), [soil, wall])
     side = (wall.mu == 0) & (wall.wsumv > 1e-12)
     base = wall.mu < 0
+    assert side.sum() >= 20 and base.sum() >= 20   # the checks see walls
     # free slip: tangential (v) from the soil, normal (u) from the wall (0)
     assert np.allclose(wall.v[side], -0.3) and np.allclose(wall.u[side], 0.0)
     # rough: the prescribed velocity
@@ -246,6 +261,7 @@ def test_frictional_wall_sticks_or_slides_with_capped_shear(tau, slides):
     evaluate(GeoScheme(["soil"], ["wall"], MAT, dx=0.1), [soil, wall])
     left = (wall.part == 1) & (wall.wsum > 1e-12) & (wall.y > 0.3) & \
         (wall.y < 1.0)
+    assert left.sum() >= 10          # the wall's stress was extrapolated
     limit = np.tan(np.radians(20.0)) * np.abs(wall.s00[left])
     if slides:
         assert np.all(wall.slid[left] == 1)
@@ -253,3 +269,71 @@ def test_frictional_wall_sticks_or_slides_with_capped_shear(tau, slides):
     else:
         assert np.all(wall.slid[left] == 0)
         assert np.allclose(wall.s01[left], tau, rtol=1e-9)
+
+
+def test_rough_walls_declared_skip_their_loops_with_the_same_result():
+    """Walls declared rough (``rough_walls``) show their prescribed velocity
+    without a neighbour loop and skip the friction check; for walls that
+    are all rough the step is bitwise the same as with the general
+    equations, and a declaration the particles contradict is refused."""
+    def one(rough):
+        soil, wall = column()
+        soil.u[:] = 0.1 * soil.y            # a shear flow past the walls
+        soil.v[:] = -0.05 * soil.x
+        wall.uw[wall.part == 0] = 0.02      # the base moves
+        wall.u[:], wall.v[:] = wall.uw, wall.vw
+        s = GeoScheme(["soil"], ["wall"], MAT, dx=0.1,
+                      rough_walls=["wall"] if rough else [])
+        evaluate(s, [soil, wall], dt=1e-4)
+        return s, soil, wall
+    s0, soil0, wall0 = one(False)
+    s1, soil1, wall1 = one(True)
+    for a, b in ((soil0, soil1), (wall0, wall1)):
+        for p in ("u", "v", "au", "av", "s00", "s11", "s01", "s22",
+                  "arho", "v00", "v01", "v10", "v11"):
+            if p in a.properties:
+                assert np.array_equal(a.get(p), b.get(p)), p
+    # the comparison is not empty: the walls' velocity reached the soil
+    assert np.abs(soil1.s01).max() > 0 and np.abs(wall1.u).max() == 0.02
+    names = [[type(e).__name__ for e in g.equations]
+             for g in s1.get_equations()]
+    assert "WallVelocity" not in sum(names, []) and \
+        "WallFriction" not in sum(names, [])
+    assert "RoughWallVelocity" in names[0]
+    assert "WallVelocity" in sum([[type(e).__name__ for e in g.equations]
+                                  for g in s0.get_equations()], [])
+    # a free-slip part in an array declared rough
+    soil, _ = column()
+    wall = wall_array("wall", box_walls(1.0, 2.0, 0.1, 2), MAT.rho, 0.1,
+                      contact={"left": "free"})
+    s = GeoScheme(["soil"], ["wall"], MAT, dx=0.1, rough_walls=["wall"])
+    with pytest.raises(ValueError, match="declared rough"):
+        s.setup_properties([soil, wall])
+    with pytest.raises(ValueError, match="not wall arrays"):
+        GeoScheme(["soil"], ["wall"], MAT, dx=0.1,
+                  rough_walls=["walls"]).get_equations()
+
+
+def test_correction_off_ignores_a_stored_matrix():
+    """With the correction off the velocity gradient is the plain sum even
+    if the arrays carry a correction matrix (a state file from a corrected
+    run); momentum correction without the kernel correction is refused."""
+    A = np.array([[0.3, -0.2], [0.5, 0.1]])
+    out = []
+    for stale in (False, True):
+        soil = free_block()
+        soil.u[:] = A[0, 0] * soil.x + A[0, 1] * soil.y
+        soil.v[:] = A[1, 0] * soil.x + A[1, 1] * soil.y
+        s = GeoScheme(["soil"], [], MAT, dx=0.1, kernel_correction=False)
+        s.setup_properties([soil])
+        if stale:
+            soil.bl00[:], soil.bl01[:] = 1.3, 0.4
+            soil.bl10[:], soil.bl11[:] = -0.2, 0.8
+        ev = SPHEvaluator([soil], s.get_equations(), dim=2,
+                          kernel=s.kernel())
+        ev.evaluate(t=0.0, dt=0.0)
+        out.append(np.c_[soil.v00, soil.v01, soil.v10, soil.v11].copy())
+    assert np.array_equal(out[0], out[1])
+    with pytest.raises(ValueError, match="correct_momentum needs"):
+        GeoScheme(["soil"], [], MAT, dx=0.1, kernel_correction=False,
+                  correct_momentum=True).get_equations()
