@@ -22,6 +22,7 @@ and figures (``layers.png``, ``fields.png``, ``stress.png``,
 them from the files.
 """
 import math
+import os
 import sys
 
 
@@ -32,7 +33,7 @@ from geosph.geometry import (fault_basement, marker_layers, rectangle,
 from geosph.materials import DruckerPrager
 from geosph.scheme import GeoScheme
 from geosph.stages import (StagedApplication, merge_summary,
-                           output_schedule, run_two_stage, write_params)
+                           output_schedule, run_two_stage)
 
 DESCRIPTION = ("blind fault through a weak layer (paper section 5): "
                "shear band from the fault tip, critical slip, surface "
@@ -108,9 +109,19 @@ class FaultPropagation(StagedApplication):
     # Material (Table 2) and geometry, checked before anything runs.
     def consume_user_options(self):
         o = self.options
+        if o.final_time is not None or o.freq is not None:
+            raise UserError("--tf and --pfreq conflict with --slip, "
+                            "--slip-velocity and --output-every, which set "
+                            "the duration and the outputs; give those "
+                            "instead")
         if o.slip is None:
             o.slip = 12.0
         validate.positive("--slip", o.slip, "m")
+        validate.non_negative("--cohesion", o.cohesion, "kPa")
+        if not 0.0 <= o.dilation <= TABLE2["phi"]:
+            raise UserError("--dilation %g is invalid; valid: 0 <= psi <= "
+                            "phi = %g deg (the friction angle of Table 2)"
+                            % (o.dilation, TABLE2["phi"]))
         validate.positive("--output-every", o.output_every, "m")
         validate.non_negative("--fine-until", o.fine_until, "m")
         validate.at_least("--markers", o.markers, 1)
@@ -212,19 +223,23 @@ class FaultPropagation(StagedApplication):
         return self.options.slip_velocity, self.options.slip
 
     # Results.
-    def finish_loading(self, stats):
+    def loading_params(self):
         o = self.options
-        params = dict(regime=o.regime, dip=o.dip, cohesion_kPa=o.cohesion,
-                      dilation=o.dilation, slip=o.slip,
-                      slip_velocity=o.slip_velocity, dx=o.dx,
-                      hdx=self.scheme.hdx, length=o.length,
-                      height=o.height, x_tip=o.x_tip, markers=o.markers,
-                      material=material(o), cfl=self.scheme.cfl,
-                      kernel_correction=self.scheme.kernel_correction,
-                      artificial_stress=self.scheme.uses_artificial_stress(),
-                      start="k0" if o.k0_start else "settled",
-                      fidelity=o.fidelity, init_from=self.state)
-        write_params(self.output_dir, params)
+        return dict(regime=o.regime, dip=o.dip, cohesion_kPa=o.cohesion,
+                    dilation=o.dilation, slip=o.slip,
+                    slip_velocity=o.slip_velocity, dx=o.dx,
+                    hdx=self.scheme.hdx, length=o.length,
+                    height=o.height, x_tip=o.x_tip, markers=o.markers,
+                    material=material(o), cfl=self.scheme.cfl,
+                    kernel_correction=self.scheme.kernel_correction,
+                    artificial_stress=self.scheme.uses_artificial_stress(),
+                    start="k0" if o.k0_start else "settled",
+                    fidelity=o.fidelity,
+                    init_from=self.state and os.path.abspath(self.state))
+
+    def finish_loading(self, stats):
+        params = self.loading_params()
+        self.write_params()
         summary = fault.analyse(self.output_dir, params)
         summary.update(stats)
         self.write_summary(summary)

@@ -111,6 +111,16 @@ class GeostaticColumn(GeoApplication):
         return []
 
     # Results: checks against the analytic oedometer, and the saved state.
+    needs_output = True
+
+    def run_params(self):
+        o, mat = self.options, self.scheme.material
+        return dict(width=o.width, height=o.height, dx=o.dx,
+                    hdx=self.scheme.hdx, cfl=self.scheme.cfl,
+                    side_walls="rough" if o.rough_walls else "free-slip",
+                    kernel_correction=self.scheme.kernel_correction,
+                    material=mat.as_dict(), ke_ratio=o.ke_ratio)
+
     def finish(self):
         stats = self.run_statistics()  # collective: every rank takes part
         if self.rank != 0:
@@ -125,15 +135,9 @@ class GeostaticColumn(GeoApplication):
                                          material=mat.as_dict(),
                                          width=o.width, height=o.height,
                                          dx=o.dx, hdx=self.scheme.hdx))
-        summary = dict(scene="geostatic_column",
-                       parameters=dict(width=o.width, height=o.height,
-                                       dx=o.dx, hdx=self.scheme.hdx,
-                                       cfl=self.scheme.cfl,
-                                       side_walls="rough" if o.rough_walls
-                                       else "free-slip",
-                                       kernel_correction=self.scheme
-                                       .kernel_correction,
-                                       material=mat.as_dict()),
+        params = self.run_params()
+        params.pop("ke_ratio")
+        summary = dict(scene="geostatic_column", parameters=params,
                        settling=self.settling.report(),
                        checks=checks, state_file=state)
         summary.update(stats)

@@ -15,6 +15,7 @@ Outputs: PySPH files, ``wall_force.csv``, ``summary.json`` and figures
 (``fields.png``, ``wall_force.png``, ``band.png``).  ``geosph analyse
 retaining_wall DIR`` recomputes them from the files.
 """
+import os
 import sys
 
 import numpy as np
@@ -29,7 +30,7 @@ from geosph.geometry import (PART_CODES, box_walls, friction_coefficient,
 from geosph.materials import DruckerPrager
 from geosph.scheme import GeoScheme
 from geosph.stages import (StagedApplication, merge_summary,
-                           output_schedule, run_two_stage, write_params)
+                           output_schedule, run_two_stage)
 
 DESCRIPTION = ("backfill behind a moving retaining wall (paper section 4): "
                "active/passive shear band, wall forces, band angle")
@@ -136,7 +137,7 @@ class RetainingWall(StagedApplication):
     def configure_scheme(self):
         super().configure_scheme()
         o, s = self.options, self.scheme
-        dt = s.get_timestep()
+        dt = o.time_step or s.get_timestep()   # the step the run will take
         if self.stage == "settle":
             tf = max(40.0 * o.height / s.material.sound_speed, 1.0)
             self.scheme.configure_solver(tf=tf, pfreq=10 ** 9)
@@ -232,18 +233,21 @@ class RetainingWall(StagedApplication):
         return self.options.wall_velocity, self.options.wall_displacement
 
     # Results.
-    def finish_loading(self, stats):
+    def loading_params(self):
         o = self.options
-        params = dict(mode=o.mode, dx=o.dx, hdx=self.scheme.hdx,
-                      wall_velocity=o.wall_velocity,
-                      wall_displacement=o.wall_displacement,
-                      wall_friction=o.wall_friction, length=o.length,
-                      height=o.height, material=TABLE1,
-                      start="k0" if o.k0_start else "settled",
-                      init_from=self.state, cfl=self.scheme.cfl,
-                      fidelity=o.fidelity,
-                      kernel_correction=self.scheme.kernel_correction)
-        write_params(self.output_dir, params)
+        return dict(mode=o.mode, dx=o.dx, hdx=self.scheme.hdx,
+                    wall_velocity=o.wall_velocity,
+                    wall_displacement=o.wall_displacement,
+                    wall_friction=o.wall_friction, length=o.length,
+                    height=o.height, material=TABLE1,
+                    start="k0" if o.k0_start else "settled",
+                    init_from=self.state and os.path.abspath(self.state),
+                    cfl=self.scheme.cfl, fidelity=o.fidelity,
+                    kernel_correction=self.scheme.kernel_correction)
+
+    def finish_loading(self, stats):
+        params = self.loading_params()
+        self.write_params()
         summary = rw.analyse(self.output_dir, params)
         summary.update(stats)
         if self.state:

@@ -131,16 +131,20 @@ class SlopeSelfWeight(GeoApplication):
         return "crest displacement [m]", self.crest_displacement(), None
 
     # 4. Results, from the output files (rank 0).
+    needs_output = True
+
+    def run_params(self):
+        o = self.options
+        return dict(height=o.height, crest=o.crest, angle=o.angle,
+                    runout=o.runout, dx=o.dx, hdx=self.scheme.hdx,
+                    material=self.scheme.material.as_dict(),
+                    cfl=self.scheme.cfl,
+                    kernel_correction=self.scheme.kernel_correction)
+
     def finish(self):
         stats = self.run_statistics()
         if self.rank != 0:
             return
-        o = self.options
-        params = dict(height=o.height, crest=o.crest, angle=o.angle,
-                      runout=o.runout, dx=o.dx, hdx=self.scheme.hdx,
-                      material=self.scheme.material.as_dict())
-        with open(self.output_path("params.json"), "w") as f:
-            json.dump(params, f, indent=2)
         summary = analyse(self.output_dir, quiet=True)
         summary.update(stats)
         self.write_summary(summary)

@@ -22,7 +22,26 @@ from .restart import (PARTIAL, Interrupted, Interrupter, Snapshot,
                       install_atomic_output, latest_output, read_extra_state)
 from .validate import UserError
 
-__all__ = ["GeoApplication", "UserError"]
+__all__ = ["GeoApplication", "UserError", "strip_run_location"]
+
+
+def strip_run_location(argv):
+    """``argv`` without the options that say where a run writes or what
+    it continues (``-d``, ``--directory``, ``--resume``, ``--overwrite``):
+    the options that make a run what it is."""
+    out, skip = [], False
+    for a in argv or ():
+        if skip:
+            skip = False
+            continue
+        key = a.split("=")[0]
+        if key in ("-d", "--directory", "--resume"):
+            skip = "=" not in a
+            continue
+        if key == "--overwrite":
+            continue
+        out.append(a)
+    return out
 
 
 class GeoApplication(Application):
@@ -41,10 +60,14 @@ class GeoApplication(Application):
 
     #: one-line description shown by ``geosph run``
     description = ""
+    #: whether the scene reads its own output files (its analysis, the
+    #: settled state): then ``--disable-output`` is refused
+    needs_output = False
 
     def initialize(self):
         self.cache_nnps = True
         self._wall_start = None
+        self._checking = False
 
     # -- options -----------------------------------------------------------
     def _setup_argparse(self):
@@ -84,6 +107,14 @@ class GeoApplication(Application):
             "--resume", default=None, dest="resume", metavar="DIR",
             help="continue the run whose output is in DIR from its last "
             "output file (written into DIR unless -d is given)")
+        self.arg_parse.add_argument(
+            "--overwrite", action="store_true", default=False,
+            dest="overwrite",
+            help="delete the output files of an earlier run in the output "
+            "folder before starting (without it such a folder is refused)")
+        # options are matched in full: an abbreviation would slip past
+        # geosph's own reading of argv (--fidelity, the two-stage driver)
+        self.arg_parse.allow_abbrev = False
         self._default_output_dir = self.output_dir
         parser = self.arg_parse
 
@@ -96,10 +127,73 @@ class GeoApplication(Application):
         parser.error = error
 
     def _process_command_line(self):
-        """Checks common to every scene, before the scene's own."""
+        """Checks common to every scene, before the scene's own; then, for
+        a resumed run, that its settings are those of the run it
+        continues."""
         self.check_run_options(self.options)
         set_mpi_wait(self.options.mpi_wait)
         super()._process_command_line()
+        self.check_resumed_params()
+
+    #: set by a driver that checks the options of a stage it will resume
+    #: (:func:`geosph.stages.run_two_stage`)
+    resuming = False
+
+    def run_params(self):
+        """The settings of this run that its results depend on (a dict
+        that JSON can hold), written to ``params.json`` before the solve
+        and compared with it when the run is resumed; ``None``: not
+        recorded (override)."""
+        return None
+
+    def _params_json(self):
+        p = self.run_params()
+        if p is None:
+            return None
+        p = dict(p, command=[a for a in strip_run_location(self.args)])
+        return json.loads(json.dumps(p))
+
+    def check_resumed_params(self):
+        """Refuse to resume a run with settings other than its own."""
+        o = self.options
+        if not (o.resume or self.resuming):
+            return
+        path = os.path.join(os.path.abspath(o.output_dir), "params.json")
+        now = self._params_json()
+        if now is None or not os.path.exists(path):
+            return
+        with open(path) as f:
+            then = json.load(f)
+        diff = ["%s %s then, %s now" % (k, json.dumps(then.get(k)),
+                                        json.dumps(now.get(k)))
+                for k in sorted(set(then) | set(now))
+                if k != "command" and then.get(k) != now.get(k)]
+        if diff:
+            raise UserError(
+                "--resume %s: this run's settings differ from the run it "
+                "would continue (%s); give that run's options: %s"
+                % (o.output_dir, "; ".join(diff),
+                   " ".join(then.get("command", [])) or "see params.json"))
+
+    def write_params(self):
+        """``params.json`` of this run (rank 0, before the solve)."""
+        p = self._params_json()
+        if p is None or self.rank != 0:
+            return
+        path = self.output_path("params.json")
+        tmp = path + ".tmp"
+        with open(tmp, "w") as f:
+            json.dump(p, f, indent=2)
+        os.replace(tmp, path)
+
+    def _resume_dir_for(self, output_dir):
+        """The folder ``--resume`` names to continue a run writing into
+        ``output_dir`` (a stage of a two-stage run: the top folder)."""
+        return os.path.abspath(output_dir)
+
+    def resume_dir(self):
+        """The folder ``--resume`` names to continue this run."""
+        return self._resume_dir_for(self.output_dir)
 
     def check_run_options(self, o):
         """PySPH's run options and the output folder (before any work)."""
@@ -109,6 +203,32 @@ class GeoApplication(Application):
             validate.at_least("--pfreq", o.freq, 1)
         if o.max_steps is not None:
             validate.at_least("--max-steps", o.max_steps, 0)
+        if getattr(o, "kernel", None) not in (None, "WendlandQuintic"):
+            # wall layers, neighbour skin and the analyses assume its
+            # support of 2 h
+            raise UserError("--kernel %s is not supported; geosph uses "
+                            "WendlandQuintic (support 2 h: the wall layers "
+                            "and the analyses are laid out for it)"
+                            % o.kernel)
+        if getattr(o, "adaptive_timestep", None):
+            raise UserError("--adaptive-timestep is not supported; geosph "
+                            "steps at the CFL bound dt = a h / c (eq. 44; "
+                            "--cfl sets a)")
+        validate.positive("--rescale-dt", getattr(o, "rescale_dt", 1.0))
+        if getattr(o, "rescale_dt", 1.0) > 1.0 and not getattr(
+                o, "allow_large_dt", False):
+            raise UserError("--rescale-dt %g makes the restart's time step "
+                            "larger than the CFL bound it was written with; "
+                            "valid: 0 < rescale <= 1 (or --allow-large-dt)"
+                            % o.rescale_dt)
+        if self.needs_output and getattr(o, "disable_output", False):
+            raise UserError("--disable-output: this scene reads its output "
+                            "files for its results; use --pfreq or "
+                            "--outputs to write fewer")
+        every = getattr(o, "progress_every", 10.0)
+        if every is not None and not every >= 0:
+            raise UserError("--progress-every %g is invalid; valid: >= 0 s"
+                            % every)
         if getattr(o, "cfl", None) is not None:
             validate.cfl_factor(o.cfl)
         validate.exclusive(o, "--resume", "--restart-file")
@@ -131,10 +251,17 @@ class GeoApplication(Application):
                             % o.ghost_layers)
         if o.resume:
             self._find_resume_file(o)
-        if o.restart_file and not os.path.isfile(o.restart_file):
-            raise UserError("--restart-file %s does not exist"
-                            % o.restart_file)
+        if o.restart_file:
+            validate.output_file("--resume" if o.resume else
+                                 "--restart-file", o.restart_file)
         validate.writable_dir(o.output_dir)
+        if not (o.restart_file or self.resuming):
+            validate.fresh_output_dir(
+                os.path.abspath(o.output_dir), self.fname,
+                overwrite=getattr(o, "overwrite", False),
+                remove=self.rank == 0 and not self._checking,
+                resume_dir=self._resume_dir_for(o.output_dir),
+                keep=(getattr(self, "state", None),))
 
     def _find_resume_file(self, o):
         d = os.path.abspath(o.resume)
@@ -164,6 +291,7 @@ class GeoApplication(Application):
             self._prepare_safe_run()
         except (UserError, ValueError) as e:
             self._fail(e)
+        self.write_params()
         self._wall_start = time.time()
         self._interrupter.install()
         try:
@@ -241,12 +369,13 @@ class GeoApplication(Application):
         if self.rank == 0:
             last = latest_output(self.output_dir, self.fname)
             sys.stderr.write("geosph: %s at t = %g s, step %d; state written "
-                             "to %s; continue with --resume %s\n"
+                             "to %s; continue with --resume %s (and the "
+                             "same options)\n"
                              % (e, self.solver.t, self.solver.count, last,
-                                self.output_dir))
+                                self.resume_dir()))
             stats.update(scene=type(self).__name__, status="interrupted",
                          signal=signal_name(e.signum), last_output=last,
-                         resume="--resume %s" % self.output_dir)
+                         resume="--resume %s" % self.resume_dir())
             self.write_summary(stats)
         self._tidy()
         sys.exit(128 + e.signum)
@@ -256,11 +385,14 @@ class GeoApplication(Application):
         particles (for a driver that runs several stages: all options are
         checked before the first stage starts)."""
         self.set_args(argv)
+        self._checking = True
         try:
             self._parse_command_line(force=True)
             self._process_command_line()
         except (UserError, ValueError) as e:
             self._fail(e)
+        finally:
+            self._checking = False
 
     def _stop_unstable(self, e):
         """Report, write the last good state (the latest snapshot: at

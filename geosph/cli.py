@@ -80,7 +80,7 @@ def main(argv=None):
                          % (argv[0], USAGE))
         return 2
     apps = list_applications()
-    if len(argv) == 1:
+    if len(argv) == 1 or argv[1] in ("-h", "--help"):
         print("geosph scenes (geosph run NAME -h for options):")
         for name, desc in apps.items():
             print("  %-20s %s" % (name, desc))
@@ -97,6 +97,11 @@ def main(argv=None):
 
 def analyse(args):
     """``geosph analyse NAME DIR``: the scene module's ``analyse(DIR)``."""
+    if args and args[0] in ("-h", "--help"):
+        sys.stdout.write("usage: geosph analyse NAME DIR\n\nrecompute the "
+                         "metrics and figures of scene NAME from the output "
+                         "files in DIR, without rerunning\n")
+        return 0
     if len(args) != 2:
         sys.stderr.write("geosph: error: usage: geosph analyse NAME DIR\n")
         return 2
@@ -113,6 +118,10 @@ def analyse(args):
         mod.analyse(directory)
     except (ValueError, OSError) as e:
         sys.stderr.write("geosph: error: %s\n" % e)
+        return 2
+    except Exception as e:     # a file that is not what it should be
+        sys.stderr.write("geosph: error: reading %s failed (%s: %s)\n"
+                         % (directory, type(e).__name__, e))
         return 2
     return 0
 
@@ -144,6 +153,10 @@ def export(args):
         written = run_export(o.directory, o.format, o.output)
     except (ValueError, OSError) as e:
         sys.stderr.write("geosph: error: %s\n" % e)
+        return 2
+    except Exception as e:     # a file that is not a PySPH output file
+        sys.stderr.write("geosph: error: reading %s failed (%s: %s)\n"
+                         % (o.directory, type(e).__name__, e))
         return 2
     for path in written:
         print("wrote %s" % path)

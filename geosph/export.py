@@ -56,7 +56,8 @@ def output_files(path):
     """The PySPH output files of a run folder (by its ``.info`` file, in
     step order), or ``[path]`` for a single file; ``ValueError`` if none."""
     if os.path.isfile(path):
-        return [path]
+        from .validate import output_file
+        return [output_file("geosph export", path)]
     if not os.path.isdir(path):
         raise ValueError("%s is neither an output folder nor a file" % path)
     files = get_files(path)

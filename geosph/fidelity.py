@@ -42,6 +42,11 @@ LEVELS = ("fast", "balanced", "paper")
 PRESETS = {
     "retaining_wall": {
         "_source": "benchmarks/results/retaining_wall_tradeoff.json",
+        # the case the study ran (scene defaults); other values of these
+        # make the measured cost and error not apply
+        "_study": {"--mode": "active", "--wall-displacement": 0.16,
+                   "--length": 10.0, "--height": 5.0,
+                   "--wall-friction": "rough"},
         "_measured_on": "2-core Intel Xeon VM, 2 OpenMP threads (dx 0.05 "
                         "settled cases serial beside other runs)",
         "fast": dict(
@@ -72,6 +77,8 @@ PRESETS = {
     # velocity, which was not run (about 10x the reference's cost)
     "fault_propagation": {
         "_source": "benchmarks/results/fault_tradeoff.json",
+        "_study": {"--regime": "contraction", "--dip": 30.0,
+                   "--cohesion": 0.0, "--dilation": 0.0, "--slip": 4.0},
         "_measured_on": "2-core VM shared with other jobs, serial",
         "fast": dict(
             options={"--dx": 2.0, "--slip-velocity": 0.5},
@@ -118,8 +125,10 @@ def describe(scene, level):
     else:
         cost = "measured %.0f s wall time, %s" % (
             e["wall_time_s"], table["_errors"].format(**e))
-    return "fidelity %s: %s (%s start); %s (%s)" % (
-        level, opts, e["start"], cost, table["_source"])
+    study = " ".join("%s %s" % (k, "%g" % v if isinstance(v, float) else v)
+                     for k, v in table["_study"].items())
+    return "fidelity %s: %s (%s start); %s (%s; measured for %s)" % (
+        level, opts, e["start"], cost, table["_source"], study)
 
 
 def add_option(parser, scene):
@@ -136,6 +145,24 @@ def add_option(parser, scene):
 
 def _given(argv, name):
     return any(a == name or a.startswith(name + "=") for a in argv)
+
+
+def _value(argv, name):
+    """The last value ``argv`` gives option ``name``."""
+    v = None
+    for i, a in enumerate(argv):
+        if a == name and i + 1 < len(argv):
+            v = argv[i + 1]
+        elif a.startswith(name + "="):
+            v = a.split("=", 1)[1]
+    return v
+
+
+def _same(given, studied):
+    try:
+        return float(given) == float(studied)
+    except (TypeError, ValueError):
+        return given == studied
 
 
 #: options that replace a preset's start option when given explicitly
@@ -171,6 +198,9 @@ def expand_argv(scene, argv, out=sys.stdout):
         added += [k] if v is None else [k, repr(v)]
     kept += [k for k in _STARTS if _given(argv, k) and k not in kept and
              k not in e["options"]]
+    kept += ["%s %s" % (k, _value(argv, k))
+             for k, v in PRESETS[scene]["_study"].items()
+             if _given(argv, k) and not _same(_value(argv, k), v)]
     if out is not None:
         out.write("geosph: %s\n" % describe(scene, level))
         if kept:

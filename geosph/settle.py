@@ -147,11 +147,20 @@ def save_state(output_file, state_path, metadata):
     for pa in arrays.values():
         reset_accumulators(pa)
     solver_data = dict(data["solver_data"])
-    dump(state_path, list(arrays.values()), solver_data,
+    # both files appear whole or not at all: written aside, then moved in
+    # (the old metadata goes first, so a state cut off between the moves
+    # has none and is refused rather than read with the old one)
+    stem, ext = os.path.splitext(state_path)
+    meta_path = stem + ".json"
+    tmp_state = stem + ".partial" + ext
+    dump(tmp_state, list(arrays.values()), solver_data,
          detailed_output=True, only_real=True)
-    meta_path = os.path.splitext(state_path)[0] + ".json"
-    with open(meta_path, "w") as f:
+    with open(meta_path + ".partial", "w") as f:
         json.dump(metadata, f, indent=2)
+    if os.path.exists(meta_path):
+        os.remove(meta_path)
+    os.replace(tmp_state, state_path)
+    os.replace(meta_path + ".partial", meta_path)
     return state_path
 
 

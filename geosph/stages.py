@@ -21,7 +21,7 @@ from .restart import latest_output
 from .settle import KineticEnergySettling, check_state, load_state, save_state
 
 __all__ = ["StagedApplication", "run_two_stage", "strip_options",
-           "state_file", "merge_summary", "write_params",
+           "state_file", "merge_summary", "saved_state_complete",
            "output_schedule"]
 
 #: options that belong to one stage only and are not passed to the other
@@ -87,18 +87,25 @@ def run_two_stage(cls, argv, fname, default_dir):
     out = os.path.abspath(known.output_dir or known.resume or default_dir)
     base_argv = strip_options(argv, ("-d", "--directory", "--resume"))
     load_argv = base_argv + ["-d", out]
-    cls("load", fname=fname).check_options(load_argv)
     settle_dir = os.path.join(out, "geostatic")
+    if known.resume:
+        _check_resume(known.resume, out, settle_dir, fname)
     state = None
     if known.init_from:
         state = state_file(known.init_from)
+    elif not known.k0_start:
+        state = os.path.join(settle_dir, "settled_state.hdf5")
+    check = cls("load", state=state, fname=fname)
+    # the loading continues only if it had written output
+    check.resuming = bool(known.resume and latest_output(out, fname))
+    check.check_options(load_argv)
+    if known.init_from:
         if not os.path.exists(state):
             sys.stderr.write("geosph: error: no geostatic state at %s\n"
                              % state)
             sys.exit(2)
     elif not known.k0_start:
-        state = os.path.join(settle_dir, "settled_state.hdf5")
-        if not (known.resume and os.path.exists(state)):
+        if not (known.resume and saved_state_complete(state)):
             settle_argv = strip_options(base_argv, _SETTLE_DROPS) + [
                 "-d", settle_dir]
             if known.resume and latest_output(settle_dir, "geostatic"):
@@ -109,6 +116,27 @@ def run_two_stage(cls, argv, fname, default_dir):
     app = cls("load", state=state, fname=fname)
     app.run(load_argv)
     return app
+
+
+def _check_resume(resume, out, settle_dir, fname):
+    """``--resume DIR`` of a two-stage run: DIR holds something of a run
+    of this scene to continue."""
+    if os.path.abspath(resume) != out:
+        return      # -d elsewhere: the stages check their own folders
+    if (latest_output(out, fname) or latest_output(settle_dir, "geostatic")
+            or saved_state_complete(os.path.join(settle_dir,
+                                                 "settled_state.hdf5"))):
+        return
+    sys.stderr.write("geosph: error: --resume %s: no output of a %s run "
+                     "there to continue (neither %s_<step> files nor a "
+                     "geostatic/ stage)\n" % (out, fname, fname))
+    sys.exit(2)
+
+
+def saved_state_complete(path):
+    """A saved geostatic state and its metadata are both there."""
+    return os.path.exists(path) and os.path.exists(
+        os.path.splitext(path)[0] + ".json")
 
 
 class StagedApplication(GeoApplication):
@@ -122,6 +150,8 @@ class StagedApplication(GeoApplication):
 
     #: damping factor ``xi`` of the settling stage (paper eq. 46)
     settling_damping = 0.1
+    #: the stages read their output files (the settled state, the analysis)
+    needs_output = True
 
     def __init__(self, stage, state=None, **kw):
         if stage not in ("settle", "load"):
@@ -138,10 +168,49 @@ class StagedApplication(GeoApplication):
         """Scene, material and geometry a saved state records."""
         raise NotImplementedError
 
+    def loading_params(self):
+        """The settings of the loading stage (``params.json``; the
+        analysis reads them).  Override."""
+        return None
+
+    def run_params(self):
+        if self.stage == "settle":
+            return dict(self.state_metadata(), stage="settle",
+                        ke_ratio=self.options.ke_ratio)
+        return self.loading_params()
+
+    def _resume_dir_for(self, output_dir):
+        d = os.path.abspath(output_dir)
+        return os.path.dirname(d) if self.stage == "settle" else d
+
+    def check_run_options(self, o):
+        # PySPH's restart of one stage cannot know the other stage:
+        # --resume DIR continues both
+        if o.restart_file and not o.resume:
+            raise UserError("--restart-file: this scene runs in two stages; "
+                            "continue a run with --resume DIR (its output "
+                            "folder) instead")
+        super().check_run_options(o)
+
     def load_saved_state(self):
         """Particle arrays of :attr:`state`, refused (:class:`UserError`)
         when it was made for another scene, material or geometry."""
+        from .validate import output_file
+        output_file("--init-from", self.state)
         arrays, meta = load_state(self.state)
+        if not meta:
+            raise UserError(
+                "%s has no metadata beside it (%s); geosph writes one with "
+                "every saved state, so this is not one, or its saving was "
+                "cut off: settle again" % (self.state, os.path.splitext(
+                    self.state)[0] + ".json"))
+        settling = meta.get("settling") or {}
+        if settling.get("settled") is False:
+            raise UserError(
+                "%s did not settle: the kinetic energy fell to %s of its "
+                "peak, not below --ke-ratio %s, in the settling time; settle "
+                "again with a larger --ke-ratio" % (
+                    self.state, _ratio(settling), settling.get("ke_ratio")))
         try:
             check_state(meta, self.state_metadata())
         except ValueError as e:
@@ -195,6 +264,13 @@ class StagedApplication(GeoApplication):
                    self.output_path("settled_state.hdf5"), meta)
 
 
+def _ratio(settling):
+    peak, final = settling.get("ke_peak"), settling.get("ke_final")
+    if not peak or final is None:
+        return "?"
+    return "%.3g" % (final / peak)
+
+
 def merge_summary(directory, summary):
     """Update ``DIR/summary.json`` with ``summary`` (the run's counts and
     timings are kept) after a re-analysis; returns the merged dict."""
@@ -209,13 +285,6 @@ def merge_summary(directory, summary):
         json.dump(summary, f, indent=2)
     os.replace(tmp, path)
     return summary
-
-
-def write_params(directory, params):
-    """Write a run's parameters as ``DIR/params.json`` (what the analysis
-    of its files needs to know)."""
-    with open(os.path.join(directory, "params.json"), "w") as f:
-        json.dump(params, f, indent=2)
 
 
 def output_schedule(total, every, fine_until):

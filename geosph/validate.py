@@ -22,7 +22,8 @@ import tempfile
 __all__ = ["UserError", "MIN_ACROSS", "MAX_WALL_MACH", "MAX_CFL",
            "positive", "non_negative", "at_least", "open_fraction",
            "particles_across", "exclusive", "writable_dir", "wall_speed",
-           "cfl_factor", "contact", "omp_schedule", "gpu_backend"]
+           "cfl_factor", "contact", "omp_schedule", "gpu_backend",
+           "output_file", "fresh_output_dir"]
 
 
 class UserError(ValueError):
@@ -137,6 +138,62 @@ def writable_dir(path, what="output folder"):
         raise UserError("%s %s cannot be written (%s); choose another "
                         "with -d DIR" % (what, path, e.strerror or e))
     return path
+
+
+def output_file(name, path):
+    """``path`` is a PySPH output file that can be read (``--restart-file``,
+    ``--init-from``, a file to export); returns its absolute path."""
+    path = os.path.abspath(path)
+    if not os.path.isfile(path):
+        raise UserError("%s %s does not exist" % (name, path))
+    if not path.endswith((".hdf5", ".npz")):
+        raise UserError("%s %s is not a PySPH output file (.hdf5 or .npz)"
+                        % (name, path))
+    from pysph.solver.utils import load
+    try:
+        data = load(path)
+        ok = "arrays" in data and "solver_data" in data
+    except Exception as e:      # h5py, numpy and PySPH's own errors
+        raise UserError("%s %s cannot be read (%s: %s); it may be cut off "
+                        "or not a PySPH output file"
+                        % (name, path, type(e).__name__, e))
+    if not ok:
+        raise UserError("%s %s holds no particle arrays" % (name, path))
+    return path
+
+
+def fresh_output_dir(path, fname, overwrite=False, remove=True,
+                     resume_dir=None, keep=()):
+    """Refuse an output folder that holds output files of an earlier run
+    of ``fname`` (they would be analysed with this run's), or with
+    ``overwrite`` remove them (when ``remove``: one process does) and
+    what was made from them.  ``resume_dir``: the folder the message
+    offers to ``--resume`` (default ``path``)."""
+    import glob
+    old = sorted(f for f in glob.glob(os.path.join(path, fname + "_*"))
+                 if f.endswith((".hdf5", ".npz")))
+    if not old:
+        return
+    if not overwrite:
+        raise UserError(
+            "output folder %s already holds %d output files of an earlier "
+            "run (%s ... %s); give another -d DIR, --resume %s to continue "
+            "that run, or --overwrite to delete them first"
+            % (path, len(old), os.path.basename(old[0]),
+               os.path.basename(old[-1]), resume_dir or path))
+    if not remove:
+        return
+    made = ("summary.json", "params.json", "settled_state.hdf5",
+            "settled_state.json", "settling.csv")
+    keep = {os.path.abspath(k) for k in keep if k}
+    for f in old + [os.path.join(path, n) for n in made]:
+        if os.path.abspath(f) in keep or os.path.abspath(
+                os.path.splitext(f)[0] + ".hdf5") in keep:
+            continue
+        try:
+            os.remove(f)
+        except FileNotFoundError:
+            pass
 
 
 def wall_speed(name, speed, material, allow_zero=False):

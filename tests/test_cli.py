@@ -25,6 +25,26 @@ def test_unknown_scene():
     assert r.returncode == 2 and "no scene 'no_such_scene'" in r.stderr
 
 
+def test_help_of_the_commands():
+    for args, needle in ((["run", "--help"], "geostatic_column"),
+                         (["analyse", "-h"], "usage: geosph analyse NAME DIR"),
+                         (["--help"], "geosph export DIR")):
+        r = geosph(*args)
+        assert r.returncode == 0 and needle in r.stdout, (args, r.stderr)
+
+
+def test_export_of_a_file_that_is_not_output(tmp_path):
+    bad = tmp_path / "retaining_wall_00010.hdf5"
+    bad.write_text("not hdf5")
+    for target in (bad, tmp_path / "notes.txt"):
+        target.write_text("x") if not target.exists() else None
+        r = geosph("export", str(target))
+        assert r.returncode == 2, r.stderr
+        assert r.stderr.startswith("geosph: error: geosph export %s"
+                                   % target)
+        assert "Traceback" not in r.stderr
+
+
 @pytest.mark.parametrize("args,needle", [
     (["--nu", "0.5"], "nu (Poisson's ratio) = 0.5 is invalid"),
     (["--E", "-1"], "E (Young's modulus) = -1 is invalid"),
@@ -56,6 +76,10 @@ def test_large_dt_can_be_forced(tmp_path):
     r = geosph("run", "geostatic_column", "-d", str(tmp_path), "-q",
                "--timestep", "1.5e-4", "--allow-large-dt", "--max-steps", "5")
     assert r.returncode == 0, r.stderr[-2000:]
+    import json
+    with open(tmp_path / "summary.json") as f:
+        s = json.load(f)
+    assert s["dt"] == 1.5e-4 and s["steps"] == 5   # the step asked for
 
 
 def test_unstable_run_stops_with_where_and_when_and_keeps_good_output(tmp_path):

@@ -143,11 +143,19 @@ def test_bad_input(state, tmp_path):
 
 
 def test_rerun_into_the_same_folder(state):
-    """A second run into a folder that holds a saved state settles afresh
-    (the state file does not match the settling stage's output names)."""
+    """A second run into the folder of a finished run is refused with
+    nothing touched (its files would be mixed into the new analysis);
+    with ``--overwrite`` it settles and loads afresh."""
     d = os.path.dirname(state)
     before = os.path.getmtime(os.path.join(state, "settled_state.hdf5"))
-    run("--dx", str(DX), "--slip", "0.1", "--slip-velocity", "1", "-d", d)
+    r = run("--dx", str(DX), "--slip", "0.1", "--slip-velocity", "1", "-d",
+            d, check=False)
+    assert r.returncode == 2
+    assert "already holds" in r.stderr and "--overwrite" in r.stderr
+    assert os.path.getmtime(os.path.join(state, "settled_state.hdf5")) == \
+        before
+    run("--dx", str(DX), "--slip", "0.1", "--slip-velocity", "1", "-d", d,
+        "--overwrite")
     with open(os.path.join(state, "settled_state.json")) as f:
         meta = json.load(f)
     assert meta["settling"]["settled"]

@@ -124,3 +124,27 @@ def test_fault_presets_follow_the_study():
     # a preset without a measurement says so instead of inventing a cost
     assert "not measured" in fidelity.describe("fault_propagation", "paper")
     assert "d_cr +0.10 m" in fidelity.describe("fault_propagation", "fast")
+    # the case the costs were measured for is the study's, and is said
+    c, study = d["case"], t["_study"]
+    assert (study["--regime"], study["--dip"], study["--slip"]) == (
+        c["regime"], c["dip"], c["slip"])
+    assert c["group"] == "cohesionless" and study["--cohesion"] == 0.0
+    assert "measured for --regime contraction --dip 30" in \
+        fidelity.describe("fault_propagation", "fast")
+
+
+def test_options_outside_the_study_say_the_measurement_does_not_apply():
+    """Options the study held fixed, given with other values, are named
+    with the warning that the measured cost and error do not apply."""
+    import io
+    out = io.StringIO()
+    fidelity.expand_argv("retaining_wall", ["--fidelity", "fast", "--mode",
+                                            "passive", "--length=20"],
+                         out=out)
+    line = out.getvalue().splitlines()[-1]
+    assert "--mode passive" in line and "--length 20" in line
+    assert "do not apply" in line
+    out = io.StringIO()
+    fidelity.expand_argv("retaining_wall", ["--fidelity", "fast", "--mode",
+                                            "active"], out=out)
+    assert "not from the preset" not in out.getvalue()

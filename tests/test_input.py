@@ -87,7 +87,36 @@ WALL = [
     (["--mode", "passive", "--length", "1", "--wall-displacement", "0.6"],
      "pushes the wall more than half the backfill length"),
     (["--ke-ratio", "0"], "--ke-ratio 0 is invalid"),
+    # PySPH options geosph does not support, or that would lose results
+    (["--kernel", "Gaussian"], "--kernel Gaussian is not supported"),
+    (["--adaptive-timestep"], "--adaptive-timestep is not supported"),
+    (["--rescale-dt", "0"], "--rescale-dt 0 is invalid; valid: > 0"),
+    (["--rescale-dt", "2"], "--rescale-dt 2 makes the restart's time step "
+     "larger"),
+    (["--disable-output"], "--disable-output: this scene reads its output"),
+    (["--restart-file", "x.hdf5"], "--restart-file: this scene runs in two "
+     "stages; continue a run with --resume DIR"),
+    (["--progress-every", "-1"], "--progress-every -1 is invalid"),
+    # options are matched in full (an abbreviation would slip past
+    # --fidelity's reading of argv)
+    (["--wall-vel", "0.1"], "unrecognized arguments: --wall-vel"),
 ]
+
+FAULT = [
+    (["--tf", "10"], "--tf and --pfreq conflict with --slip"),
+    (["--pfreq", "10"], "--tf and --pfreq conflict with --slip"),
+    (["--cohesion", "-5"], "--cohesion -5 is invalid; valid: >= 0 kPa"),
+    (["--dilation", "40"], "--dilation 40 is invalid; valid: 0 <= psi <= "
+     "phi = 30 deg"),
+]
+
+
+@pytest.mark.parametrize("args,needle", FAULT)
+def test_fault_bad_input(tmp_path, capsys, args, needle):
+    out = str(tmp_path / "out")
+    code, err = run_scene("fault_propagation", ["-d", out] + args, capsys)
+    assert_one_line(code, err, needle, out)
+    assert not os.path.isdir(os.path.join(out, "geostatic"))
 
 
 @pytest.mark.parametrize("args,needle", WALL)
@@ -105,7 +134,8 @@ def test_output_folder_that_cannot_be_written(tmp_path, capsys):
     for target, needle in ((blocker, "is a file, not a folder"),
                            (blocker / "sub", "cannot be written")):
         code, err = run_scene("geostatic_column", ["-d", str(target)], capsys)
-        assert_one_line(code, err, needle, str(tmp_path / "none"))
+        assert_one_line(code, err, needle, str(target))
+        assert not (blocker / "sub").exists()
         assert "choose another with -d DIR" in err or "is a file" in err
 
 
@@ -190,3 +220,145 @@ def test_openmp_schedule_default_is_static():
             assert cfg.omp_schedule == want
     finally:
         cfg.omp_schedule = old
+
+
+# -- output folders, saved states and resumed runs --------------------------
+def fake_output(path):
+    """A file named like an output file (its content is not one)."""
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    with open(path, "w") as f:
+        f.write("not an output file")
+
+
+def test_folder_of_an_earlier_run_is_refused(tmp_path, capsys):
+    """A run into a folder that holds another run's output files would mix
+    them into its analysis: refused, the files untouched; for a two-stage
+    scene the hint names the top folder."""
+    out = tmp_path / "col"
+    old = out / "geostatic_column_00100.hdf5"
+    fake_output(str(old))
+    code, err = run_scene("geostatic_column", ["-d", str(out)], capsys)
+    assert_one_line(code, err, "already holds 1 output files of an earlier "
+                    "run", str(tmp_path / "none"))
+    assert "--resume %s" % out in err and "--overwrite" in err
+    assert old.exists()
+    rw = tmp_path / "rw"
+    fake_output(str(rw / "geostatic" / "geostatic_00040.hdf5"))
+    code, err = run_scene("retaining_wall", ["-d", str(rw)], capsys)
+    assert code == 2 and "already holds 1 output files" in err
+    assert "--resume %s " % rw in err
+
+
+def test_overwrite_removes_only_the_earlier_runs_files(tmp_path):
+    from geosph.validate import fresh_output_dir
+    d = tmp_path / "d"
+    for n in ("scene_00000.hdf5", "scene_00010.hdf5", "summary.json",
+              "params.json", "settled_state.hdf5", "settled_state.json",
+              "notes.txt", "other_00010.hdf5"):
+        fake_output(str(d / n))
+    fresh_output_dir(str(d), "scene", overwrite=True, remove=False)
+    assert len(os.listdir(d)) == 8          # a check that removes nothing
+    fresh_output_dir(str(d), "scene", overwrite=True,
+                     keep=[str(d / "settled_state.hdf5")])
+    assert sorted(os.listdir(d)) == ["notes.txt", "other_00010.hdf5",
+                                     "settled_state.hdf5",
+                                     "settled_state.json"]
+    fresh_output_dir(str(d), "scene")        # nothing left to refuse
+
+
+def test_resume_of_a_two_stage_run_with_nothing_there(tmp_path, capsys):
+    code, err = run_scene("retaining_wall", ["--resume", str(tmp_path)],
+                          capsys)
+    assert code == 2 and "no output of a retaining_wall run there" in err
+    assert not os.listdir(tmp_path)
+
+
+def test_resume_with_other_settings_is_refused(tmp_path, capsys):
+    """Resuming continues the same run: other settings are refused with the
+    differences and the original options named; with the same settings
+    the run goes on to read its last file (here not a real one: a clear
+    error too)."""
+    mod = _load(os.path.join(applications_dir(), "retaining_wall.py"))
+    first = ["--k0-start", "--wall-velocity", "0.05", "--dx", "0.25"]
+    app = mod.RetainingWall("load", fname="retaining_wall")
+    app.check_options(first + ["-d", str(tmp_path / "first")])
+    out = tmp_path / "run"
+    fake_output(str(out / "retaining_wall_00200.hdf5"))
+    import json
+    with open(out / "params.json", "w") as f:
+        json.dump(app._params_json(), f)
+    code, err = run_scene("retaining_wall", ["--resume", str(out),
+                                             "--k0-start", "--dx", "0.25"],
+                          capsys)
+    assert code == 2, err
+    assert "wall_velocity 0.05 then, 0.01 now" in err
+    assert "give that run's options: " + " ".join(first) in err
+    code, err = run_scene("retaining_wall", ["--resume", str(out)] + first,
+                          capsys)
+    assert_one_line(code, err, "--resume %s cannot be read"
+                    % (out / "retaining_wall_00200.hdf5"), str(tmp_path / "x"))
+
+
+def _state_file(path, settled=True, meta=True):
+    """A real PySPH file (a few particles) as a saved state."""
+    import json
+    from pysph.base.utils import get_particle_array
+    from pysph.solver.utils import dump
+    pa = get_particle_array(name="soil", x=[0.0, 1.0], y=[0.0, 0.0])
+    dump(path, [pa], dict(t=0.0, dt=1e-4, count=0))
+    if meta:
+        with open(os.path.splitext(path)[0] + ".json", "w") as f:
+            json.dump(dict(scene="retaining_wall", settling=dict(
+                settled=settled, ke_ratio=1e-5, ke_peak=2.0,
+                ke_final=0.5)), f)
+
+
+@pytest.mark.parametrize("case,needle", [
+    ("text", "is not a PySPH output file (.hdf5 or .npz)"),
+    ("cut", "cannot be read"),
+    ("no_meta", "has no metadata beside it"),
+    ("unsettled", "did not settle: the kinetic energy fell to 0.25 of its "
+     "peak, not below --ke-ratio 1e-05"),
+])
+def test_bad_saved_state_is_refused(tmp_path, capsys, case, needle):
+    path = str(tmp_path / "state" / "settled_state.hdf5")
+    os.makedirs(os.path.dirname(path))
+    if case == "text":
+        path = path.replace(".hdf5", ".txt")
+        fake_output(path)
+    elif case == "cut":
+        _state_file(path)
+        with open(path, "r+b") as f:
+            f.truncate(200)
+    else:
+        _state_file(path, settled=case != "unsettled",
+                    meta=case != "no_meta")
+    out = str(tmp_path / "out")
+    code, err = run_scene("retaining_wall", ["--init-from", path, "-d", out,
+                                             "--dx", "0.25"], capsys)
+    assert_one_line(code, err, needle, out)
+
+
+def test_saved_state_meets_this_loading(tmp_path):
+    """A saved state is loaded with this loading's wall contact (not the
+    settling's), and refused when its base is too short for this
+    loading's wall travel."""
+    import numpy as np
+    mod = _load(os.path.join(applications_dir(), "retaining_wall.py"))
+    from geosph import retaining as rw
+    app = mod.RetainingWall("load", state="settled", fname="retaining_wall")
+    app.check_options(["--dx", "0.25", "--wall-friction", "20",
+                       "--init-from", "settled", "-d", str(tmp_path)])
+    soil, wall = app.geometry()          # settled with a rough wall
+    mobile = wall.part == rw.MOBILE
+    wall.mu[:] = -1.0
+    app.load_saved_state = lambda: {"soil": soil, "wall": wall}
+    soil2, wall2 = app.create_particles()
+    assert np.allclose(wall2.mu[mobile], np.tan(np.radians(20.0)))
+    assert np.all(wall2.mu[~mobile] == -1.0) and np.all(wall2.slid == 0)
+    assert np.all(wall2.uw[mobile] == -0.01)
+    # settled for 0.16 m of travel; a loading of 1 m needs more base
+    app.options.wall_displacement = 1.0
+    with pytest.raises(mod.UserError, match="enough for about 0.25 m of "
+                       "active wall movement; --wall-displacement 1 needs"):
+        app.create_particles()

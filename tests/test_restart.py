@@ -180,3 +180,8 @@ def test_sigkill_while_writing_leaves_every_listed_file_loadable(tmp_path):
     for f in files:
         data = load(f)
         assert len(data["arrays"]["soil"].x) == 50
+        # whole files: the last group written (the time, the step) is there
+        # and so is every array (PySPH's own writer, cut off, loses them)
+        assert {"t", "dt", "count"} <= set(data["solver_data"])
+        assert set(data["arrays"]) == {"soil", "wall"}
+        assert len(data["arrays"]["wall"].x) > 0
