@@ -109,11 +109,9 @@ class FaultPropagation(StagedApplication):
     # Material (Table 2) and geometry, checked before anything runs.
     def consume_user_options(self):
         o = self.options
-        if o.final_time is not None or o.freq is not None:
-            raise UserError("--tf and --pfreq conflict with --slip, "
-                            "--slip-velocity and --output-every, which set "
-                            "the duration and the outputs; give those "
-                            "instead")
+        if o.final_time is not None:
+            raise UserError("--tf conflicts with --slip and --slip-velocity, "
+                            "which set the duration; give those instead")
         if o.slip is None:
             o.slip = 12.0
         validate.positive("--slip", o.slip, "m")

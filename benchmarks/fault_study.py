@@ -74,7 +74,8 @@ def _done(directory):
 def _run(args, directory, threads):
     env = dict(os.environ, OMP_NUM_THREADS=str(threads))
     cmd = [sys.executable, "-m", "geosph.cli", "run", "fault_propagation"]
-    cmd += args + ["-d", directory]
+    # only cases not done run: what an earlier attempt left is cleared
+    cmd += args + ["-d", directory, "--overwrite"]
     if threads > 1:
         cmd.append("--openmp")
     os.makedirs(directory, exist_ok=True)

@@ -59,7 +59,7 @@ def run_case(out, dx, v, start, threads, share=False):
         return json.load(open(summary))
     cmd = [sys.executable, "-m", "geosph.cli", "run", "retaining_wall",
            "--mode", "active", "--dx", str(dx), "--wall-velocity", str(v),
-           "-q", "-d", d]
+           "-q", "-d", d, "--overwrite"]     # a case not done: start over
     if start == "k0":
         cmd.append("--k0-start")
     settle = os.path.join(d, "geostatic", "settled_state.json")

@@ -22,26 +22,34 @@ from .restart import (PARTIAL, Interrupted, Interrupter, Snapshot,
                       install_atomic_output, latest_output, read_extra_state)
 from .validate import UserError
 
-__all__ = ["GeoApplication", "UserError", "strip_run_location"]
+__all__ = ["GeoApplication", "UserError", "strip_options",
+           "strip_run_location"]
 
 
-def strip_run_location(argv):
-    """``argv`` without the options that say where a run writes or what
-    it continues (``-d``, ``--directory``, ``--resume``, ``--overwrite``):
-    the options that make a run what it is."""
+def strip_options(argv, names, flags=()):
+    """``argv`` without the options in ``names`` and their values, and
+    without the flags (options without a value) in ``flags``."""
     out, skip = [], False
     for a in argv or ():
         if skip:
             skip = False
             continue
         key = a.split("=")[0]
-        if key in ("-d", "--directory", "--resume"):
+        if key in names:
             skip = "=" not in a
             continue
-        if key == "--overwrite":
+        if key in flags:
             continue
         out.append(a)
     return out
+
+
+def strip_run_location(argv):
+    """``argv`` without the options that say where a run writes or what
+    it continues (``-d``, ``--directory``, ``--resume``, ``--overwrite``):
+    the options that make a run what it is."""
+    return strip_options(argv, ("-d", "--directory", "--resume"),
+                         flags=("--overwrite",))
 
 
 class GeoApplication(Application):

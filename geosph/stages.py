@@ -16,7 +16,7 @@ import sys
 import numpy as np
 
 from . import fidelity
-from .app import GeoApplication, UserError
+from .app import GeoApplication, UserError, strip_options
 from .restart import latest_output
 from .settle import KineticEnergySettling, check_state, load_state, save_state
 
@@ -36,21 +36,6 @@ def _known(argv):
     p.add_argument("--resume", dest="resume", default=None)
     known, _ = p.parse_known_args(argv)
     return known
-
-
-def strip_options(argv, names):
-    """``argv`` without the options in ``names`` and their values."""
-    out, skip = [], False
-    for a in argv:
-        if skip:
-            skip = False
-            continue
-        key = a.split("=")[0]
-        if key in names:
-            skip = "=" not in a
-            continue
-        out.append(a)
-    return out
 
 
 def state_file(path):

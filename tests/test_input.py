@@ -103,8 +103,7 @@ WALL = [
 ]
 
 FAULT = [
-    (["--tf", "10"], "--tf and --pfreq conflict with --slip"),
-    (["--pfreq", "10"], "--tf and --pfreq conflict with --slip"),
+    (["--tf", "10"], "--tf conflicts with --slip and --slip-velocity"),
     (["--cohesion", "-5"], "--cohesion -5 is invalid; valid: >= 0 kPa"),
     (["--dilation", "40"], "--dilation 40 is invalid; valid: 0 <= psi <= "
      "phi = 30 deg"),
