@@ -110,19 +110,13 @@ FAULT = [
 ]
 
 
-@pytest.mark.parametrize("args,needle", FAULT)
-def test_fault_bad_input(tmp_path, capsys, args, needle):
-    out = str(tmp_path / "out")
-    code, err = run_scene("fault_propagation", ["-d", out] + args, capsys)
-    assert_one_line(code, err, needle, out)
-    assert not os.path.isdir(os.path.join(out, "geostatic"))
-
-
-@pytest.mark.parametrize("args,needle", WALL)
-def test_retaining_wall_bad_input(tmp_path, capsys, args, needle):
+@pytest.mark.parametrize("scene,args,needle",
+                         [("retaining_wall", a, n) for a, n in WALL] +
+                         [("fault_propagation", a, n) for a, n in FAULT])
+def test_two_stage_scene_bad_input(tmp_path, capsys, scene, args, needle):
     """All options are checked before the settling stage starts."""
     out = str(tmp_path / "out")
-    code, err = run_scene("retaining_wall", ["-d", out] + args, capsys)
+    code, err = run_scene(scene, ["-d", out] + args, capsys)
     assert_one_line(code, err, needle, out)
     assert not os.path.isdir(os.path.join(out, "geostatic"))
 
