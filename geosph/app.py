@@ -158,7 +158,7 @@ class GeoApplication(Application):
         p = self.run_params()
         if p is None:
             return None
-        p = dict(p, command=[a for a in strip_run_location(self.args)])
+        p = dict(p, command=strip_run_location(self.args))
         return json.loads(json.dumps(p))
 
     def check_resumed_params(self):

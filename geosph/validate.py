@@ -15,6 +15,7 @@ option (stated here once, quoted in ``docs/robustness.rst``):
   the material's sound speed (weakly compressible SPH);
 * :data:`MAX_CFL` -- largest CFL factor ``a`` in ``dt = a h / c``.
 """
+import glob
 import math
 import os
 import tempfile
@@ -169,7 +170,6 @@ def fresh_output_dir(path, fname, overwrite=False, remove=True,
     ``overwrite`` remove them (when ``remove``: one process does) and
     what was made from them.  ``resume_dir``: the folder the message
     offers to ``--resume`` (default ``path``)."""
-    import glob
     old = sorted(f for f in glob.glob(os.path.join(path, fname + "_*"))
                  if f.endswith((".hdf5", ".npz")))
     if not old:
