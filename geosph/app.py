@@ -406,7 +406,7 @@ class GeoApplication(Application):
         """Report, write the last good state (the latest snapshot: at
         most ``Snapshot.every`` steps before the failing one), record how
         the run ended, exit 3."""
-        self._snapshot.write(self.solver, self._extra_state())
+        self._snapshot.write(self.solver, self._snapshot.extra_state)
         stats = self.run_statistics()
         if self.rank == 0:
             last = latest_output(self.output_dir, self.fname)

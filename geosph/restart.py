@@ -158,6 +158,7 @@ class Snapshot:
         self.app = app
         self.buffers = None
         self.solver_data = None
+        self.extra_state = None
 
     def __call__(self, solver):
         if self.buffers is not None and solver.count % self.every:
@@ -181,6 +182,10 @@ class Snapshot:
             bufs[pa.name] = b
         self.buffers = bufs
         self.solver_data = dict(t=solver.t, dt=solver.dt, count=solver.count)
+        # the callbacks' memory as it was at this step, so that a run
+        # resumed from the snapshot does not count the later steps twice
+        extra = getattr(self.app, "_extra_state", None)
+        self.extra_state = _copied(extra()) if extra else None
 
     def arrays(self):
         """The snapshot as particle arrays (``None`` if there is none)."""
@@ -212,6 +217,18 @@ class Snapshot:
         return atomic_dump(fname, arrays, self.solver_data,
                            extra_state=extra_state, mpi_comm=comm,
                            only_real=True)
+
+
+def _copied(x):
+    """``x`` with its dicts and lists copied (their items are numbers,
+    strings and tuples, which do not change)."""
+    if isinstance(x, dict):
+        return {k: _copied(v) for k, v in x.items()}
+    if isinstance(x, list):
+        if x and not isinstance(x[0], (dict, list)):
+            return list(x)          # a history of tuples: a plain copy
+        return [_copied(v) for v in x]
+    return x
 
 
 class Interrupted(RuntimeError):

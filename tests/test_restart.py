@@ -185,3 +185,27 @@ def test_sigkill_while_writing_leaves_every_listed_file_loadable(tmp_path):
         assert {"t", "dt", "count"} <= set(data["solver_data"])
         assert set(data["arrays"]) == {"soil", "wall"}
         assert len(data["arrays"]["wall"].x) > 0
+
+
+def test_snapshot_keeps_the_callbacks_memory_of_its_own_step():
+    """The last good state written after a failure carries the settling
+    criterion's memory as it was at that state's step, not at the failing
+    step: a run resumed from it must not count the steps between twice."""
+    from types import SimpleNamespace
+    from geosph.restart import Snapshot
+    from geosph.settle import KineticEnergySettling
+    ke = KineticEnergySettling.__new__(KineticEnergySettling)
+    ke.history, ke.peak, ke.below = [(20, 0.1, 5.0)], 5.0, 0
+    ke.settled, ke.settled_time = False, None
+    app = SimpleNamespace(particles=[], _extra_state=lambda: dict(
+        callbacks={"KineticEnergySettling_0": ke.get_state()}))
+    snap = Snapshot(app)
+    solver = SimpleNamespace(t=0.2, dt=1e-4, count=30)
+    snap(solver)
+    # ten more steps: the criterion records a check and counts it below
+    ke.history.append((40, 0.2, 1e-9))
+    ke.below, ke.peak = 1, 6.0
+    kept = snap.extra_state["callbacks"]["KineticEnergySettling_0"]
+    assert kept["history"] == [(20, 0.1, 5.0)]
+    assert (kept["below"], kept["peak"]) == (0, 5.0)
+    assert snap.solver_data["count"] == 30
