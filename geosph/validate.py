@@ -170,8 +170,10 @@ def fresh_output_dir(path, fname, overwrite=False, remove=True,
     ``overwrite`` remove them (when ``remove``: one process does) and
     what was made from them.  ``resume_dir``: the folder the message
     offers to ``--resume`` (default ``path``)."""
-    old = sorted(f for f in glob.glob(os.path.join(path, fname + "_*"))
-                 if f.endswith((".hdf5", ".npz")))
+    from .restart import output_count
+    old = sorted((f for f in glob.glob(os.path.join(path, fname + "_*"))
+                  if f.endswith((".hdf5", ".npz")) and
+                  output_count(f) is not None), key=output_count)
     if not old:
         return
     if not overwrite:
