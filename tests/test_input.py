@@ -232,9 +232,9 @@ def test_folder_of_an_earlier_run_is_refused(tmp_path, capsys):
     fake_output(str(old))
     code, err = run_scene("geostatic_column", ["-d", str(out)], capsys)
     assert_one_line(code, err, "already holds 1 output files of an earlier "
-                    "run", str(tmp_path / "none"))
+                    "run", str(tmp_path / "none"))   # out: checked below
     assert "--resume %s" % out in err and "--overwrite" in err
-    assert old.exists()
+    assert os.listdir(out) == [old.name]        # untouched, nothing added
     rw = tmp_path / "rw"
     fake_output(str(rw / "geostatic" / "geostatic_00040.hdf5"))
     code, err = run_scene("retaining_wall", ["-d", str(rw)], capsys)
@@ -290,6 +290,9 @@ def test_resume_with_other_settings_is_refused(tmp_path, capsys):
                           capsys)
     assert_one_line(code, err, "--resume %s cannot be read"
                     % (out / "retaining_wall_00200.hdf5"), str(tmp_path / "x"))
+    # nothing written beside the run's own files
+    assert sorted(os.listdir(out)) == ["params.json",
+                                       "retaining_wall_00200.hdf5"]
 
 
 def _state_file(path, settled=True, meta=True):
