@@ -17,8 +17,8 @@ settling by a K0 stress state.
 
 Outputs: PySPH files (stress, plastic and volumetric strain, velocity,
 displacement, marker ``layer``), ``summary.json``, ``surface_profile.csv``
-and figures (``layers.png``, ``fields.png``, ``stress.png``,
-``profiles.png``).  ``geosph analyse fault_propagation DIR`` recomputes
+and figures (``fields.png``, whose first panel shows the marker layers,
+``stress.png``, ``profiles.png``).  ``geosph analyse fault_propagation DIR`` recomputes
 them from the files.
 """
 import math
@@ -96,6 +96,7 @@ def material(o):
 
 class FaultPropagation(StagedApplication):
     description = DESCRIPTION
+    output_option = "--output-every"
 
     def add_user_options(self, group):
         scene_options(group)

@@ -85,6 +85,7 @@ def scene_options(parser):
 
 class RetainingWall(StagedApplication):
     description = DESCRIPTION
+    output_option = "--outputs"
 
     def add_user_options(self, group):
         scene_options(group)

@@ -23,6 +23,8 @@ Modules, each using only those before it:
 :mod:`geosph.equations`
     one PySPH ``Equation`` per physics term (velocity gradient, stress
     update, momentum, wall extrapolation and friction, damping).
+:mod:`geosph.parallel`, :mod:`geosph.gpu`
+    the thin MPI halo and the OpenCL/CUDA path.
 :mod:`geosph.scheme`
     ``GeoScheme``: assembles only the terms a scene needs; symplectic
     Euler, CFL time step.
@@ -30,18 +32,24 @@ Modules, each using only those before it:
     particle lattices for soil bodies and wall layers.
 :mod:`geosph.settle`
     the geostatic stage (``KineticEnergySettling``) and saved states.
+:mod:`geosph.restart`, :mod:`geosph.validate`
+    safe output, interruption and resume; checks of user input (one-line
+    refusals).
 :mod:`geosph.guard`, :mod:`geosph.progress`
     run guard (stops unstable runs) and progress lines (stage, time left,
     live quantity).
-:mod:`geosph.app`
-    ``GeoApplication``, the base class of scenes.
-:mod:`geosph.analysis`, :mod:`geosph.retaining`
+:mod:`geosph.analysis`, :mod:`geosph.retaining`, :mod:`geosph.fault`,
+:mod:`geosph.fault_plots`
     post-processing from output files.
 :mod:`geosph.export`, :mod:`geosph.viewer`
     ParaView export and the ``pysph view`` configuration.
+:mod:`geosph.app`, :mod:`geosph.fidelity`, :mod:`geosph.stages`
+    ``GeoApplication``, the base class of scenes; the ``--fidelity``
+    presets from the measured trade-off studies; the two-stage (settle,
+    then load) driver.
 
 Scenes live in ``applications/`` (``geostatic_column``,
-``retaining_wall``, ``slope_self_weight``); ``docs/write_your_own_scene.rst``
-shows how to write one.
+``retaining_wall``, ``slope_self_weight``, ``fault_propagation``);
+``docs/write_your_own_scene.rst`` shows how to write one.
 """
 __version__ = "0.1.0"

@@ -27,7 +27,13 @@ def von_mises_q(pa):
     return np.sqrt(1.5 * ss)
 
 
-def geostatic_checks(fname, height, dx, material, g=9.81, margin=3):
+#: rows (of dx) between the free surface or the base and the particles the
+#: oedometer check reads: the kernel support 2 h = 3 dx
+GEOSTATIC_MARGIN = 3
+
+
+def geostatic_checks(fname, height, dx, material, g=9.81,
+                     margin=GEOSTATIC_MARGIN):
     """Compare a settled column with the oedometric solution.
 
     *Interior* particles lie at least ``margin`` spacings (the kernel

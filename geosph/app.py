@@ -6,6 +6,7 @@ A scene subclasses :class:`GeoApplication`, builds its particles with
 and writes what it measured with :meth:`GeoApplication.write_summary`.
 """
 import json
+import math
 import os
 import sys
 import time
@@ -22,7 +23,7 @@ from .restart import (PARTIAL, Interrupted, Interrupter, Snapshot,
                       install_atomic_output, latest_output, read_extra_state)
 from .validate import UserError
 
-__all__ = ["GeoApplication", "UserError", "strip_options",
+__all__ = ["GeoApplication", "UserError", "resume_elsewhere", "strip_options",
            "strip_run_location"]
 
 
@@ -52,6 +53,14 @@ def strip_run_location(argv):
                          flags=("--overwrite",))
 
 
+def resume_elsewhere(resume, output_dir):
+    """The message refusing ``--resume DIR`` with ``-d`` another folder
+    (the run's earlier files, its settings and its analysis are in DIR)."""
+    return ("--resume %s continues the run in that folder and writes into "
+            "it; -d %s names another one: leave -d out (or give -d %s)"
+            % (resume, output_dir, resume))
+
+
 class GeoApplication(Application):
     """PySPH Application with geosph's defaults and checks.
 
@@ -71,6 +80,9 @@ class GeoApplication(Application):
     #: whether the scene reads its own output files (its analysis, the
     #: settled state): then ``--disable-output`` is refused
     needs_output = False
+    #: the option that spaces this scene's output files (named when the
+    #: planned outputs would not fit on the disk)
+    output_option = "--pfreq"
 
     def initialize(self):
         self.cache_nnps = True
@@ -114,7 +126,7 @@ class GeoApplication(Application):
         self.arg_parse.add_argument(
             "--resume", default=None, dest="resume", metavar="DIR",
             help="continue the run whose output is in DIR from its last "
-            "output file (written into DIR unless -d is given)")
+            "output file, writing into DIR (with the same options)")
         self.arg_parse.add_argument(
             "--overwrite", action="store_true", default=False,
             dest="overwrite",
@@ -273,6 +285,9 @@ class GeoApplication(Application):
 
     def _find_resume_file(self, o):
         d = os.path.abspath(o.resume)
+        given = os.path.abspath(o.output_dir)
+        if given != os.path.abspath(self._default_output_dir) and given != d:
+            raise UserError(resume_elsewhere(d, given))
         last = latest_output(d, self.fname)
         if last is None:
             raise UserError("--resume %s: no output file %s_<step> there to "
@@ -342,6 +357,7 @@ class GeoApplication(Application):
         """Atomic output, callback state from a restart file, the snapshot
         of the last good state and the signal handling."""
         solver = self.solver
+        self.check_output_volume()
         install_atomic_output(solver, self._extra_state)
         restart = self.options.restart_file
         if restart:
@@ -369,6 +385,38 @@ class GeoApplication(Application):
         self._snapshot = Snapshot(self)
         solver.add_pre_step_callback(self._interrupter)
         solver.add_pre_step_callback(self._snapshot)
+
+    def planned_outputs(self):
+        """``(files, bytes each)``: the most output files the solver will
+        write from here to ``tf`` (or ``--max-steps``) and their size
+        (every array's output properties, all ranks, plus PySPH's
+        metadata)."""
+        s = self.solver
+        if s.disable_output:
+            return 0, 0
+        steps = max(0.0, math.ceil((s.tf - s.t) / s.dt))
+        steps = min(steps, max(0, s.max_steps - s.count))
+        times = np.asarray(s.output_at_times, dtype=float)
+        n = steps // max(1, s.pfreq) + int(((times > s.t) &
+                                            (times <= s.tf)).sum()) + 2
+        nbytes = 0
+        for pa in self.particles:
+            for p in pa.output_property_arrays:
+                nbytes += pa.get_number_of_particles() * \
+                    pa.get(p, only_real_particles=False).itemsize
+        if self.mpi_comm is not None:
+            nbytes = self.mpi_comm.allreduce(nbytes)
+        return int(n), nbytes + 65536
+
+    def check_output_volume(self):
+        """Refuse a run whose planned output files do not fit on the disk
+        (a mistyped output spacing would fill it and stop mid-run)."""
+        n, each = self.planned_outputs()
+        folder = os.path.abspath(self.output_dir)
+        validate.output_volume(n, each, folder, fewer=self.output_option)
+        if self.rank == 0 and n:
+            self._message("output: at most %d files of about %s into %s"
+                          % (n, validate.size_text(each), folder))
 
     def _stop_interrupted(self, e):
         """Write the current (step-boundary) state, record, exit 128+sig."""

@@ -49,20 +49,26 @@ PRESETS = {
                    "--wall-friction": "rough"},
         "_measured_on": "2-core Intel Xeon VM, 2 OpenMP threads (dx 0.05 "
                         "settled cases serial beside other runs)",
+        # time_to_result_s: the same runs timed on the current code, alone
+        # on the machine (wall_time_s is the study's, older code)
+        "_time_source": "benchmarks/results/time_to_result.json",
         "fast": dict(
             options={"--dx": 0.1, "--wall-velocity": 0.1},
-            start="settled", wall_time_s=76.6, particle_steps=8.60e7,
+            start="settled", wall_time_s=76.6, time_to_result_s=58.5,
+            particle_steps=8.60e7,
             angle_error_deg=0.94, Pn_error=0.0033,
             angle_error_paper_deg=0.04, Pn_error_paper=0.0079),
         "balanced": dict(
             options={"--dx": 0.05, "--wall-velocity": 0.1,
                      "--k0-start": None},
-            start="k0", wall_time_s=315.2, particle_steps=5.09e8,
+            start="k0", wall_time_s=315.2, time_to_result_s=339.7,
+            particle_steps=5.09e8,
             angle_error_deg=0.08, Pn_error=0.0048,
             angle_error_paper_deg=1.06, Pn_error_paper=0.0161),
         "paper": dict(
             options={"--dx": 0.1, "--wall-velocity": 0.01},
-            start="settled", wall_time_s=855.6, particle_steps=7.02e8,
+            start="settled", wall_time_s=855.6, time_to_result_s=502.0,
+            particle_steps=7.02e8,
             angle_error_deg=0.98, Pn_error=0.0111,
             angle_error_paper_deg=0.0, Pn_error_paper=0.0),
         "_errors": "band angle {angle_error_deg:.2f} deg and P_n "
@@ -114,17 +120,30 @@ def preset(scene, level):
     return table[level]
 
 
+def seconds(scene, level):
+    """``(seconds, where measured)`` of a preset: the time-to-result
+    benchmark's where it timed it, else the study's; ``(None, None)``."""
+    e, table = preset(scene, level), PRESETS[scene]
+    if e.get("time_to_result_s") is not None:
+        return e["time_to_result_s"], "%s, 2 threads" % table["_time_source"]
+    if e["wall_time_s"] is not None:
+        return e["wall_time_s"], table["_source"]
+    return None, None
+
+
 def describe(scene, level):
     """One line saying what ``level`` chose and what it costs."""
     e = preset(scene, level)
     opts = " ".join(k if v is None else "%s %g" % (k, v)
                     for k, v in e["options"].items())
     table = PRESETS[scene]
-    if e["wall_time_s"] is None:
+    sec, where = seconds(scene, level)
+    if sec is None:
         cost = "not measured (too long for this machine)"
     else:
-        cost = "measured %.0f s wall time, %s" % (
-            e["wall_time_s"], table["_errors"].format(**e))
+        cost = "measured %.0f s wall time%s, %s" % (
+            sec, "" if where == table["_source"] else " (%s)" % where,
+            table["_errors"].format(**e))
     study = " ".join("%s %s" % (k, "%g" % v if isinstance(v, float) else v)
                      for k, v in table["_study"].items())
     return "fidelity %s: %s (%s start); %s (%s; measured for %s)" % (
@@ -138,8 +157,8 @@ def add_option(parser, scene):
         "--fidelity", choices=LEVELS, default=None,
         help="preset of resolution, loading rate and start from the "
         "measured speed/accuracy study (%s); explicit options override it"
-        % ", ".join("%s: %s" % (k, "%.0f s" % t[k]["wall_time_s"]
-                                if t[k]["wall_time_s"] else "not measured")
+        % ", ".join("%s: %s" % (k, "%.0f s" % seconds(scene, k)[0]
+                                if seconds(scene, k)[0] else "not measured")
                     for k in LEVELS))
 
 

@@ -5,9 +5,9 @@ Every :class:`geosph.app.GeoApplication` gets a :class:`Progress`
 post-step callback (nothing to do in a scene).  It prints, from rank 0
 only and not at all with ``-q``::
 
-    geosph: settling: 500 soil + 228 wall particles, dt 1.154e-04 s
-    geosph: settling  37% | step 600 | t 0.0692 s | 0:03 elapsed, ~0:05 left | KE/KE_peak 2.1e-03
-    geosph: settling: done, 1540 steps in 8.1 s | KE/KE_peak 8.7e-07
+    geosph: settling: 500 soil + 228 wall particles, dt 0.0001316 s, up to t = 0.8771 s
+    geosph: settling  56% | step 1140 | t 0.15 s | 1.2 s elapsed, ~0.9 s left | KE/KE_peak 0.000434
+    geosph: settling: done, 1540 steps in 1.5 s | KE/KE_peak 2.16e-07
 
 The stage is ``settling`` when the scheme damps (the geostatic stage) and
 ``loading`` otherwise; a scene may name it with a ``progress_stage``

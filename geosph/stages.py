@@ -16,7 +16,7 @@ import sys
 import numpy as np
 
 from . import fidelity
-from .app import GeoApplication, UserError, strip_options
+from .app import GeoApplication, UserError, resume_elsewhere, strip_options
 from .restart import latest_output
 from .settle import KineticEnergySettling, check_state, load_state, save_state
 
@@ -107,7 +107,9 @@ def _check_resume(resume, out, settle_dir, fname):
     """``--resume DIR`` of a two-stage run: DIR holds something of a run
     of this scene to continue."""
     if os.path.abspath(resume) != out:
-        return      # -d elsewhere: the stages check their own folders
+        sys.stderr.write("geosph: error: %s\n"
+                         % resume_elsewhere(os.path.abspath(resume), out))
+        sys.exit(2)
     if (latest_output(out, fname) or latest_output(settle_dir, "geostatic")
             or saved_state_complete(os.path.join(settle_dir,
                                                  "settled_state.hdf5"))):

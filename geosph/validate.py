@@ -18,13 +18,15 @@ option (stated here once, quoted in ``docs/robustness.rst``):
 import glob
 import math
 import os
+import shutil
 import tempfile
 
 __all__ = ["UserError", "MIN_ACROSS", "MAX_WALL_MACH", "MAX_CFL",
            "positive", "non_negative", "at_least", "open_fraction",
            "particles_across", "exclusive", "writable_dir", "wall_speed",
            "cfl_factor", "contact", "omp_schedule", "gpu_backend",
-           "output_file", "fresh_output_dir"]
+           "output_file", "fresh_output_dir", "output_volume",
+           "size_text"]
 
 
 class UserError(ValueError):
@@ -196,6 +198,28 @@ def fresh_output_dir(path, fname, overwrite=False, remove=True,
             os.remove(f)
         except FileNotFoundError:
             pass
+
+
+def size_text(nbytes):
+    """``nbytes`` for a message: ``"1.23 MB"``."""
+    for unit, scale in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if nbytes >= scale:
+            return "%.3g %s" % (nbytes / scale, unit)
+    return "%d bytes" % nbytes
+
+
+def output_volume(n_files, bytes_each, path, fewer="--pfreq"):
+    """The output files a run plans to write fit on the disk of ``path``:
+    ``n_files`` of about ``bytes_each``.  ``fewer``: the option that writes
+    fewer of them."""
+    need = float(n_files) * bytes_each
+    free = shutil.disk_usage(path).free
+    if need > free:
+        raise UserError("this run would write about %d output files of %s "
+                        "(%s in all) into %s, which has %s free; write "
+                        "fewer (%s) or give another -d DIR"
+                        % (n_files, size_text(bytes_each), size_text(need),
+                           path, size_text(free), fewer))
 
 
 def wall_speed(name, speed, material, allow_zero=False):

@@ -101,6 +101,25 @@ def test_fidelity_reaches_the_run(tmp_path):
         0.1, 0.1, "fast", "k0")
 
 
+def test_retaining_wall_preset_times_are_the_time_to_result_runs():
+    """The seconds a preset quotes are those benchmarks/time_to_result.py
+    measured for its options and start (the study's own wall times were
+    taken beside other runs on older code)."""
+    t = fidelity.PRESETS["retaining_wall"]
+    with open(os.path.join(ROOT, t["_time_source"])) as f:
+        runs = json.load(f)["runs"]
+    for level in fidelity.LEVELS:
+        e = t[level]
+        run, = [r for r in runs if r["level"] == level]
+        assert (run["dx"], run["wall_velocity"]) == (
+            e["options"]["--dx"], e["options"]["--wall-velocity"])
+        assert run["start"] == e["start"]
+        assert abs(e["time_to_result_s"] - run["wall_time_s"]) < 0.1
+        assert "measured %.0f s wall time (%s" % (
+            e["time_to_result_s"], t["_time_source"]) in fidelity.describe(
+                "retaining_wall", level)
+
+
 def test_fault_presets_follow_the_study():
     """fast = the fastest setting inside the study's tolerance, balanced =
     its reference (the only dx = 1 m run inside), with cost and errors."""

@@ -41,6 +41,9 @@ COLUMN = [
     (["--dx", "0.3"], "--width = 1 m holds only 3 particles at dx = 0.3 m; "
      "at least 4 are needed across a layer (use dx <= 0.25 m)"),
     (["--height", "0.3"], "--height = 0.3 m holds only 3 particles"),
+    (["--height", "0.6"], "--height = 0.6 m holds 6 rows at dx = 0.1 m; the "
+     "oedometer check needs at least 7 (an interior row 3 rows from the "
+     "surface and the base): use --height >= 0.7 m"),
     (["--ke-ratio", "1.5"], "--ke-ratio 1.5 is invalid; valid: 0 < ke-ratio < 1"),
     (["--tf", "-1"], "--tf -1 is invalid; valid: > 0 s"),
     (["--pfreq", "0"], "--pfreq 0 is invalid; valid: >= 1"),
@@ -358,3 +361,47 @@ def test_saved_state_meets_this_loading(tmp_path):
     with pytest.raises(mod.UserError, match="enough for about 0.25 m of "
                        "active wall movement; --wall-displacement 1 needs"):
         app.create_particles()
+
+
+def test_outputs_that_would_fill_the_disk_are_refused(tmp_path, capsys):
+    """--pfreq 1 over a run of 2**31 steps would write some hundred
+    terabytes: refused before the first file, naming the option."""
+    out = str(tmp_path / "out")
+    code, err = run_scene("geostatic_column", ["-d", out, "--pfreq", "1",
+                                               "--tf", "1e7"], capsys)
+    assert_one_line(code, err, "this run would write about 2147483", out)
+    assert "write fewer (--pfreq) or give another -d DIR" in err
+
+
+def test_planned_outputs_bound_the_files_written(tmp_path, capsys):
+    """The number announced before the run is the most it writes: the
+    files a short column run writes (every 7th step, its first and last)
+    are that number or at most two fewer (the settling may stop early),
+    and their size is the announced one within 20 %."""
+    import re
+    out = tmp_path / "out"
+    mod = _load(os.path.join(applications_dir(), "geostatic_column.py"))
+    mod.main(["-d", str(out), "--width", "0.5", "--height", "0.7",
+              "--tf", "0.02", "--pfreq", "7"])
+    said = capsys.readouterr().out
+    m = re.search(r"output: at most (\d+) files of about ([\d.]+) kB", said)
+    assert m, said
+    files = sorted(f for f in os.listdir(out) if f.endswith(".hdf5") and
+                   f.startswith("geostatic_column_"))
+    n = int(m.group(1))
+    assert n - 2 <= len(files) <= n, (n, files)
+    size = os.path.getsize(out / files[-1]) / 1e3
+    assert abs(size - float(m.group(2))) < 0.2 * size, (size, m.group(2))
+
+
+@pytest.mark.parametrize("scene", ["geostatic_column", "retaining_wall"])
+def test_resume_into_another_folder_is_refused(tmp_path, capsys, scene):
+    """--resume A -d B: A's files, settings and analysis are in A; a run
+    continued into B would compare nothing and analyse half a run."""
+    a, b = str(tmp_path / "a"), str(tmp_path / "b")
+    os.makedirs(a)
+    code, err = run_scene(scene, ["--resume", a, "-d", b], capsys)
+    assert_one_line(code, err, "--resume %s continues the run in that "
+                    "folder and writes into it; -d %s names another one"
+                    % (a, b), b)
+    assert not os.path.exists(b) and os.listdir(a) == []

@@ -51,6 +51,38 @@ def test_kernel_correction_makes_linear_gradient_exact(correction):
         assert err[~edge].max() < 1e-2        # full support in the interior
 
 
+def zigzag_row(eps, dx=0.1, n=9):
+    """One row of particles, every other one lifted by ``eps dx``, with a
+    random vertical velocity of 1 mm/s; returns ``max |l| dx / 1 mm/s`` and
+    the correction matrices."""
+    i = np.arange(float(n))
+    soil = soil_array("soil", i * dx, eps * dx * (-1.0) ** i, MAT, dx)
+    soil.v[:] = 1e-3 * np.random.default_rng(1).standard_normal(n)
+    evaluate(GeoScheme(["soil"], [], MAT, dx=dx), [soil])
+    l = np.c_[soil.v00, soil.v01, soil.v10, soil.v11]
+    L = np.c_[soil.bl00, soil.bl01, soil.bl10, soil.bl11].reshape(-1, 2, 2)
+    return np.abs(l).max() * dx / 1e-3, L
+
+
+@pytest.mark.parametrize("eps", [0.005, 0.02, 0.05])
+def test_correction_is_not_applied_where_neighbours_lie_on_a_line(eps):
+    """A row lifted by 0.5-5 % of dx has det M well above 1e-6 but a
+    condition number of 150-15,000: inverted, M multiplied the velocity
+    noise across the row into rates of 19-190 (mm/s)/dx (measured with
+    the absolute cut-off alone); left uncorrected they stay those of the
+    plain sum, about 0.3."""
+    rate, L = zigzag_row(eps)
+    assert rate < 1.0, rate
+    assert np.allclose(L, np.eye(2))
+
+
+def test_correction_still_acts_on_a_moderately_anisotropic_row():
+    """Lifted by 15 % of dx the row's M has condition numbers 14-53: it is
+    still inverted (the correction acts, L far from the identity)."""
+    rate, L = zigzag_row(0.15)
+    assert np.all(L[:, 1, 1] > 10.0), L[:, 1, 1]
+
+
 def column(width=1.0, height=2.0, dx=0.1, k0=0.6):
     """A resting column with a lithostatic stress field, in a box (K0 = 0.6
     lies inside the Table 1 cone, so the stress update leaves it alone)."""
