@@ -34,6 +34,9 @@ DESCRIPTION = ("soil column settling under gravity in an oedometer; checks "
 class GeostaticColumn(GeoApplication):
     description = DESCRIPTION
 
+    #: the run ends with the oedometer check (it needs 7 rows or more)
+    checks_oedometer = True
+
     def add_user_options(self, group):
         group.add_argument("--width", type=float, default=1.0,
                            help="column width [m] (default 1)")
@@ -83,7 +86,7 @@ class GeostaticColumn(GeoApplication):
                                              o.dx) * o.dx
         rows = int(round(o.height / o.dx))
         need = 2 * analysis.GEOSTATIC_MARGIN + 1
-        if rows < need:
+        if self.checks_oedometer and rows < need:
             # the oedometer check reads rows a kernel support (3 dx) away
             # from the surface and from the base
             raise validate.UserError(

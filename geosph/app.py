@@ -275,18 +275,31 @@ class GeoApplication(Application):
             validate.output_file("--resume" if o.resume else
                                  "--restart-file", o.restart_file)
         validate.writable_dir(o.output_dir)
+        self._clear_earlier = False
         if not (o.restart_file or self.resuming):
+            # refused here; with --overwrite the earlier files are removed
+            # only once the run is known to fit (_prepare_safe_run)
             validate.fresh_output_dir(
                 os.path.abspath(o.output_dir), self.fname,
-                overwrite=getattr(o, "overwrite", False),
-                remove=self.rank == 0 and not self._checking,
-                resume_dir=self._resume_dir_for(o.output_dir),
-                keep=(getattr(self, "state", None),))
+                overwrite=getattr(o, "overwrite", False), remove=False,
+                resume_dir=self._resume_dir_for(o.output_dir))
+            self._clear_earlier = (getattr(o, "overwrite", False) and
+                                   self.rank == 0 and not self._checking)
+
+    def clear_earlier_run(self):
+        """``--overwrite``: remove the earlier run's files (rank 0; never
+        the state this run starts from)."""
+        if getattr(self, "_clear_earlier", False):
+            o = self.options
+            validate.fresh_output_dir(
+                os.path.abspath(o.output_dir), self.fname, overwrite=True,
+                remove=True, keep=(getattr(self, "state", None),))
 
     def _find_resume_file(self, o):
         d = os.path.abspath(o.resume)
         given = os.path.abspath(o.output_dir)
-        if given != os.path.abspath(self._default_output_dir) and given != d:
+        if given != os.path.abspath(self._default_output_dir) and \
+                os.path.realpath(given) != os.path.realpath(d):
             raise UserError(resume_elsewhere(d, given))
         last = latest_output(d, self.fname)
         if last is None:
@@ -358,6 +371,7 @@ class GeoApplication(Application):
         of the last good state and the signal handling."""
         solver = self.solver
         self.check_output_volume()
+        self.clear_earlier_run()
         install_atomic_output(solver, self._extra_state)
         restart = self.options.restart_file
         if restart:
@@ -387,34 +401,72 @@ class GeoApplication(Application):
         solver.add_pre_step_callback(self._snapshot)
 
     def planned_outputs(self):
-        """``(files, bytes each)``: the most output files the solver will
-        write from here to ``tf`` (or ``--max-steps``) and their size
-        (every array's output properties, all ranks, plus PySPH's
-        metadata)."""
-        s = self.solver
-        if s.disable_output:
+        """``(files, bytes each)``: the most output files this run will
+        write (PySPH's solver with the command line's ``--tf``,
+        ``--timestep``, ``--max-steps``, ``--pfreq``: the first and the
+        last file, one every ``pfreq`` steps and one at each output time;
+        damped first steps and a restart's first file added) and their
+        size (every array's output properties -- all of them with
+        ``--detailed-output`` or for an array that names none -- all
+        ranks, plus PySPH's metadata).  Works before the run's own solver
+        exists (a driver's check of a later stage): then the scheme's
+        solver and :meth:`estimate_arrays` stand in."""
+        o = self.options
+        s = self.solver if self.solver is not None else self.scheme.solver
+        if getattr(o, "disable_output", False) or s.disable_output:
             return 0, 0
-        steps = max(0.0, math.ceil((s.tf - s.t) / s.dt))
-        steps = min(steps, max(0, s.max_steps - s.count))
+        dt = o.time_step or s.dt
+        tf = s.tf if o.final_time is None else o.final_time
+        max_steps = s.max_steps if o.max_steps is None else o.max_steps
+        pfreq = s.pfreq if o.freq is None else o.freq
+        steps = max(0.0, math.ceil((tf - s.t) / dt)) + (o.n_damp or 0)
+        steps = min(steps, max(0, max_steps - s.count))
         times = np.asarray(s.output_at_times, dtype=float)
-        n = steps // max(1, s.pfreq) + int(((times > s.t) &
-                                            (times <= s.tf)).sum()) + 2
+        n = steps // max(1, pfreq) + int(((times > s.t) &
+                                          (times <= tf)).sum()) + 2
+        if o.restart_file:
+            n += 1
+        arrays = self.particles if self.particles else self.estimate_arrays()
         nbytes = 0
-        for pa in self.particles:
-            for p in pa.output_property_arrays:
+        for pa in arrays:
+            props = pa.output_property_arrays
+            if o.detailed_output or not props:
+                props = list(pa.properties)
+            for p in props:
                 nbytes += pa.get_number_of_particles() * \
                     pa.get(p, only_real_particles=False).itemsize
-        if self.mpi_comm is not None:
+        if self.mpi_comm is not None and self.particles:
             nbytes = self.mpi_comm.allreduce(nbytes)
         return int(n), nbytes + 65536
 
+    def estimate_arrays(self):
+        """Particle arrays like this run's, for :meth:`planned_outputs`
+        before the run makes its own (the scene's particles with the
+        scheme's properties; a staged scene's geometry, not its saved
+        state, which may not exist yet)."""
+        arrays = self.create_particles()
+        self.scheme.setup_properties(arrays)
+        return arrays
+
     def check_output_volume(self):
         """Refuse a run whose planned output files do not fit on the disk
-        (a mistyped output spacing would fill it and stop mid-run)."""
+        (a mistyped output spacing would fill it and stop mid-run).  Rank
+        0, which writes the files, decides for all."""
+        folder = os.path.abspath(self.options.output_dir)
         n, each = self.planned_outputs()
-        folder = os.path.abspath(self.output_dir)
-        validate.output_volume(n, each, folder, fewer=self.output_option)
-        if self.rank == 0 and n:
+        error = None
+        if self.rank == 0:
+            fewer = ("--pfreq" if self.options.freq is not None
+                     else self.output_option)
+            try:
+                validate.output_volume(n, each, folder, fewer=fewer)
+            except UserError as e:
+                error = str(e)
+        if self.mpi_comm is not None and not self._checking:
+            error = self.mpi_comm.bcast(error, root=0)
+        if error:
+            raise UserError(error)
+        if self.rank == 0 and n and not self._checking:
             self._message("output: at most %d files of about %s into %s"
                           % (n, validate.size_text(each), folder))
 
@@ -445,6 +497,18 @@ class GeoApplication(Application):
         try:
             self._parse_command_line(force=True)
             self._process_command_line()
+        except (UserError, ValueError) as e:
+            self._fail(e)
+        finally:
+            self._checking = False
+
+    def check_planned_outputs(self):
+        """After :meth:`check_options`: refuse now a run whose outputs
+        would not fit on the disk (a driver checks a later stage so before
+        its first stage starts)."""
+        self._checking = True
+        try:
+            self.check_output_volume()
         except (UserError, ValueError) as e:
             self._fail(e)
         finally:

@@ -152,7 +152,6 @@ def describe(scene, level):
 
 def add_option(parser, scene):
     """The ``--fidelity`` option of ``scene``, its costs in the help."""
-    t = PRESETS[scene]
     parser.add_argument(
         "--fidelity", choices=LEVELS, default=None,
         help="preset of resolution, loading rate and start from the "

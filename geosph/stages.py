@@ -84,6 +84,7 @@ def run_two_stage(cls, argv, fname, default_dir):
     # the loading continues only if it had written output
     check.resuming = bool(known.resume and latest_output(out, fname))
     check.check_options(load_argv)
+    check.check_planned_outputs()
     if known.init_from:
         if not os.path.exists(state):
             sys.stderr.write("geosph: error: no geostatic state at %s\n"
@@ -106,9 +107,10 @@ def run_two_stage(cls, argv, fname, default_dir):
 def _check_resume(resume, out, settle_dir, fname):
     """``--resume DIR`` of a two-stage run: DIR holds something of a run
     of this scene to continue."""
-    if os.path.abspath(resume) != out:
-        sys.stderr.write("geosph: error: %s\n"
-                         % resume_elsewhere(os.path.abspath(resume), out))
+    if os.path.realpath(resume) != os.path.realpath(out):
+        if os.environ.get("OMPI_COMM_WORLD_RANK", "0") == "0":
+            sys.stderr.write("geosph: error: %s\n" % resume_elsewhere(
+                os.path.abspath(resume), out))
         sys.exit(2)
     if (latest_output(out, fname) or latest_output(settle_dir, "geostatic")
             or saved_state_complete(os.path.join(settle_dir,
@@ -178,6 +180,14 @@ class StagedApplication(GeoApplication):
                             "continue a run with --resume DIR (its output "
                             "folder) instead")
         super().check_run_options(o)
+
+    def estimate_arrays(self):
+        # the scene's own geometry: the saved state may not exist yet
+        state, self.state = self.state, None
+        try:
+            return super().estimate_arrays()
+        finally:
+            self.state = state
 
     def load_saved_state(self):
         """Particle arrays of :attr:`state`, refused (:class:`UserError`)

@@ -202,7 +202,8 @@ def fresh_output_dir(path, fname, overwrite=False, remove=True,
 
 def size_text(nbytes):
     """``nbytes`` for a message: ``"1.23 MB"``."""
-    for unit, scale in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+    for unit, scale in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6),
+                        ("kB", 1e3)):
         if nbytes >= scale:
             return "%.3g %s" % (nbytes / scale, unit)
     return "%d bytes" % nbytes

@@ -78,6 +78,9 @@ class Probe:
 
 
 class ProbeColumn(gc.GeostaticColumn):
+    # blocks of 4 x 4 particles: what the tests read is the probe
+    checks_oedometer = False
+
     def add_user_options(self, group):
         super().add_user_options(group)
         group.add_argument("--undamped", action="store_true", default=False)

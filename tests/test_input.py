@@ -365,12 +365,42 @@ def test_saved_state_meets_this_loading(tmp_path):
 
 def test_outputs_that_would_fill_the_disk_are_refused(tmp_path, capsys):
     """--pfreq 1 over a run of 2**31 steps would write some hundred
-    terabytes: refused before the first file, naming the option."""
+    terabytes: refused before the first output file, naming the
+    option."""
     out = str(tmp_path / "out")
     code, err = run_scene("geostatic_column", ["-d", out, "--pfreq", "1",
                                                "--tf", "1e7"], capsys)
     assert_one_line(code, err, "this run would write about 2147483", out)
     assert "write fewer (--pfreq) or give another -d DIR" in err
+
+
+def test_two_stage_outputs_are_checked_before_the_settling(tmp_path,
+                                                           capsys):
+    """A loading that would fill the disk is refused before the settling
+    stage starts (nothing of either stage made), naming --pfreq (which
+    overrides the scene's own --outputs)."""
+    out = str(tmp_path / "rw")
+    code, err = run_scene("retaining_wall", ["-d", out, "--dx", "0.25",
+                                             "--pfreq", "1",
+                                             "--wall-velocity", "1e-6"],
+                          capsys)
+    assert_one_line(code, err, "this run would write about", out)
+    assert "write fewer (--pfreq)" in err
+    assert not os.path.exists(os.path.join(out, "geostatic"))
+
+
+def test_overwrite_keeps_the_earlier_run_when_the_new_one_is_refused(
+        tmp_path, capsys):
+    """--overwrite removes the earlier run's files only once the new run
+    is known to fit: refused for its outputs, the earlier run is kept."""
+    out = tmp_path / "col"
+    old = out / "geostatic_column_00100.hdf5"
+    fake_output(str(old))
+    code, err = run_scene("geostatic_column", ["-d", str(out), "--overwrite",
+                                               "--pfreq", "1", "--tf", "1e7"],
+                          capsys)
+    assert code == 2 and "this run would write about" in err, err
+    assert old.exists()
 
 
 def test_planned_outputs_bound_the_files_written(tmp_path, capsys):
@@ -405,3 +435,8 @@ def test_resume_into_another_folder_is_refused(tmp_path, capsys, scene):
                     "folder and writes into it; -d %s names another one"
                     % (a, b), b)
     assert not os.path.exists(b) and os.listdir(a) == []
+    # the same folder by another name is not another folder
+    link = str(tmp_path / "link")
+    os.symlink(a, link)
+    code, err = run_scene(scene, ["--resume", link, "-d", a], capsys)
+    assert code == 2 and "names another one" not in err, err
