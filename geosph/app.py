@@ -462,7 +462,7 @@ class GeoApplication(Application):
                 validate.output_volume(n, each, folder, fewer=fewer)
             except UserError as e:
                 error = str(e)
-        if self.mpi_comm is not None and not self._checking:
+        if self.mpi_comm is not None:
             error = self.mpi_comm.bcast(error, root=0)
         if error:
             raise UserError(error)
