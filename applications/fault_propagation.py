@@ -18,8 +18,8 @@ settling by a K0 stress state.
 Outputs: PySPH files (stress, plastic and volumetric strain, velocity,
 displacement, marker ``layer``), ``summary.json``, ``surface_profile.csv``
 and figures (``fields.png``, whose first panel shows the marker layers,
-``stress.png``, ``profiles.png``).  ``geosph analyse fault_propagation DIR`` recomputes
-them from the files.
+``stress.png``, ``profiles.png``).  ``geosph analyse fault_propagation
+DIR`` recomputes them from the files.
 """
 import math
 import os

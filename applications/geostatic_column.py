@@ -82,18 +82,12 @@ class GeostaticColumn(GeoApplication):
         self.scheme.rough_walls = ["wall"] if o.rough_walls else []
         # whole numbers of particles: the column is n dx wide and high
         o.width = validate.particles_across("--width", o.width, o.dx) * o.dx
-        o.height = validate.particles_across("--height", o.height,
-                                             o.dx) * o.dx
-        rows = int(round(o.height / o.dx))
-        need = 2 * analysis.GEOSTATIC_MARGIN + 1
-        if self.checks_oedometer and rows < need:
-            # the oedometer check reads rows a kernel support (3 dx) away
-            # from the surface and from the base
-            raise validate.UserError(
-                "--height = %g m holds %d rows at dx = %g m; the oedometer "
-                "check needs at least %d (an interior row 3 rows from the "
-                "surface and the base): use --height >= %g m"
-                % (o.height, rows, o.dx, need, need * o.dx))
+        # the oedometer check reads a row a kernel support (3 dx) away
+        # from both the surface and the base: 7 rows at least
+        rows = 2 * analysis.GEOSTATIC_MARGIN + 1 if self.checks_oedometer \
+            else validate.MIN_ACROSS
+        o.height = validate.particles_across("--height", o.height, o.dx,
+                                             minimum=rows) * o.dx
         validate.open_fraction("--ke-ratio", o.ke_ratio)
         self.scheme.material = self.material()
         self.scheme.dx = o.dx

@@ -156,9 +156,9 @@ def add_option(parser, scene):
         "--fidelity", choices=LEVELS, default=None,
         help="preset of resolution, loading rate and start from the "
         "measured speed/accuracy study (%s); explicit options override it"
-        % ", ".join("%s: %s" % (k, "%.0f s" % seconds(scene, k)[0]
-                                if seconds(scene, k)[0] else "not measured")
-                    for k in LEVELS))
+        % ", ".join("%s: %s" % (k, "%.0f s" % sec if sec else "not measured")
+                    for k, sec in ((k, seconds(scene, k)[0])
+                                   for k in LEVELS)))
 
 
 def _given(argv, name):

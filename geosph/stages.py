@@ -61,13 +61,11 @@ def run_two_stage(cls, argv, fname, default_dir):
         return None
     if fname in fidelity.PRESETS:
         # --fidelity LEVEL: the preset's options where argv has none
-        rank0 = os.environ.get("OMPI_COMM_WORLD_RANK", "0") == "0"
         try:
             argv = fidelity.expand_argv(fname, argv,
-                                        out=sys.stdout if rank0 else None)
+                                        out=sys.stdout if _rank0() else None)
         except UserError as e:
-            sys.stderr.write("geosph: error: %s\n" % e)
-            sys.exit(2)
+            _refuse(e)
     known = _known(argv)
     out = os.path.abspath(known.output_dir or known.resume or default_dir)
     base_argv = strip_options(argv, ("-d", "--directory", "--resume"))
@@ -87,9 +85,7 @@ def run_two_stage(cls, argv, fname, default_dir):
     check.check_planned_outputs()
     if known.init_from:
         if not os.path.exists(state):
-            sys.stderr.write("geosph: error: no geostatic state at %s\n"
-                             % state)
-            sys.exit(2)
+            _refuse("no geostatic state at %s" % state)
     elif not known.k0_start:
         if not (known.resume and saved_state_complete(state)):
             settle_argv = strip_options(base_argv, _SETTLE_DROPS) + [
@@ -108,17 +104,26 @@ def _check_resume(resume, out, settle_dir, fname):
     """``--resume DIR`` of a two-stage run: DIR holds something of a run
     of this scene to continue."""
     if os.path.realpath(resume) != os.path.realpath(out):
-        if os.environ.get("OMPI_COMM_WORLD_RANK", "0") == "0":
-            sys.stderr.write("geosph: error: %s\n" % resume_elsewhere(
-                os.path.abspath(resume), out))
-        sys.exit(2)
+        _refuse(resume_elsewhere(os.path.abspath(resume), out))
     if (latest_output(out, fname) or latest_output(settle_dir, "geostatic")
             or saved_state_complete(os.path.join(settle_dir,
                                                  "settled_state.hdf5"))):
         return
-    sys.stderr.write("geosph: error: --resume %s: no output of a %s run "
-                     "there to continue (neither %s_<step> files nor a "
-                     "geostatic/ stage)\n" % (out, fname, fname))
+    _refuse("--resume %s: no output of a %s run there to continue "
+            "(neither %s_<step> files nor a geostatic/ stage)"
+            % (out, fname, fname))
+
+
+def _rank0():
+    """Whether this process is rank 0 (the driver runs before any
+    application has its communicator)."""
+    return os.environ.get("OMPI_COMM_WORLD_RANK", "0") == "0"
+
+
+def _refuse(message):
+    """Bad input of the driver: one line (from rank 0), exit status 2."""
+    if _rank0():
+        sys.stderr.write("geosph: error: %s\n" % message)
     sys.exit(2)
 
 

@@ -41,9 +41,9 @@ COLUMN = [
     (["--dx", "0.3"], "--width = 1 m holds only 3 particles at dx = 0.3 m; "
      "at least 4 are needed across a layer (use dx <= 0.25 m)"),
     (["--height", "0.3"], "--height = 0.3 m holds only 3 particles"),
-    (["--height", "0.6"], "--height = 0.6 m holds 6 rows at dx = 0.1 m; the "
-     "oedometer check needs at least 7 (an interior row 3 rows from the "
-     "surface and the base): use --height >= 0.7 m"),
+    # the oedometer check needs 7 rows
+    (["--height", "0.6"], "--height = 0.6 m holds only 6 particles at dx = "
+     "0.1 m; at least 7 are needed across a layer (use dx <= 0.0857143 m)"),
     (["--ke-ratio", "1.5"], "--ke-ratio 1.5 is invalid; valid: 0 < ke-ratio < 1"),
     (["--tf", "-1"], "--tf -1 is invalid; valid: > 0 s"),
     (["--pfreq", "0"], "--pfreq 0 is invalid; valid: >= 1"),
