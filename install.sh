@@ -51,9 +51,12 @@ if ! "$PY" -c "import pysph, pysph.parallel.parallel_manager" 2>/dev/null; then
     say "building PySPH 1.0b2 with Zoltan (about 3 minutes, once)"
     pipq --no-build-isolation --no-cache-dir --force-reinstall --no-deps --no-binary pysph "pysph==1.0b2"
 fi
-if ! "$PY" -c "import geosph, sys; sys.exit(0 if geosph.__file__.startswith('$here') else 1)" 2>/dev/null; then
+# checked from another folder: in the checkout itself "import geosph" finds
+# the source tree whether or not it is installed (and the geosph command)
+if ! (cd / && "$PY" -c "import geosph, sys; sys.exit(0 if geosph.__file__.startswith('$here') else 1)") 2>/dev/null ||
+   ! command -v geosph >/dev/null 2>&1; then
     say "installing geosph (editable)"
     pipq --no-build-isolation --no-deps -e "$here"
 fi
 command -v pyenv >/dev/null 2>&1 && pyenv rehash 2>/dev/null || true
-say "ready: $("$PY" -c 'import pysph, geosph; print("pysph", pysph.__version__, "geosph", geosph.__version__)')"
+say "ready: $(cd / && "$PY" -c 'import pysph, geosph; print("pysph", pysph.__version__, "geosph", geosph.__version__)'), command $(command -v geosph)"

@@ -20,6 +20,26 @@ def test_run_lists_scenes():
     assert "geostatic_column" in r.stdout and "oedometer" in r.stdout
 
 
+def test_the_installed_command_runs_from_any_folder(tmp_path):
+    """The README's first command calls ``geosph`` after ``install.sh``:
+    the command is on PATH and, started outside the checkout (where the
+    source tree is not on sys.path by accident), imports this checkout's
+    package.  install.sh once skipped the install when run from the
+    checkout, which found the source tree and took it as installed."""
+    import shutil
+    exe = shutil.which("geosph")
+    assert exe, "no geosph command on PATH: run bash install.sh"
+    r = subprocess.run([exe, "run"], capture_output=True, text=True,
+                       cwd=str(tmp_path), timeout=300)
+    assert r.returncode == 0 and "geostatic_column" in r.stdout, r.stderr
+    r = subprocess.run([sys.executable, "-c",
+                        "import geosph; print(geosph.__file__)"],
+                       capture_output=True, text=True, cwd=str(tmp_path))
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    assert r.stdout.strip() == os.path.join(here, "geosph", "__init__.py"), \
+        (r.stdout, r.stderr)
+
+
 def test_unknown_scene():
     r = geosph("run", "no_such_scene")
     assert r.returncode == 2 and "no scene 'no_such_scene'" in r.stderr
