@@ -5,6 +5,7 @@ A scene subclasses :class:`GeoApplication`, builds its particles with
 :mod:`geosph.geometry`, its scheme with :class:`geosph.scheme.GeoScheme`,
 and writes what it measured with :meth:`GeoApplication.write_summary`.
 """
+import argparse
 import json
 import math
 import os
@@ -23,8 +24,8 @@ from .restart import (PARTIAL, Interrupted, Interrupter, Snapshot,
                       install_atomic_output, latest_output, read_extra_state)
 from .validate import UserError
 
-__all__ = ["GeoApplication", "UserError", "resume_elsewhere", "strip_options",
-           "strip_run_location"]
+__all__ = ["GeoApplication", "UserError", "option_value", "resume_elsewhere",
+           "strip_options", "strip_run_location"]
 
 
 def strip_options(argv, names, flags=()):
@@ -43,6 +44,15 @@ def strip_options(argv, names, flags=()):
             continue
         out.append(a)
     return out
+
+
+def option_value(argv, *names):
+    """The value ``argv`` gives the option ``names`` (the last one given,
+    in any of argparse's spellings), or ``None`` where it gives none: an
+    option given with its default value is still given."""
+    p = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
+    p.add_argument(*names, dest="value", default=None)
+    return p.parse_known_args(list(argv or ()))[0].value
 
 
 def strip_run_location(argv):
@@ -135,7 +145,6 @@ class GeoApplication(Application):
         # options are matched in full: an abbreviation would slip past
         # geosph's own reading of argv (--fidelity, the two-stage driver)
         self.arg_parse.allow_abbrev = False
-        self._default_output_dir = self.output_dir
         parser = self.arg_parse
 
         def error(message):
@@ -274,6 +283,7 @@ class GeoApplication(Application):
         if o.restart_file:
             validate.output_file("--resume" if o.resume else
                                  "--restart-file", o.restart_file)
+        self._note_output_folder()
         validate.writable_dir(o.output_dir)
         self._clear_earlier = False
         if not (o.restart_file or self.resuming):
@@ -297,17 +307,17 @@ class GeoApplication(Application):
 
     def _find_resume_file(self, o):
         d = os.path.abspath(o.resume)
-        given = os.path.abspath(o.output_dir)
-        if given != os.path.abspath(self._default_output_dir) and \
-                os.path.realpath(given) != os.path.realpath(d):
-            raise UserError(resume_elsewhere(d, given))
+        # -d given (even as the scene's default folder) must be DIR
+        given = option_value(self.args, "-d", "--directory") is not None
+        if given and os.path.realpath(o.output_dir) != os.path.realpath(d):
+            raise UserError(resume_elsewhere(d, os.path.abspath(
+                o.output_dir)))
         last = latest_output(d, self.fname)
         if last is None:
             raise UserError("--resume %s: no output file %s_<step> there to "
                             "continue from" % (d, self.fname))
         o.restart_file = last
-        if os.path.abspath(o.output_dir) == os.path.abspath(
-                self._default_output_dir):
+        if not given:
             o.output_dir = d
 
     def check_time_step(self):
@@ -560,7 +570,48 @@ class GeoApplication(Application):
     def _fail(self, e):
         if self.rank == 0:
             sys.stderr.write("geosph: error: %s\n" % e)
+            self._remove_setup_files()
         sys.exit(2)
+
+    def _note_output_folder(self):
+        """What the output folder holds before this run makes it and
+        PySPH's set-up writes its log, info and viewer files there (a
+        refused run removes them: :meth:`_remove_setup_files`)."""
+        path = os.path.abspath(self.options.output_dir)
+        existed = os.path.isdir(path)
+        self._folder_before = (path, existed,
+                               set(os.listdir(path)) if existed else set())
+
+    def _remove_setup_files(self):
+        """A run refused after PySPH's set-up leaves the output folder as
+        it found it: the files set-up wrote (log, info, viewer script) and
+        the folder, if this run made it, are removed; nothing that was
+        there before."""
+        import logging
+        before = getattr(self, "_folder_before", None)
+        if before is None:
+            return
+        path, existed, had = before
+        for h in logging.root.handlers[:]:
+            name = getattr(h, "baseFilename", "")
+            if os.path.dirname(os.path.abspath(name)) == path:
+                h.close()
+                logging.root.removeHandler(h)
+        logfile = getattr(self.options, "logfile", None) or self.fname + ".log"
+        for name in (logfile, self.fname + ".info", "mayavi_config.py",
+                     PARTIAL):
+            if name in had:
+                continue
+            f = os.path.join(path, name)
+            try:
+                os.rmdir(f) if os.path.isdir(f) else os.remove(f)
+            except OSError:
+                pass
+        if not existed:
+            try:
+                os.rmdir(path)
+            except OSError:
+                pass
 
     def configure_scheme(self):
         self.check_time_step()

@@ -389,6 +389,27 @@ def test_two_stage_outputs_are_checked_before_the_settling(tmp_path,
     assert not os.path.exists(os.path.join(out, "geostatic"))
 
 
+@pytest.mark.parametrize("scene", ["geostatic_column", "retaining_wall"])
+def test_a_run_refused_after_set_up_leaves_the_folder_as_it_was(
+        tmp_path, capsys, scene):
+    """Refused once PySPH's set-up has run (here: its outputs would not
+    fit), a run removes the log, info and viewer files set-up wrote, and
+    the folder if it made it; a folder that was there keeps what it held."""
+    args = ["--pfreq", "1", "--tf", "1e7"] if scene == "geostatic_column" \
+        else ["--dx", "0.25", "--pfreq", "1", "--wall-velocity", "1e-6"]
+    new = tmp_path / "new"
+    code, err = run_scene(scene, ["-d", str(new)] + args, capsys)
+    assert code == 2 and "this run would write about" in err, err
+    assert not new.exists(), os.listdir(new)
+    there = tmp_path / "there"
+    there.mkdir()
+    (there / "notes.txt").write_text("mine")
+    (there / (scene + ".log")).write_text("an earlier log")
+    code, err = run_scene(scene, ["-d", str(there)] + args, capsys)
+    assert code == 2 and "this run would write about" in err, err
+    assert sorted(os.listdir(there)) == sorted(["notes.txt", scene + ".log"])
+
+
 def test_overwrite_keeps_the_earlier_run_when_the_new_one_is_refused(
         tmp_path, capsys):
     """--overwrite removes the earlier run's files only once the new run
@@ -440,3 +461,19 @@ def test_resume_into_another_folder_is_refused(tmp_path, capsys, scene):
     os.symlink(a, link)
     code, err = run_scene(scene, ["--resume", link, "-d", a], capsys)
     assert code == 2 and "names another one" not in err, err
+
+
+@pytest.mark.parametrize("scene", ["geostatic_column", "retaining_wall"])
+def test_resume_with_the_default_folder_named_is_refused(
+        tmp_path, capsys, monkeypatch, scene):
+    """-d given as the scene's default folder is still another folder than
+    --resume's: it is refused as any other, not taken for "no -d"."""
+    monkeypatch.chdir(tmp_path)
+    a = str(tmp_path / "a")
+    os.makedirs(a)
+    default = scene + "_output"
+    code, err = run_scene(scene, ["--resume", a, "-d", default], capsys)
+    assert_one_line(code, err, "--resume %s continues the run in that "
+                    "folder and writes into it; -d %s names another one"
+                    % (a, tmp_path / default), default)
+    assert not os.path.exists(default) and os.listdir(a) == []
