@@ -7,11 +7,18 @@ set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 PY="${PYTHON:-python3}"
 say() { echo "[geosph install] $*"; }
+# pip must be allowed to install into this Python (Debian's own refuses)
+if "$PY" -c "import sys, sysconfig, os; sys.exit(0 if os.path.exists(os.path.join(sysconfig.get_path('stdlib'), 'EXTERNALLY-MANAGED')) and sys.prefix == sys.base_prefix else 1)"; then
+    echo "[geosph install] error: $("$PY" -c 'import sys; print(sys.executable)') is managed by Debian and refuses pip installs;" \
+         "use a Python of your own (pyenv) or a venv: python3 -m venv ~/geosph-env && . ~/geosph-env/bin/activate && bash install.sh" >&2
+    exit 2
+fi
 
 need_apt=()
-# MPI and Zoltan; Xvfb and the xcb libraries Qt needs for the viewer test;
-# pocl, a CPU OpenCL driver, for the --opencl test
-for pkg in libopenmpi-dev openmpi-bin libtrilinos-zoltan-dev xvfb \
+# a C++ compiler (PySPH and the generated equations are built from
+# source); MPI and Zoltan; Xvfb and the xcb libraries Qt needs for the
+# viewer test; pocl, a CPU OpenCL driver, for the --opencl test
+for pkg in build-essential libopenmpi-dev openmpi-bin libtrilinos-zoltan-dev xvfb \
            libxcb-icccm4 libxcb-keysyms1 libxcb-xinerama0 \
            pocl-opencl-icd ocl-icd-opencl-dev; do
     dpkg -s "$pkg" >/dev/null 2>&1 || need_apt+=("$pkg")

@@ -5,7 +5,11 @@ setup(
     version="0.1.0",
     description="Large-deformation elastoplastic SPH for geomaterials, on PySPH",
     long_description=open("README.rst").read(),
-    packages=find_packages(include=["geosph", "geosph.*"]),
+    # the scene scripts travel with the package (an installed geosph
+    # finds them as geosph/applications; a checkout uses applications/)
+    packages=find_packages(include=["geosph", "geosph.*"]) +
+    ["geosph.applications"],
+    package_dir={"geosph.applications": "applications"},
     python_requires=">=3.9",
     install_requires=[
         "pysph==1.0b2", "cyarray", "compyle", "numpy", "scipy", "mpi4py",

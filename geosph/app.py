@@ -251,9 +251,12 @@ class GeoApplication(Application):
                             "valid: 0 < rescale <= 1 (or --allow-large-dt)"
                             % o.rescale_dt)
         if self.needs_output and getattr(o, "disable_output", False):
+            fewer = ("--pfreq" if self.output_option == "--pfreq" else
+                     "--pfreq or %s" % self.output_option)
             raise UserError("--disable-output: this scene reads its output "
-                            "files for its results; use --pfreq or "
-                            "--outputs to write fewer")
+                            "files for its results; use %s to write fewer"
+                            % fewer)
+        self.check_pysph_options(o)
         every = getattr(o, "progress_every", 10.0)
         if every is not None and not every >= 0:
             raise UserError("--progress-every %g is invalid; valid: >= 0 s"
@@ -295,6 +298,46 @@ class GeoApplication(Application):
                 resume_dir=self._resume_dir_for(o.output_dir))
             self._clear_earlier = (getattr(o, "overwrite", False) and
                                    self.rank == 0 and not self._checking)
+
+    #: the neighbour searches a geosph run may use on the CPU (each ran a
+    #: scene with the neighbour skin; the stratified ones lay out their
+    #: cells when built, before the skin widens the search, and crash)
+    CPU_SEARCHES = ("ll", "box", "sh", "esh", "ci", "sfc", "tree",
+                    "comp_tree")
+
+    def check_pysph_options(self, o):
+        """PySPH options a geosph scene cannot honour, refused by name."""
+        fname = getattr(o, "fname", self.fname)
+        if fname != self.fname:
+            # the analyses, --resume and --init-from find the files by name
+            raise UserError("-o/--fname %s is not supported: this scene "
+                            "names its output files %s_<step> and its "
+                            "analysis reads them by that name; give another "
+                            "folder with -d DIR instead" % (fname, self.fname))
+        if getattr(o, "post_process", None):
+            raise UserError("--post-process is not supported by geosph "
+                            "scenes; 'geosph analyse NAME DIR' recomputes a "
+                            "scene's results from its output files")
+        if getattr(o, "n_damp", None) is not None:
+            validate.at_least("--n-damp", o.n_damp, 0)
+        gpu = getattr(o, "with_opencl", False) or getattr(o, "with_cuda",
+                                                          False)
+        nnps = getattr(o, "nnps", "ll")
+        if not gpu and nnps not in self.CPU_SEARCHES:
+            why = ("runs on a GPU backend only (with --opencl or --cuda)"
+                   if nnps == "gpu_octree" else
+                   "is not supported (its cells are laid out before "
+                   "geosph widens the search by the neighbour skin)")
+            raise UserError("--nnps %s %s; valid on the CPU: %s (default ll)"
+                            % (nnps, why, ", ".join(self.CPU_SEARCHES)))
+        logfile = getattr(o, "logfile", None)
+        if logfile:
+            folder = os.path.dirname(os.path.join(
+                os.path.abspath(o.output_dir), logfile))
+            if folder != os.path.abspath(o.output_dir) and \
+                    not os.path.isdir(folder):
+                raise UserError("--logfile %s: folder %s does not exist"
+                                % (logfile, folder))
 
     def clear_earlier_run(self):
         """``--overwrite``: remove the earlier run's files (rank 0; never

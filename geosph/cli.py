@@ -27,12 +27,17 @@ USAGE = """usage: geosph run [NAME [options]] | geosph analyse NAME DIR |
 
 
 def applications_dir():
-    """The folder holding the scene scripts (``GEOSPH_APPS`` overrides)."""
+    """The folder holding the scene scripts (``GEOSPH_APPS`` overrides):
+    a checkout's ``applications/``, else the copy an installed package
+    carries (``geosph/applications``, setup.py)."""
     env = os.environ.get("GEOSPH_APPS")
     if env:
         return env
-    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    return os.path.join(here, "applications")
+    package = os.path.dirname(os.path.abspath(__file__))
+    checkout = os.path.join(os.path.dirname(package), "applications")
+    if os.path.isfile(os.path.join(checkout, "retaining_wall.py")):
+        return checkout
+    return os.path.join(package, "applications")
 
 
 def _load(path):

@@ -68,6 +68,21 @@ def run_two_stage(cls, argv, fname, default_dir):
             _refuse(e)
     known = _known(argv)
     out = os.path.abspath(known.output_dir or known.resume or default_dir)
+    made = not os.path.isdir(out)
+    try:
+        return _run_stages(cls, argv, known, out, fname)
+    except SystemExit as e:
+        # refused (status 2): the stages removed what they wrote; the top
+        # folder goes too if this command made it and it is empty
+        if e.code == 2 and made and _rank0():
+            try:
+                os.rmdir(out)
+            except OSError:
+                pass
+        raise
+
+
+def _run_stages(cls, argv, known, out, fname):
     base_argv = strip_options(argv, ("-d", "--directory", "--resume"))
     load_argv = base_argv + ["-d", out]
     settle_dir = os.path.join(out, "geostatic")

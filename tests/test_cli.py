@@ -40,6 +40,31 @@ def test_the_installed_command_runs_from_any_folder(tmp_path):
         (r.stdout, r.stderr)
 
 
+def test_an_installed_copy_carries_its_scenes(tmp_path):
+    """A plain (not editable) install of the package finds the scene
+    scripts without the checkout: setup.py ships applications/ as
+    geosph/applications."""
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    target = tmp_path / "site"
+    r = subprocess.run([sys.executable, "-m", "pip", "install", "-q",
+                        "--no-deps", "--no-build-isolation",
+                        "--disable-pip-version-check", "--target",
+                        str(target), here], capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    env = dict(os.environ, PYTHONPATH=str(target))
+    env.pop("GEOSPH_APPS", None)
+    r = subprocess.run([sys.executable, "-c",
+                        "import geosph.cli as c; print(c.applications_dir())"
+                        "; print(sorted(c.list_applications()))"],
+                       capture_output=True, text=True, env=env, cwd="/")
+    assert r.returncode == 0, r.stderr
+    where, names = r.stdout.splitlines()
+    assert where == str(target / "geosph" / "applications"), r.stdout
+    assert names == str(sorted(["fault_propagation", "geostatic_column",
+                                "retaining_wall", "slope_self_weight"]))
+
+
 def test_unknown_scene():
     r = geosph("run", "no_such_scene")
     assert r.returncode == 2 and "no scene 'no_such_scene'" in r.stderr

@@ -57,6 +57,21 @@ COLUMN = [
     (["--omp-schedule", "fastest"], "--omp-schedule fastest is invalid"),
     (["--mpi-wait", "spin"], "argument --mpi-wait: invalid choice: 'spin' "
      "(choose from 'sleep', 'poll')"),
+    # PySPH options a scene cannot honour: its analysis reads its files by
+    # the scene's name; the stratified searches crashed (segfault) with
+    # the neighbour skin; gpu_octree without a GPU backend was a traceback
+    (["-o", "mine"], "-o/--fname mine is not supported: this scene names "
+     "its output files geostatic_column_<step>"),
+    (["--nnps", "strat_hash"], "--nnps strat_hash is not supported"),
+    (["--nnps", "gpu_octree"], "--nnps gpu_octree runs on a GPU backend "
+     "only (with --opencl or --cuda); valid on the CPU: ll, box"),
+    (["--post-process", "x"], "--post-process is not supported by geosph "
+     "scenes; 'geosph analyse NAME DIR'"),
+    (["--n-damp", "-1"], "--n-damp -1 is invalid; valid: >= 0"),
+    (["--logfile", "/nonexistent/x.log"], "--logfile /nonexistent/x.log: "
+     "folder /nonexistent does not exist"),
+    (["--disable-output"], "this scene reads its output files for its "
+     "results; use --pfreq to write fewer"),
 ]
 
 
@@ -96,7 +111,10 @@ WALL = [
     (["--rescale-dt", "0"], "--rescale-dt 0 is invalid; valid: > 0"),
     (["--rescale-dt", "2"], "--rescale-dt 2 makes the restart's time step "
      "larger"),
-    (["--disable-output"], "--disable-output: this scene reads its output"),
+    (["--disable-output"], "--disable-output: this scene reads its output "
+     "files for its results; use --pfreq or --outputs to write fewer"),
+    (["-o", "mine"], "-o/--fname mine is not supported: this scene names "
+     "its output files retaining_wall_<step>"),
     (["--restart-file", "x.hdf5"], "--restart-file: this scene runs in two "
      "stages; continue a run with --resume DIR"),
     (["--progress-every", "-1"], "--progress-every -1 is invalid"),
@@ -110,6 +128,7 @@ FAULT = [
     (["--cohesion", "-5"], "--cohesion -5 is invalid; valid: >= 0 kPa"),
     (["--dilation", "40"], "--dilation 40 is invalid; valid: 0 <= psi <= "
      "phi = 30 deg"),
+    (["--disable-output"], "use --pfreq or --output-every to write fewer"),
 ]
 
 
@@ -387,6 +406,18 @@ def test_two_stage_outputs_are_checked_before_the_settling(tmp_path,
     assert_one_line(code, err, "this run would write about", out)
     assert "write fewer (--pfreq)" in err
     assert not os.path.exists(os.path.join(out, "geostatic"))
+
+
+@pytest.mark.parametrize("scene", ["retaining_wall", "fault_propagation"])
+def test_a_two_stage_run_refused_for_its_state_leaves_no_folder(
+        tmp_path, capsys, scene):
+    """--init-from a state that is not there: refused, and the output
+    folder the check made is gone again (it was left empty)."""
+    out = tmp_path / "out"
+    code, err = run_scene(scene, ["-d", str(out), "--init-from",
+                                  str(tmp_path / "none")], capsys)
+    assert_one_line(code, err, "no geostatic state at", str(out))
+    assert not out.exists(), os.listdir(out)
 
 
 @pytest.mark.parametrize("scene", ["geostatic_column", "retaining_wall"])
