@@ -381,6 +381,9 @@ class GeoApplication(Application):
         except (UserError, ValueError) as e:
             self._fail(e)
         self.write_params()
+        # the run's step (the solver's own shrinks to land on output times
+        # and on the final time)
+        self._step_dt = float(self.solver.dt)
         self._wall_start = time.time()
         self._interrupter.install()
         try:
@@ -742,7 +745,8 @@ class GeoApplication(Application):
                    particles=counts, particles_total=total, steps=steps)
         if done != steps:
             out["steps_this_run"] = done
-        out.update(dt=float(solver.dt), t_end=float(solver.t),
+        out.update(dt=getattr(self, "_step_dt", None) or float(solver.dt),
+                   t_end=float(solver.t),
                    wall_time_s=wall,
                    particle_steps_per_s=(total * done / wall
                                          if wall > 0 else None),

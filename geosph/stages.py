@@ -25,7 +25,9 @@ __all__ = ["StagedApplication", "run_two_stage", "strip_options",
            "output_schedule"]
 
 #: options that belong to one stage only and are not passed to the other
-_SETTLE_DROPS = ("--tf", "--pfreq", "--max-steps", "-d", "--directory")
+#: (``-o``: the loading's file name, checked to be the scene's)
+_SETTLE_DROPS = ("--tf", "--pfreq", "--max-steps", "-d", "--directory",
+                 "-o", "--fname")
 
 
 def _known(argv):

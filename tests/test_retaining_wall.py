@@ -9,6 +9,8 @@ import sys
 import numpy as np
 import pytest
 
+from geosph.materials import DruckerPrager
+
 GEOSPH = [sys.executable, "-m", "geosph.cli"]
 COARSE = ["--dx", "0.25", "--wall-velocity", "0.05", "-q"]
 
@@ -43,6 +45,20 @@ def test_active_band_reaches_surface_at_arthur_angle(active):
     assert m["localisation_onset_displacement"] is not None
     for f in ("fields.png", "wall_force.png", "band.png"):
         assert os.path.getsize(os.path.join(d, f)) > 10000
+
+
+def test_summary_records_the_run_time_step(active):
+    """summary.json's dt is the run's CFL step a h / c (eq. 44), not the
+    solver's last step, shortened to land on the final time: the steps
+    span t_end at that dt (to a few shortened steps onto output times)."""
+    d, s = active
+    p = s["parameters"]
+    material = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=23.1, psi=10.6,
+                             c=0)   # Table 1
+    h = p["hdx"] * p["dx"]
+    assert s["dt"] == pytest.approx(material.critical_dt(h, p["cfl"]),
+                                    rel=1e-12)
+    assert abs(s["steps"] - s["t_end"] / s["dt"]) < 40
 
 
 def test_active_force_drops_below_at_rest_smoothly(active):
