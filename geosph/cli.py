@@ -119,6 +119,11 @@ def analyse(args):
     if not hasattr(mod, "analyse"):
         sys.stderr.write("geosph: error: scene %r has no analysis\n" % name)
         return 2
+    problem = _not_a_run_folder(name, directory)
+    if problem:
+        sys.stderr.write("geosph: error: geosph analyse %s %s: %s\n"
+                         % (name, directory, problem))
+        return 2
     try:
         mod.analyse(directory)
     except (ValueError, OSError) as e:
@@ -129,6 +134,30 @@ def analyse(args):
                          % (directory, type(e).__name__, e))
         return 2
     return 0
+
+
+def _not_a_run_folder(name, directory):
+    """Why ``directory`` is not the output folder of a run of scene
+    ``name`` (``None`` when it is one): the analyses read its output files
+    and its ``params.json``."""
+    import glob
+    if not os.path.isdir(directory):
+        return "no such folder"
+    outputs = [f for f in glob.glob(os.path.join(directory, name + "_*"))
+               if f.endswith((".hdf5", ".npz"))]
+    if not outputs:
+        settled = os.path.exists(os.path.join(directory,
+                                              "settled_state.hdf5"))
+        if settled:
+            return ("this is the settling stage of a run; its loading is "
+                    "analysed in the folder above, %s"
+                    % (os.path.dirname(os.path.abspath(directory))))
+        return ("no output files of a %s run there (%s_<step>.hdf5); give "
+                "the folder the run wrote into (its -d)" % (name, name))
+    if not os.path.isfile(os.path.join(directory, "params.json")):
+        return ("no params.json there (a run writes it before its first "
+                "step; the analysis reads the run's settings from it)")
+    return None
 
 
 class _Parser(argparse.ArgumentParser):

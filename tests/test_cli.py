@@ -78,6 +78,33 @@ def test_help_of_the_commands():
         assert r.returncode == 0 and needle in r.stdout, (args, r.stderr)
 
 
+def test_analyse_of_a_folder_that_is_not_a_run(tmp_path):
+    """geosph analyse names what the folder lacks, in one line: no folder,
+    no output files of that scene, a settling stage (its loading is the
+    folder above), no params.json (the run's settings)."""
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    settle = tmp_path / "run" / "geostatic"
+    settle.mkdir(parents=True)
+    (settle / "settled_state.hdf5").write_text("x")
+    bare = tmp_path / "bare"
+    bare.mkdir()
+    (bare / "retaining_wall_00000.hdf5").write_text("x")
+    for d, needle in (
+            (tmp_path / "none", "no such folder"),
+            (empty, "no output files of a retaining_wall run there "
+             "(retaining_wall_<step>.hdf5)"),
+            (settle, "this is the settling stage of a run; its loading is "
+             "analysed in the folder above, %s" % (tmp_path / "run")),
+            (bare, "no params.json there")):
+        r = geosph("analyse", "retaining_wall", str(d))
+        assert r.returncode == 2, r.stderr
+        assert r.stderr.startswith("geosph: error: geosph analyse "
+                                   "retaining_wall %s: %s" % (d, needle)), \
+            r.stderr
+        assert len(r.stderr.splitlines()) == 1
+
+
 def test_export_of_a_file_that_is_not_output(tmp_path):
     bad = tmp_path / "retaining_wall_00010.hdf5"
     bad.write_text("not hdf5")
