@@ -322,7 +322,8 @@ def figures(out=None):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                allow_abbrev=False)
     p.add_argument("what", choices=("tradeoff", "study", "figures"))
     p.add_argument("--jobs", type=int, default=1)
     p.add_argument("--threads", type=int, default=None,
@@ -332,6 +333,11 @@ def main(argv=None):
     p.add_argument("--dx", type=float, default=None)
     p.add_argument("--velocity", type=float, default=None)
     a = p.parse_args(argv)
+    if a.jobs < 1 or (a.threads is not None and a.threads < 1):
+        p.error("--jobs and --threads must be at least 1")
+    if a.what != "study" and (a.dx is not None or a.velocity is not None):
+        p.error("--dx / --velocity apply to 'study' only ('tradeoff' runs "
+                "its own settings)")
     if a.what == "tradeoff":
         tradeoff(a.jobs, a.threads)
     elif a.what == "figures":

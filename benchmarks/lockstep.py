@@ -132,6 +132,8 @@ def main(argv=None):
     p.add_argument("--result", default=None,
                    help="write the result as JSON here")
     a = p.parse_args(argv)
+    if a.scale < 1 or a.steps < 1 or a.warmup < 0:
+        p.error("valid: --scale >= 1, --steps >= 1, --warmup >= 0")
     res = run(a.scale, a.steps, a.warmup)
     print("lockstep: %d threads, %d steps, %d items: %.4g item-steps/s "
           "(%.4g at the median step), %d steps > 3x median, steal %.1f%%"

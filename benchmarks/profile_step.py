@@ -37,6 +37,8 @@ def main(argv=None):
     out = None
     if "--json" in argv:
         i = argv.index("--json")
+        if i + 1 >= len(argv) or argv[i + 1].startswith("-"):
+            sys.exit("profile_step.py: error: --json needs a file name")
         out = argv[i + 1]
         del argv[i:i + 2]
     import throughput as tp

@@ -56,7 +56,10 @@ def run_case(out, dx, v, start, threads, share=False):
     d = os.path.join(out, name)
     summary = os.path.join(d, "summary.json")
     if os.path.exists(summary):
-        return json.load(open(summary))
+        done = json.load(open(summary))
+        # an interrupted or unstable run writes a summary too: run it again
+        if done.get("status") == "completed":
+            return done
     cmd = [sys.executable, "-m", "geosph.cli", "run", "retaining_wall",
            "--mode", "active", "--dx", str(dx), "--wall-velocity", str(v),
            "-q", "-d", d, "--overwrite"]     # a case not done: start over
@@ -100,7 +103,8 @@ def row(dx, v, start, s):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0],
+                                allow_abbrev=False)
     p.add_argument("--out", default=os.path.join(HERE, "runs",
                                                  "retaining_wall_tradeoff"))
     p.add_argument("--only", nargs="*", default=None,
@@ -110,13 +114,30 @@ def main(argv=None):
     p.add_argument("--share-settling", action="store_true",
                    help="start a case from a settled state another case at "
                    "the same dx saved (its settling cost is still counted)")
+    p.add_argument("--json", default=os.path.join(
+        RESULTS, "retaining_wall_tradeoff.json"),
+        help="where the study goes (default results/retaining_wall_tradeoff"
+        ".json, which --fidelity and time_to_result.py read: only the whole "
+        "study is written there)")
     a = p.parse_args(argv)
     cases = [(dx, v, "settled") for dx in DXS for v in SPEEDS]
     cases += [(0.1, v, "k0") for v in SPEEDS] + [(0.05, 0.1, "k0")]
+    rdx, rv = _pair(p, "--reference", a.reference)
     if a.only:
-        want = {tuple(float(x) for x in c.split(",")[:2]) for c in a.only}
+        want = {_pair(p, "--only", c) for c in a.only}
+        unknown = want - {(c[0], c[1]) for c in cases}
+        if unknown:
+            p.error("--only %s: not a case of the study (dx in %s, V in %s)"
+                    % (" ".join("%g,%g" % u for u in sorted(unknown)),
+                       ",".join("%g" % d for d in DXS),
+                       ",".join("%g" % v for v in SPEEDS)))
         cases = [c for c in cases if (c[0], c[1]) in want]
-    rdx, rv = (float(x) for x in a.reference.split(","))
+        if os.path.abspath(a.json) == os.path.abspath(os.path.join(
+                RESULTS, "retaining_wall_tradeoff.json")):
+            p.error("--only runs part of the study; it would replace the "
+                    "whole study in results/retaining_wall_tradeoff.json "
+                    "(read by --fidelity and time_to_result.py): give "
+                    "--json FILE for the part")
     rows = []
     for dx, v, start in cases:
         print("case dx=%g V=%g %s ..." % (dx, v, start), flush=True)
@@ -141,14 +162,25 @@ def main(argv=None):
                   ANGLE_TOL, 100 * PN_TOL, best["dx"], best["wall_velocity"],
                   best["start"], best["particle_steps"],
                   best["wall_time_s"]))
-    os.makedirs(RESULTS, exist_ok=True)
-    with open(os.path.join(RESULTS, "retaining_wall_tradeoff.json"), "w") as f:
+    if os.path.dirname(a.json):
+        os.makedirs(os.path.dirname(a.json), exist_ok=True)
+    with open(a.json, "w") as f:
         json.dump(dict(reference=ref, tolerance=dict(angle_deg=ANGLE_TOL,
                                                      Pn=PN_TOL),
                        recommended=best, paper_setting=paper_ref,
                        recommended_against_paper_setting=paper_best,
                        runs=rows), f, indent=2)
-    plot(rows, ref, os.path.join(RESULTS, "retaining_wall_tradeoff.png"))
+    plot(rows, ref, os.path.splitext(a.json)[0] + ".png")
+
+
+def _pair(parser, name, text):
+    """``"dx,V"`` as two floats; a clear error otherwise."""
+    try:
+        dx, v = (float(x) for x in text.split(","))
+    except ValueError:
+        parser.error("%s %s: give a case as dx,V (e.g. 0.1,0.01)"
+                     % (name, text))
+    return dx, v
 
 
 def _against(rows, rdx, rv, suffix):

@@ -701,7 +701,8 @@ def _run_copies(cfg, a, tmp, tries, busy):
 
 def run_driver(argv):
     p = argparse.ArgumentParser(
-        description="geosph throughput benchmark driver (see module doc)")
+        description="geosph throughput benchmark driver (see module doc)",
+        allow_abbrev=False)   # a mistyped option is an error, not a guess
     p.add_argument("--steps", type=int, default=1000,
                    help="timed steps per run at 5k particles; larger scenes "
                    "run about the same particle-steps (default 1000)")
@@ -731,10 +732,24 @@ def run_driver(argv):
 
     configs = _configs(a.ranks)
     groups = set(a.groups.split(","))
+    known = {c["group"] for c in configs}
+    if groups - known:
+        p.error("--groups %s: no such group; valid: %s"
+                % (",".join(sorted(groups - known)), ",".join(sorted(known))))
     configs = [c for c in configs if c["group"] in groups]
     if a.only:
         keep = set(a.only.split(","))
+        keys = {c["key"] for c in configs}
+        if keep - keys:
+            p.error("--only %s: no such configuration in groups %s; valid: "
+                    "%s" % (",".join(sorted(keep - keys)),
+                            ",".join(sorted(groups)), ",".join(sorted(keys))))
         configs = [c for c in configs if c["key"] in keep]
+    if (a.only or groups != known) and \
+            os.path.abspath(a.json) == os.path.abspath(DEFAULT_JSON):
+        p.error("--only / --groups run part of the benchmark and would "
+                "replace %s (the README's Speed table): give --json FILE"
+                % os.path.relpath(DEFAULT_JSON, ROOT))
     git_commit = _git_commit()
     tmp = tempfile.mkdtemp(prefix="geosph_throughput_")
     runs = {c["key"]: [] for c in configs}
@@ -1014,8 +1029,13 @@ def main(argv=None):
                    "--json", "--only", "--wait-idle", "--groups", "-h",
                    "--help", "--driver"}
     names = [x.split("=", 1)[0] for x in argv if x.startswith("-")]
-    single = _in_mpi() or "--scheme" in names or any(
-        n not in driver_opts for n in names)
+    # an option of the driver alone (--repeats, --only, ...) means the
+    # driver, whose parser then names a mistyped option as unknown
+    driver_only = driver_opts - {"--steps", "--warmup", "-h", "--help",
+                                 "--driver"}
+    single = _in_mpi() or "--scheme" in names or (
+        any(n not in driver_opts for n in names) and
+        not any(n in driver_only for n in names))
     if single and "--driver" not in names:
         run_single(argv)
     else:

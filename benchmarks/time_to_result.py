@@ -17,7 +17,10 @@ its finest, slowest run) and whether they are inside its tolerances.
 instead of settling; ``reuse`` the loading from the settled state of an
 earlier case of the same dx in this run (``--init-from``), i.e. the cost of
 one more loading once a backfill is settled.  Writes
-``benchmarks/results/time_to_result.json``.
+``benchmarks/results/time_to_result.json`` (the README and ``--fidelity``
+quote it: a call that does not time every preset at its own start must
+add ``--merge`` or write elsewhere with ``--json``); each row records the
+start it was asked for (``asked``) and the one it ran (``start``).
 """
 import argparse
 import datetime
@@ -37,6 +40,8 @@ from geosph import fidelity  # noqa: E402
 
 STUDY = os.path.join(HERE, "results", "retaining_wall_tradeoff.json")
 DEFAULT_JSON = os.path.join(HERE, "results", "time_to_result.json")
+#: the values of --starts
+STARTS = ("preset", "k0", "reuse")
 
 
 def run_case(level, start, out, threads, states, timeout):
@@ -65,12 +70,17 @@ def run_case(level, start, out, threads, states, timeout):
     print("%-9s %-7s dx=%g V=%g ..." % (level, how, dx, v), end="",
           flush=True)
     t0 = time.time()
-    r = subprocess.run(cmd, env=env, capture_output=True, text=True,
-                       cwd=ROOT, timeout=timeout)
+    try:
+        r = subprocess.run(cmd, env=env, capture_output=True, text=True,
+                           cwd=ROOT, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        print(" TIMED OUT after %g s" % timeout)
+        return dict(level=level, start=how, asked=start, command=" ".join(cmd),
+                    timed_out_s=timeout)
     wall = time.time() - t0
     if r.returncode != 0:
         print(" FAILED")
-        return dict(level=level, start=how, command=" ".join(cmd),
+        return dict(level=level, start=how, asked=start, command=" ".join(cmd),
                     returncode=r.returncode, stderr_tail=r.stderr[-2000:])
     with open(os.path.join(d, "summary.json")) as f:
         s = json.load(f)
@@ -82,7 +92,7 @@ def run_case(level, start, out, threads, states, timeout):
         states.setdefault(dx, os.path.join(d, "geostatic"))
     m = s["metrics"]
     steps = s["steps"] + ((settle or {}).get("steps") or 0)
-    row = dict(level=level, start=how, dx=dx, wall_velocity=v,
+    row = dict(level=level, start=how, asked=start, dx=dx, wall_velocity=v,
                threads=threads, command=" ".join(cmd), wall_time_s=wall,
                settling_wall_time_s=(settle or {}).get("wall_time_s"),
                loading_wall_time_s=s.get("wall_time_s"),
@@ -97,11 +107,15 @@ def run_case(level, start, out, threads, states, timeout):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--cases", default="fast,paper",
-                   help="fidelity levels to run (default fast,paper)")
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0],
+                                allow_abbrev=False)
+    p.add_argument("--cases", default=",".join(fidelity.LEVELS),
+                   help="fidelity levels to run (default %s)"
+                   % ",".join(fidelity.LEVELS))
     p.add_argument("--starts", default="preset",
-                   help="comma list of preset, k0, reuse (default preset)")
+                   help="comma list of %s (default preset: the level's own "
+                   "start; reuse: a state settled earlier in this call)"
+                   % ", ".join(STARTS))
     p.add_argument("--threads", type=int, default=2,
                    help="OpenMP threads (1 = serial build; default 2)")
     p.add_argument("--out", default=os.path.join(HERE, "runs",
@@ -115,21 +129,41 @@ def main(argv=None):
                    help="free text stored with the results (e.g. machine "
                    "load)")
     a = p.parse_args(argv)
+    cases, starts = a.cases.split(","), a.starts.split(",")
+    for name, given, valid in (("--cases", cases, fidelity.LEVELS),
+                               ("--starts", starts, STARTS)):
+        bad = [g for g in given if g not in valid]
+        if bad:
+            p.error("%s: %s not valid; valid: %s"
+                    % (name, ",".join(bad), ",".join(valid)))
+    if starts == ["reuse"]:
+        p.error("--starts reuse needs a start that settles first in the "
+                "same call (e.g. --starts preset,reuse)")
+    full = set(fidelity.LEVELS) <= set(cases) and "preset" in starts
+    if os.path.abspath(a.json) == os.path.abspath(DEFAULT_JSON) and \
+            not (full or a.merge):
+        p.error("this call does not time every preset at its own start, "
+                "and would replace %s, which the README and --fidelity "
+                "quote: add --merge (keep the other rows) or give --json "
+                "FILE" % os.path.relpath(DEFAULT_JSON, ROOT))
+    a.out = os.path.abspath(a.out)
     with open(STUDY) as f:
         study = json.load(f)
     ref, tol = study["reference"], study["tolerance"]
     rows, states = [], {}
-    for start in a.starts.split(","):
-        for level in a.cases.split(","):
+    for start in starts:
+        for level in cases:
             row = run_case(level, start, a.out, a.threads, states, a.timeout)
             if row is not None:
                 rows.append(row)
     if a.merge and os.path.exists(a.json):
         with open(a.json) as f:
             old = json.load(f)
-        redo = {(r["level"], r["start"]) for r in rows}
+        redo = {(r["level"], r["start"], r.get("asked", "preset"))
+                for r in rows}
         kept = [r for r in old.get("runs", []) if "band_angle_deg" in r and
-                (r["level"], r["start"]) not in redo]
+                (r["level"], r["start"], r.get("asked", "preset"))
+                not in redo]
         for r in kept:
             r.setdefault("note", old.get("note", ""))
         rows = kept + rows

@@ -113,3 +113,56 @@ def test_lockstep_refuses_bad_arguments(exe):
                  ["10", "5", "3", "0", "p0"]):
         p = subprocess.run([exe] + args, capture_output=True, text=True)
         assert p.returncode == 2 and "bad arguments" in p.stderr
+
+
+@pytest.mark.parametrize("script,argv,needle", [
+    # the committed results the README and --fidelity quote are replaced
+    # only by a whole run; a part goes elsewhere
+    ("throughput", ["--only", "geosph_serial"], "run part of the benchmark "
+     "and would replace benchmarks/results/throughput.json"),
+    ("throughput", ["--only", "bogus", "--json", "x.json"],
+     "--only bogus: no such configuration"),
+    ("throughput", ["--repeat", "3"], "unrecognized arguments: --repeat 3"),
+    ("time_to_result", ["--cases", "fast"], "would replace "
+     "benchmarks/results/time_to_result.json"),
+    ("time_to_result", ["--cases", "quick"], "--cases: quick not valid"),
+    ("time_to_result", ["--starts", "reuse", "--json", "x.json"],
+     "--starts reuse needs a start that settles first"),
+    ("retaining_wall_tradeoff", ["--only", "0.1,0.01"], "it would replace "
+     "the whole study"),
+    ("retaining_wall_tradeoff", ["--only", "0.1"], "give a case as dx,V"),
+    ("fault_study", ["tradeoff", "--jobs", "0"], "--jobs and --threads must "
+     "be at least 1"),
+])
+def test_benchmark_scripts_refuse_bad_calls(capsys, script, argv, needle):
+    """A call that would overwrite a committed result with part of it, or
+    that names no valid case, stops before running anything."""
+    mod = __import__(script)
+    with pytest.raises(SystemExit) as e:
+        mod.main(argv)
+    assert e.value.code == 2
+    assert needle in capsys.readouterr().err
+
+
+def test_tradeoff_reruns_a_case_that_did_not_complete(tmp_path, monkeypatch):
+    """A case folder whose summary says interrupted is run again, not read
+    as a result (it has no metrics); a completed one is read."""
+    import retaining_wall_tradeoff as rt
+    d = tmp_path / rt.case_name(0.1, 0.1, "settled")
+    d.mkdir()
+    (d / "summary.json").write_text(json.dumps({"status": "interrupted"}))
+    ran = []
+
+    class Done(Exception):
+        pass
+
+    def fake_run(cmd, **kw):
+        ran.append(cmd)
+        raise Done
+    monkeypatch.setattr(rt.subprocess, "run", fake_run)
+    with pytest.raises(Done):
+        rt.run_case(str(tmp_path), 0.1, 0.1, "settled", 1)
+    assert ran and "--overwrite" in ran[0]
+    (d / "summary.json").write_text(json.dumps({"status": "completed",
+                                                "metrics": {}}))
+    assert rt.run_case(str(tmp_path), 0.1, 0.1, "settled", 1)["metrics"] == {}

@@ -110,7 +110,8 @@ def test_retaining_wall_preset_times_are_the_time_to_result_runs():
         runs = json.load(f)["runs"]
     for level in fidelity.LEVELS:
         e = t[level]
-        run, = [r for r in runs if r["level"] == level]
+        run, = [r for r in runs if r["level"] == level and
+                r.get("asked", "preset") == "preset"]
         assert (run["dx"], run["wall_velocity"]) == (
             e["options"]["--dx"], e["options"]["--wall-velocity"])
         assert run["start"] == e["start"]
