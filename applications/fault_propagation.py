@@ -21,6 +21,7 @@ and figures (``fields.png``, whose first panel shows the marker layers,
 ``stress.png``, ``profiles.png``).  ``geosph analyse fault_propagation
 DIR`` recomputes them from the files.
 """
+import argparse
 import math
 import os
 import sys
@@ -54,8 +55,13 @@ def scene_options(parser):
     parser.add_argument("--dip", type=float, default=30.0,
                         help="blind fault dip theta [deg] (paper: 30, 45, "
                         "60; default 30)")
-    parser.add_argument("--cohesion", type=float, default=0.0,
+    # in kPa, as Table 2, under a name that says so: the other scenes'
+    # --cohesion is in Pa, and a value copied between them is 1000x off
+    parser.add_argument("--cohesion-kpa", type=float, default=0.0,
+                        dest="cohesion",
                         help="cohesion c [kPa] (paper: 0 or 100)")
+    parser.add_argument("--cohesion", type=float, default=None,
+                        dest="cohesion_pa", help=argparse.SUPPRESS)
     parser.add_argument("--dilation", type=float, default=0.0,
                         help="dilation angle psi [deg] (paper: 0 or 11)")
     parser.add_argument("--slip", type=float, default=None,
@@ -116,7 +122,12 @@ class FaultPropagation(StagedApplication):
         if o.slip is None:
             o.slip = 12.0
         validate.positive("--slip", o.slip, "m")
-        validate.non_negative("--cohesion", o.cohesion, "kPa")
+        if o.cohesion_pa is not None:
+            raise UserError("--cohesion: this scene takes the cohesion in "
+                            "kPa, as Table 2, with --cohesion-kpa (e.g. "
+                            "--cohesion-kpa 100; the other scenes' "
+                            "--cohesion is in Pa)")
+        validate.non_negative("--cohesion-kpa", o.cohesion, "kPa")
         if not 0.0 <= o.dilation <= TABLE2["phi"]:
             raise UserError("--dilation %g is invalid; valid: 0 <= psi <= "
                             "phi = %g deg (the friction angle of Table 2)"

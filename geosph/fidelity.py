@@ -84,7 +84,7 @@ PRESETS = {
     "fault_propagation": {
         "_source": "benchmarks/results/fault_tradeoff.json",
         "_study": {"--regime": "contraction", "--dip": 30.0,
-                   "--cohesion": 0.0, "--dilation": 0.0, "--slip": 4.0},
+                   "--cohesion-kpa": 0.0, "--dilation": 0.0, "--slip": 4.0},
         "_measured_on": "2-core VM shared with other jobs, serial",
         "fast": dict(
             options={"--dx": 2.0, "--slip-velocity": 0.5},

@@ -125,7 +125,10 @@ WALL = [
 
 FAULT = [
     (["--tf", "10"], "--tf conflicts with --slip and --slip-velocity"),
-    (["--cohesion", "-5"], "--cohesion -5 is invalid; valid: >= 0 kPa"),
+    (["--cohesion-kpa", "-5"], "--cohesion-kpa -5 is invalid; valid: >= 0 "
+     "kPa"),
+    (["--cohesion", "100e3"], "--cohesion: this scene takes the cohesion in "
+     "kPa, as Table 2, with --cohesion-kpa"),
     (["--dilation", "40"], "--dilation 40 is invalid; valid: 0 <= psi <= "
      "phi = 30 deg"),
     (["--disable-output"], "use --pfreq or --output-every to write fewer"),
