@@ -741,8 +741,14 @@ class GeoApplication(Application):
         steps = int(solver.count)
         # a resumed run's wall time is this process's: so is its rate
         done = steps - getattr(self, "_start_count", 0)
-        out = dict(status="completed",
+        # a run cut short by --max-steps did not reach its end time: its
+        # results are those of a partial loading
+        short = (steps >= solver.max_steps and solver.tf - solver.t >
+                 1e-9 * max(1.0, abs(solver.tf)))
+        out = dict(status="stopped_at_max_steps" if short else "completed",
                    particles=counts, particles_total=total, steps=steps)
+        if short:
+            out["t_planned"] = float(solver.tf)
         if done != steps:
             out["steps_this_run"] = done
         out.update(dt=getattr(self, "_step_dt", None) or float(solver.dt),

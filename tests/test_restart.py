@@ -120,7 +120,8 @@ def test_sigterm_writes_final_state_and_resume_matches(tmp_path):
          "100000", "--max-steps", str(end)])
     assert max_rel_diff(out_file(ref, end), out_file(d, end)) == 0.0
     s = json.load(open(d / "summary.json"))
-    assert s["status"] == "completed"
+    # --max-steps ended it before --tf: not a completed run
+    assert s["status"] == "stopped_at_max_steps" and s["t_planned"] == 100
     # the resumed process did 40 steps, and its rate counts only those
     assert s["steps"] == end and s["steps_this_run"] == 40
     total = s["particles_total"]
