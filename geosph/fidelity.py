@@ -47,6 +47,8 @@ PRESETS = {
         "_study": {"--mode": "active", "--wall-displacement": 0.16,
                    "--length": 10.0, "--height": 5.0,
                    "--wall-friction": "rough"},
+        # what the quoted seconds cover
+        "_timed": "the whole command, settling included",
         "_measured_on": "2-core Intel Xeon VM, 2 OpenMP threads (dx 0.05 "
                         "settled cases serial beside other runs)",
         # time_to_result_s: the same runs timed on the current code, alone
@@ -85,6 +87,10 @@ PRESETS = {
         "_source": "benchmarks/results/fault_tradeoff.json",
         "_study": {"--regime": "contraction", "--dip": 30.0,
                    "--cohesion-kpa": 0.0, "--dilation": 0.0, "--slip": 4.0},
+        # the scene's own values of study options it does not default to
+        # (a run that keeps them is not the case the study measured)
+        "_defaults": {"--slip": 12.0},
+        "_timed": "the loading only, 4 m of slip from a saved settled state",
         "_measured_on": "2-core VM shared with other jobs, serial",
         "fast": dict(
             options={"--dx": 2.0, "--slip-velocity": 0.5},
@@ -141,8 +147,9 @@ def describe(scene, level):
     if sec is None:
         cost = "not measured (too long for this machine)"
     else:
-        cost = "measured %.0f s wall time%s, %s" % (
-            sec, "" if where == table["_source"] else " (%s)" % where,
+        cost = "measured %.0f s wall time for %s%s, %s" % (
+            sec, table["_timed"],
+            "" if where == table["_source"] else " (%s)" % where,
             table["_errors"].format(**e))
     study = " ".join("%s %s" % (k, "%g" % v if isinstance(v, float) else v)
                      for k, v in table["_study"].items())
@@ -155,10 +162,12 @@ def add_option(parser, scene):
     parser.add_argument(
         "--fidelity", choices=LEVELS, default=None,
         help="preset of resolution, loading rate and start from the "
-        "measured speed/accuracy study (%s); explicit options override it"
-        % ", ".join("%s: %s" % (k, "%.0f s" % sec if sec else "not measured")
-                    for k, sec in ((k, seconds(scene, k)[0])
-                                   for k in LEVELS)))
+        "measured speed/accuracy study (%s: %s); explicit options override "
+        "it" % (", ".join("%s: %s" % (k, "%.0f s" % sec if sec else
+                                      "not measured")
+                          for k, sec in ((k, seconds(scene, k)[0])
+                                         for k in LEVELS)),
+                PRESETS[scene]["_timed"]))
 
 
 def _given(argv, name):
@@ -219,10 +228,18 @@ def expand_argv(scene, argv, out=sys.stdout):
     kept += ["%s %s" % (k, _value(argv, k))
              for k, v in PRESETS[scene]["_study"].items()
              if _given(argv, k) and not _same(_value(argv, k), v)]
+    # study options left at a scene default other than the study's value
+    unlike = ["%s %g (the study ran %g)" % (k, d, PRESETS[scene]["_study"][k])
+              for k, d in PRESETS[scene].get("_defaults", {}).items()
+              if not _given(argv, k)]
     if out is not None:
         out.write("geosph: %s\n" % describe(scene, level))
         if kept:
             out.write("geosph: given explicitly, not from the preset: %s "
                       "(the measured cost and error do not apply)\n"
                       % ", ".join(kept))
+        if unlike:
+            out.write("geosph: left at the scene's default, unlike the "
+                      "study: %s (the measured cost and error do not apply)"
+                      "\n" % ", ".join(unlike))
     return argv + added

@@ -116,8 +116,9 @@ def test_retaining_wall_preset_times_are_the_time_to_result_runs():
             e["options"]["--dx"], e["options"]["--wall-velocity"])
         assert run["start"] == e["start"]
         assert abs(e["time_to_result_s"] - run["wall_time_s"]) < 0.1
-        assert "measured %.0f s wall time (%s" % (
-            e["time_to_result_s"], t["_time_source"]) in fidelity.describe(
+        assert "measured %.0f s wall time for the whole command, settling " \
+            "included (%s" % (
+                e["time_to_result_s"], t["_time_source"]) in fidelity.describe(
                 "retaining_wall", level)
 
 
@@ -168,3 +169,21 @@ def test_options_outside_the_study_say_the_measurement_does_not_apply():
     fidelity.expand_argv("retaining_wall", ["--fidelity", "fast", "--mode",
                                             "active"], out=out)
     assert "not from the preset" not in out.getvalue()
+
+
+def test_fault_preset_says_what_its_time_covers_and_the_default_slip():
+    """The fault study timed the loading alone, to 4 m of slip, from a
+    saved state; a run that keeps the scene's 12 m is told it is not the
+    case measured (three times the slip), one with --slip 4 is not."""
+    import io
+    out = io.StringIO()
+    fidelity.expand_argv("fault_propagation", ["--fidelity", "fast"], out)
+    said = out.getvalue()
+    assert "wall time for the loading only, 4 m of slip from a saved " \
+        "settled state" in said
+    assert "left at the scene's default, unlike the study: --slip 12 (the " \
+        "study ran 4)" in said
+    out = io.StringIO()
+    fidelity.expand_argv("fault_propagation",
+                         ["--fidelity", "fast", "--slip", "4"], out)
+    assert "left at the scene's default" not in out.getvalue()
