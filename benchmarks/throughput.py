@@ -562,7 +562,7 @@ def _run(cmd, threads, timeout):
 
 def _git_commit():
     """``HEAD`` of the checkout, with ``+dirty`` for uncommitted changes
-    under geosph/ or benchmarks/."""
+    under geosph/ or in this script (what the timed runs execute)."""
     try:
         head = subprocess.run(["git", "rev-parse", "--short", "HEAD"],
                               cwd=ROOT, capture_output=True, text=True,
