@@ -145,17 +145,34 @@ class FaultPropagation(StagedApplication):
                                              minimum=8) * o.dx
         # the tip sits on a lattice line so each block owns whole columns
         o.x_tip = round(0.5 * o.length / o.dx) * o.dx
-        if self.stage == "load" and o.regime == "contraction" and \
-                o.slip * math.cos(math.radians(o.dip)) > 0.8 * o.x_tip:
-            raise UserError(
-                "--slip %g m moves the hanging wall %.1f m towards the foot "
-                "wall side, more than 80 %% of its %.1f m; use --slip <= %.1f"
-                % (o.slip, o.slip * math.cos(math.radians(o.dip)), o.x_tip,
-                   0.8 * o.x_tip / math.cos(math.radians(o.dip))))
+        if self.stage == "load":
+            self.check_slip(o)
         self.scheme.material = DruckerPrager(**material(o))
         self.scheme.dx = o.dx
         validate.wall_speed("--slip-velocity", o.slip_velocity,
                             self.scheme.material)
+
+    @staticmethod
+    def check_slip(o):
+        """The slip keeps the scene's geometry: the hanging wall moves by at
+        most 80 % of its own width (contraction: towards the foot wall;
+        extension: away from it, opening its side), and in extension it
+        drops by at most the layer height (deeper, the foot wall's
+        basement would stand as a cliff over the whole layer)."""
+        a = math.radians(o.dip)
+        cos_a, sin_a = math.cos(a), math.sin(a)
+        limit = 0.8 * o.x_tip / cos_a
+        why = ("moves the hanging wall %.1f m %s, more than 80 %% of its "
+               "%.1f m" % (o.slip * cos_a, "towards the foot wall side"
+                           if o.regime == "contraction" else
+                           "away from the foot wall", o.x_tip))
+        if o.regime == "extension" and o.height / sin_a < limit:
+            limit = o.height / sin_a
+            why = ("drops the hanging wall %.1f m, more than the layer "
+                   "height %.1f m" % (o.slip * sin_a, o.height))
+        if o.slip > limit:
+            raise UserError("--slip %g m %s; use --slip <= %.1f"
+                            % (o.slip, why, limit))
 
     def configure_scheme(self):
         super().configure_scheme()

@@ -132,6 +132,17 @@ FAULT = [
     (["--dilation", "40"], "--dilation 40 is invalid; valid: 0 <= psi <= "
      "phi = 30 deg"),
     (["--disable-output"], "use --pfreq or --output-every to write fewer"),
+    # the 40 m layer, the tip at 75 m: 50 m of slip at 60 deg drops the
+    # hanging wall 43 m, deeper than the layer; at 10 deg 80 m moves it
+    # 79 m, more than 80 % of its width (extension as contraction)
+    (["--regime", "extension", "--dip", "60", "--slip", "50"], "--slip 50 "
+     "m drops the hanging wall 43.3 m, more than the layer height 40.0 m; "
+     "use --slip <= 46.2"),
+    (["--regime", "extension", "--dip", "10", "--slip", "80"], "--slip 80 m "
+     "moves the hanging wall 78.8 m away from the foot wall, more than 80 % "
+     "of its 75.0 m; use --slip <= 60.9"),
+    (["--slip", "80"], "--slip 80 m moves the hanging wall 69.3 m towards "
+     "the foot wall side, more than 80 % of its 75.0 m; use --slip <= 69.3"),
 ]
 
 
