@@ -23,7 +23,6 @@ DIR`` recomputes them from the files.
 """
 import argparse
 import math
-import os
 import sys
 
 
@@ -262,7 +261,7 @@ class FaultPropagation(StagedApplication):
                     artificial_stress=self.scheme.uses_artificial_stress(),
                     start="k0" if o.k0_start else "settled",
                     fidelity=o.fidelity,
-                    init_from=self.state and os.path.abspath(self.state))
+                    init_from=self.state_record())
 
     def finish_loading(self, stats):
         params = self.loading_params()

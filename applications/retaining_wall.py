@@ -15,7 +15,6 @@ Outputs: PySPH files, ``wall_force.csv``, ``summary.json`` and figures
 (``fields.png``, ``wall_force.png``, ``band.png``).  ``geosph analyse
 retaining_wall DIR`` recomputes them from the files.
 """
-import os
 import sys
 
 import numpy as np
@@ -242,7 +241,7 @@ class RetainingWall(StagedApplication):
                     wall_friction=o.wall_friction, length=o.length,
                     height=o.height, material=TABLE1,
                     start="k0" if o.k0_start else "settled",
-                    init_from=self.state and os.path.abspath(self.state),
+                    init_from=self.state_record(),
                     cfl=self.scheme.cfl, fidelity=o.fidelity,
                     kernel_correction=self.scheme.kernel_correction)
 

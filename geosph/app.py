@@ -179,7 +179,8 @@ class GeoApplication(Application):
         p = self.run_params()
         if p is None:
             return None
-        p = dict(p, command=strip_run_location(self.args))
+        p = dict(p, command=strip_run_location(
+            getattr(self, "command_argv", None) or self.args))
         return json.loads(json.dumps(p))
 
     def check_resumed_params(self):
@@ -201,7 +202,7 @@ class GeoApplication(Application):
             raise UserError(
                 "--resume %s: this run's settings differ from the run it "
                 "would continue (%s); give that run's options: %s"
-                % (o.output_dir, "; ".join(diff),
+                % (self.resume_dir(), "; ".join(diff),
                    " ".join(then.get("command", [])) or "see params.json"))
 
     def write_params(self):
@@ -537,7 +538,7 @@ class GeoApplication(Application):
                              "same options)\n"
                              % (e, self.solver.t, self.solver.count, last,
                                 self.resume_dir()))
-            stats.update(scene=type(self).__name__, status="interrupted",
+            stats.update(scene=self.scene_name(), status="interrupted",
                          signal=signal_name(e.signum), last_output=last,
                          resume="--resume %s" % self.resume_dir())
             self.write_summary(stats)
@@ -580,7 +581,7 @@ class GeoApplication(Application):
             last = latest_output(self.output_dir, self.fname)
             sys.stderr.write("geosph: error: %s\n" % e)
             sys.stderr.write("geosph: last good state: %s\n" % last)
-            stats.update(scene=type(self).__name__, status="unstable",
+            stats.update(scene=self.scene_name(), status="unstable",
                          unstable=e.info, last_good_output=last)
             self.write_summary(stats)
         self._tidy()
@@ -616,6 +617,11 @@ class GeoApplication(Application):
     def _fail(self, e):
         if self.rank == 0:
             sys.stderr.write("geosph: error: %s\n" % e)
+        # the other ranks make the folder too: rank 0 tidies once they
+        # are past that (bounded wait: a rank that was not refused does
+        # not come)
+        _wait_for_ranks(self.mpi_comm, 10.0)
+        if self.rank == 0:
             self._remove_setup_files()
         sys.exit(2)
 
@@ -624,9 +630,12 @@ class GeoApplication(Application):
         PySPH's set-up writes its log, info and viewer files there (a
         refused run removes them: :meth:`_remove_setup_files`)."""
         path = os.path.abspath(self.options.output_dir)
-        existed = os.path.isdir(path)
-        self._folder_before = (path, existed,
-                               set(os.listdir(path)) if existed else set())
+        try:
+            had = set(os.listdir(path))
+            existed = True
+        except OSError:     # not there (or removed by a refused rank 0)
+            had, existed = set(), False
+        self._folder_before = (path, existed, had)
 
     def _remove_setup_files(self):
         """A run refused after PySPH's set-up leaves the output folder as
@@ -671,12 +680,20 @@ class GeoApplication(Application):
             push_initial_state(arrays)
             return arrays
         super()._create_particles(factory, *args, **kw)
-        if self.options.restart_file and self.mpi_comm is not None:
-            # PySPH sets the restart time and step on rank 0 only; every
-            # rank must take the same steps
+        if self.options.restart_file:
             s = self.solver
-            s.t, s.dt, s.count = self.mpi_comm.bcast(
-                (float(s.t), float(s.dt), int(s.count)), root=0)
+            if self.mpi_comm is not None:
+                # PySPH sets the restart time and step on rank 0 only;
+                # every rank must take the same steps
+                s.t, s.dt, s.count = self.mpi_comm.bcast(
+                    (float(s.t), float(s.dt), int(s.count)), root=0)
+            # the step is this command's (--timestep, checked against the
+            # CFL bound, or the bound), not the file's: that one may be a
+            # step shortened to land on an output or the old final time
+            o = self.options
+            s.dt = float(o.time_step if o.time_step is not None else
+                         self.scheme.get_timestep()) * float(
+                             getattr(o, "rescale_dt", 1.0) or 1.0)
         # properties and output arrays the scheme needs, on every rank
         self.scheme.setup_properties(self.particles)
 
@@ -717,16 +734,17 @@ class GeoApplication(Application):
         """``name`` inside the run's output folder."""
         return os.path.join(self.output_dir, name)
 
+    def scene_name(self):
+        """The scene's name, as ``geosph run NAME`` and every summary give
+        it."""
+        return self.fname
+
     def write_summary(self, data, name="summary.json"):
         """Write ``data`` as JSON in the output folder (rank 0 only)."""
         if self.rank != 0:
             return None
         path = self.output_path(name)
-        tmp = path + ".tmp"
-        with open(tmp, "w") as f:
-            json.dump(_jsonable(data), f, indent=2, sort_keys=False)
-            f.write("\n")
-        os.replace(tmp, path)
+        write_json(path, data)
         return path
 
     def run_statistics(self):
@@ -764,9 +782,28 @@ class GeoApplication(Application):
         return out
 
 
+def _wait_for_ranks(comm, timeout):
+    """Wait up to ``timeout`` s for every rank of ``comm`` to get here."""
+    if comm is None or comm.Get_size() < 2:
+        return
+    req = comm.Ibarrier()
+    t0 = time.time()
+    while not req.Test() and time.time() - t0 < timeout:
+        time.sleep(0.01)
+
+
 def signal_name(signum):
     import signal
     return signal.Signals(signum).name
+
+
+def write_json(path, data):
+    """``data`` as JSON at ``path``, written aside and moved in."""
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        json.dump(_jsonable(data), f, indent=2, sort_keys=False)
+        f.write("\n")
+    os.replace(tmp, path)
 
 
 def _jsonable(x):

@@ -21,6 +21,7 @@ import glob
 import json
 import os
 import signal
+import sys
 
 import numpy as np
 from pysph.solver.utils import dump
@@ -255,10 +256,11 @@ class Interrupter:
         self._old = {}
 
     def _handler(self, signum, frame):
-        if self.signum:  # second signal: give up waiting
-            self.restore()
-            os.kill(os.getpid(), signum)
-            return
+        if self.signum:  # second signal: give up waiting, at once and quietly
+            sys.stderr.write("geosph: %s again: stopped without a final "
+                             "output; --resume continues from the last one "
+                             "written\n" % signal.Signals(signum).name)
+            os._exit(128 + signum)
         self.signum = signum
 
     def install(self):

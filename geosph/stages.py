@@ -16,7 +16,8 @@ import sys
 import numpy as np
 
 from . import fidelity
-from .app import GeoApplication, UserError, resume_elsewhere, strip_options
+from .app import (GeoApplication, UserError, resume_elsewhere, strip_options,
+                  write_json)
 from .restart import latest_output
 from .settle import KineticEnergySettling, check_state, load_state, save_state
 
@@ -109,10 +110,14 @@ def _run_stages(cls, argv, known, out, fname):
                 "-d", settle_dir]
             if known.resume and latest_output(settle_dir, "geostatic"):
                 settle_argv += ["--resume", settle_dir]
-            cls("settle", fname="geostatic").run(settle_argv)
+            settle = cls("settle", fname="geostatic")
+            # its params.json records the command the user gave
+            settle.command_argv = argv
+            settle.run(settle_argv)
     if known.resume and latest_output(out, fname):
         load_argv += ["--resume", out]
     app = cls("load", state=state, fname=fname)
+    app.command_argv = argv
     app.run(load_argv)
     return app
 
@@ -274,8 +279,43 @@ class StagedApplication(GeoApplication):
     def finish_loading(self, stats):
         """Analyse the loading stage and write its summary (override)."""
 
+    def state_record(self):
+        """The state this loading starts from, as ``params.json`` records
+        it: relative to the output folder when it lies inside (the run's
+        own settling), so a run folder copied or moved still resumes;
+        ``None`` for a K0 start."""
+        if not self.state:
+            return None
+        state = os.path.abspath(self.state)
+        out = os.path.abspath(self.options.output_dir)
+        if state.startswith(out + os.sep):
+            return os.path.relpath(state, out)
+        return state
+
+    def scene_name(self):
+        try:
+            return self.state_metadata()["scene"]
+        except Exception:      # options not read yet
+            return self.fname
+
+    def write_summary(self, data, name="summary.json"):
+        # a settling that stops early (interrupted, unstable) says so in
+        # the top folder too, where the user looks and --resume points
+        path = super().write_summary(data, name)
+        if path and self.stage == "settle":
+            write_json(os.path.join(os.path.dirname(self.output_dir), name),
+                       dict(data, stage="settle"))
+        return path
+
     def save_settled_state(self, stats):
-        """End of the settling stage (rank 0): history and saved state."""
+        """End of the settling stage (rank 0): history and saved state;
+        a summary an earlier, interrupted settling left is removed (in the
+        stage folder and the top folder: the loading writes its own)."""
+        for d in (self.output_dir, os.path.dirname(self.output_dir)):
+            try:
+                os.remove(os.path.join(d, "summary.json"))
+            except FileNotFoundError:
+                pass
         meta = self.state_metadata()
         self.settling.write_history(self.output_path("settling.csv"))
         meta["settling"] = dict(self.settling.report(), **stats)

@@ -210,3 +210,103 @@ def test_snapshot_keeps_the_callbacks_memory_of_its_own_step():
     assert kept["history"] == [(20, 0.1, 5.0)]
     assert (kept["below"], kept["peak"]) == (0, 5.0)
     assert snap.solver_data["count"] == 30
+
+
+def test_a_resumed_run_steps_at_its_own_time_step(tmp_path):
+    """Continued to a later --tf, a finished run steps at the CFL bound
+    a h / c, not at the file's last step (shortened to land on the old
+    --tf), and a step above the bound given to the first run does not
+    carry over to a resume that does not ask for it again."""
+    from geosph.materials import DruckerPrager
+    # the column's defaults: Table 1 with c = 1 MPa, h = 1.5 dx, cfl 0.1
+    bound = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=23.1, psi=10.6,
+                          c=1e6).critical_dt(1.5 * 0.2, 0.1)
+    d = tmp_path / "run"
+    run(["-d", str(d), "--tf", "0.0101", "--ke-ratio", "1e-15"])
+    s = json.load(open(d / "summary.json"))
+    assert s["dt"] == pytest.approx(bound, rel=1e-12)
+    last = float(load(out_file(d, s["steps"]))["solver_data"]["dt"])
+    assert last < 0.5 * bound          # the shortened last step
+    run(["-d", str(d), "--tf", "0.0201", "--ke-ratio", "1e-15", "--resume",
+         str(d)])
+    s2 = json.load(open(d / "summary.json"))
+    assert s2["dt"] == pytest.approx(bound, rel=1e-12)
+    # 0.01 s more at the bound, not at the shortened step
+    assert abs(s2["steps"] - s["steps"] - 0.01 / bound) <= 2
+    fast = tmp_path / "fast"
+    run(["-d", str(fast), "--max-steps", "3", "--timestep",
+         str(3 * bound), "--allow-large-dt"])
+    run(["-d", str(fast), "--max-steps", "6", "--resume", str(fast)])
+    assert json.load(open(fast / "summary.json"))["dt"] == pytest.approx(
+        bound, rel=1e-12)
+
+
+def test_a_second_signal_stops_at_once_and_quietly(tmp_path):
+    """Ctrl-C twice: the first asks for a stop at the next step boundary,
+    the second stops at once with one line (no traceback), status 130."""
+    from geosph.restart import Interrupter
+    code = ("import os, signal, time\n"
+            "from geosph.restart import Interrupter\n"
+            "i = Interrupter()\n"
+            "i.install()\n"
+            "os.kill(os.getpid(), signal.SIGINT)\n"
+            "os.kill(os.getpid(), signal.SIGINT)\n"
+            "time.sleep(5)\n")
+    assert Interrupter.SIGNALS
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 128 + signal.SIGINT, r.stderr
+    assert "Traceback" not in r.stderr
+    assert r.stderr.startswith("geosph: SIGINT again: stopped without a "
+                               "final output"), r.stderr
+
+
+def test_an_interrupted_settling_says_so_in_the_top_folder(tmp_path):
+    """SIGTERM while a two-stage scene settles: the top folder's
+    summary.json says so (scene, stage, status, the --resume to give);
+    once resumed and settled, no stale 'interrupted' summary is left in
+    either folder."""
+    d = tmp_path / "rw"
+    cmd = [sys.executable, "-m", "geosph.cli", "run", "retaining_wall",
+           "--dx", "0.5", "--ke-ratio", "1e-7", "-q", "-d", str(d)]
+    p = subprocess.Popen(cmd, env=env(), stderr=subprocess.PIPE, text=True)
+    first = d / "geostatic" / "geostatic_00000.hdf5"
+    t0 = time.time()
+    while not first.exists() and time.time() - t0 < 300:
+        time.sleep(0.05)
+    time.sleep(0.3)
+    p.send_signal(signal.SIGTERM)
+    err = p.communicate(timeout=300)[1]
+    assert p.returncode == 128 + signal.SIGTERM, err[-2000:]
+    top = json.load(open(d / "summary.json"))
+    assert (top["scene"], top["stage"], top["status"]) == (
+        "retaining_wall", "settle", "interrupted")
+    assert top["resume"] == "--resume %s" % d
+    r = subprocess.run(cmd + ["--resume", str(d), "--max-steps", "5"],
+                       env=env(), capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert not (d / "geostatic" / "summary.json").exists()
+    top = json.load(open(d / "summary.json"))
+    assert top["scene"] == "retaining_wall" and "stage" not in top
+
+
+def test_a_copied_run_folder_resumes(tmp_path):
+    """params.json records the run's own settled state relative to its
+    folder: a copy of an interrupted two-stage run resumes with the same
+    options (an absolute path made the copy 'another run')."""
+    import shutil
+    d = tmp_path / "rw"
+    cmd = [sys.executable, "-m", "geosph.cli", "run", "retaining_wall",
+           "--dx", "0.5", "-q"]
+    r = subprocess.run(cmd + ["-d", str(d), "--max-steps", "5"], env=env(),
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    params = json.load(open(d / "params.json"))
+    assert params["init_from"] == os.path.join("geostatic",
+                                               "settled_state.hdf5")
+    copy = tmp_path / "copy"
+    shutil.copytree(d, copy)
+    r = subprocess.run(cmd + ["--resume", str(copy), "--max-steps", "10"],
+                       env=env(), capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert json.load(open(copy / "summary.json"))["steps"] == 10
