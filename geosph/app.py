@@ -288,6 +288,8 @@ class GeoApplication(Application):
             validate.output_file("--resume" if o.resume else
                                  "--restart-file", o.restart_file)
         self._note_output_folder()
+        # every rank looks before any makes it (bounded wait)
+        _wait_for_ranks(self.mpi_comm, 10.0)
         validate.writable_dir(o.output_dir)
         self._clear_earlier = False
         if not (o.restart_file or self.resuming):
