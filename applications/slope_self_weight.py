@@ -179,7 +179,8 @@ def analyse(directory, quiet=False):
     """``geosph analyse slope_self_weight DIR``: ``crest.csv``,
     ``slope.png`` and the summary's metrics from the output files."""
     from pysph.solver.utils import get_files, load
-    files = get_files(directory, "slope_self_weight")
+    from geosph.restart import one_per_step
+    files = one_per_step(get_files(directory, "slope_self_weight"))
     if not files:
         raise ValueError("no slope_self_weight output files in %s"
                          % directory)

@@ -38,6 +38,7 @@ import numpy as np
 from pysph.solver.utils import get_files, load
 
 from .analysis import mean_stress, von_mises_q
+from .restart import one_per_step
 
 __all__ = ["point_data", "derived_fields", "export", "export_vtk", "export_xdmf", "write_vtu",
            "output_files", "FORMATS", "TENSOR_COMPONENTS"]
@@ -60,7 +61,7 @@ def output_files(path):
         return [output_file("geosph export", path)]
     if not os.path.isdir(path):
         raise ValueError("%s is neither an output folder nor a file" % path)
-    files = get_files(path)
+    files = one_per_step(get_files(path))
     if not files:
         raise ValueError("no PySPH output files in %s" % path)
     return files

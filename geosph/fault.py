@@ -51,6 +51,7 @@ from pysph.solver.utils import get_files, load
 from scipy.spatial import cKDTree
 
 from .materials import arthur_angle, coulomb_angle, roscoe_angle
+from .restart import one_per_step
 
 __all__ = ["load_series", "tip_position",
            "band_increment", "joined_to_tip", "surface_band",
@@ -76,7 +77,7 @@ def read_params(directory):
 
 def load_series(directory, params):
     """``[(slip, soil, wall)]`` for every output file of the loading."""
-    files = get_files(directory, "fault_propagation")
+    files = one_per_step(get_files(directory, "fault_propagation"))
     if not files:
         raise ValueError("no fault_propagation output files in %s"
                          % directory)

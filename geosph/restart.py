@@ -128,6 +128,21 @@ def output_count(path):
     return int(tail) if tail.isdigit() else None
 
 
+def one_per_step(files):
+    """``files`` (output files in step order) with one file per step: a
+    run resumed on another number of ranks writes the step it resumes
+    from again under the new name (``NAME_0_02150`` then ``NAME_02150``),
+    which an analysis would count twice; the one written last is kept."""
+    by_step = {}
+    for f in files:
+        n = output_count(f)
+        old = by_step.get(n)
+        if old is None or os.path.getmtime(f) >= os.path.getmtime(old):
+            by_step[n] = f
+    return [by_step[n] for n in sorted(by_step, key=lambda n: (n is None,
+                                                               n or 0))]
+
+
 def latest_output(directory, fname):
     """The output file of ``fname`` with the highest step in
     ``directory``, or ``None``."""

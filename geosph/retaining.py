@@ -36,6 +36,7 @@ from pysph.solver.utils import get_files, load
 
 from .materials import (DruckerPrager, arthur_angle, coulomb_angle,
                         rankine_ka, rankine_kp, roscoe_angle)
+from .restart import one_per_step
 
 __all__ = ["MOBILE", "WallForce", "band_centres", "band_angle",
            "limit_values", "analyse"]
@@ -47,7 +48,7 @@ G = 9.81
 
 
 def output_files(directory, fname="retaining_wall"):
-    return get_files(directory, fname)
+    return one_per_step(get_files(directory, fname))
 
 
 # -- forces ----------------------------------------------------------------

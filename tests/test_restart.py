@@ -310,3 +310,19 @@ def test_a_copied_run_folder_resumes(tmp_path):
                        env=env(), capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     assert json.load(open(copy / "summary.json"))["steps"] == 10
+
+
+def test_one_output_per_step_after_a_resume_on_other_ranks(tmp_path):
+    """A 2-rank run resumed serially writes its restart step again under
+    the serial name; the analyses and the export read one file per step
+    (the later one), so no wall-force row or band increment is doubled."""
+    from geosph.restart import one_per_step
+    names = ["rw_0_00000.hdf5", "rw_0_02150.hdf5", "rw_02150.hdf5",
+             "rw_04000.hdf5"]
+    for i, n in enumerate(names):
+        p = tmp_path / n
+        p.write_text("x")
+        os.utime(p, (1000 + i, 1000 + i))
+    got = one_per_step(get_files(str(tmp_path), "rw"))
+    assert [os.path.basename(f) for f in got] == [
+        "rw_0_00000.hdf5", "rw_02150.hdf5", "rw_04000.hdf5"]
