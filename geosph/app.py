@@ -179,8 +179,13 @@ class GeoApplication(Application):
         p = self.run_params()
         if p is None:
             return None
-        p = dict(p, command=strip_run_location(
-            getattr(self, "command_argv", None) or self.args))
+        # the step (--timestep or the CFL bound; --rescale-dt, a
+        # deliberate change at a restart, is not part of it)
+        dt = self.options.time_step
+        p = dict(p, time_step=float(dt if dt is not None else
+                                    self.scheme.get_timestep()),
+                 command=strip_run_location(
+                     getattr(self, "command_argv", None) or self.args))
         return json.loads(json.dumps(p))
 
     def check_resumed_params(self):
@@ -197,7 +202,8 @@ class GeoApplication(Application):
         diff = ["%s %s then, %s now" % (k, json.dumps(then.get(k)),
                                         json.dumps(now.get(k)))
                 for k in sorted(set(then) | set(now))
-                if k != "command" and then.get(k) != now.get(k)]
+                # a setting an older run did not record is not compared
+                if k != "command" and k in then and then.get(k) != now.get(k)]
         if diff:
             raise UserError(
                 "--resume %s: this run's settings differ from the run it "

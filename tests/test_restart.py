@@ -215,8 +215,7 @@ def test_snapshot_keeps_the_callbacks_memory_of_its_own_step():
 def test_a_resumed_run_steps_at_its_own_time_step(tmp_path):
     """Continued to a later --tf, a finished run steps at the CFL bound
     a h / c, not at the file's last step (shortened to land on the old
-    --tf), and a step above the bound given to the first run does not
-    carry over to a resume that does not ask for it again."""
+    --tf)."""
     from geosph.materials import DruckerPrager
     # the column's defaults: Table 1 with c = 1 MPa, h = 1.5 dx, cfl 0.1
     bound = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=23.1, psi=10.6,
@@ -233,12 +232,8 @@ def test_a_resumed_run_steps_at_its_own_time_step(tmp_path):
     assert s2["dt"] == pytest.approx(bound, rel=1e-12)
     # 0.01 s more at the bound, not at the shortened step
     assert abs(s2["steps"] - s["steps"] - 0.01 / bound) <= 2
-    fast = tmp_path / "fast"
-    run(["-d", str(fast), "--max-steps", "3", "--timestep",
-         str(3 * bound), "--allow-large-dt"])
-    run(["-d", str(fast), "--max-steps", "6", "--resume", str(fast)])
-    assert json.load(open(fast / "summary.json"))["dt"] == pytest.approx(
-        bound, rel=1e-12)
+    # a step above the bound given to the first run does not carry over:
+    # a resume without it is another step, refused (next test)
 
 
 def test_a_second_signal_stops_at_once_and_quietly(tmp_path):
@@ -326,3 +321,18 @@ def test_one_output_per_step_after_a_resume_on_other_ranks(tmp_path):
     got = one_per_step(get_files(str(tmp_path), "rw"))
     assert [os.path.basename(f) for f in got] == [
         "rw_0_00000.hdf5", "rw_02150.hdf5", "rw_04000.hdf5"]
+
+
+def test_a_resume_with_another_time_step_is_refused(tmp_path):
+    """The step is one of the settings a run's results depend on: a run
+    made with --timestep is not continued at another step."""
+    d = tmp_path / "run"
+    run(["-d", str(d), "--max-steps", "3", "--timestep", "1e-4"])
+    assert json.load(open(d / "params.json"))["time_step"] == 1e-4
+    r = subprocess.run(GEOSPH + SMALL + ["-d", str(d), "--max-steps", "6",
+                                         "--resume", str(d)],
+                       capture_output=True, text=True, env=env(), timeout=600)
+    assert r.returncode == 2, r.stderr[-2000:]
+    assert "time_step 0.0001 then, " in r.stderr
+    run(["-d", str(d), "--max-steps", "6", "--timestep", "1e-4", "--resume",
+         str(d)])
