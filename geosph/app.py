@@ -179,11 +179,9 @@ class GeoApplication(Application):
         p = self.run_params()
         if p is None:
             return None
-        # the step (--timestep or the CFL bound; --rescale-dt, a
-        # deliberate change at a restart, is not part of it)
-        dt = self.options.time_step
-        p = dict(p, time_step=float(dt if dt is not None else
-                                    self.scheme.get_timestep()),
+        # the step (--rescale-dt, a deliberate change at a restart, is not
+        # part of it)
+        p = dict(p, time_step=self.run_time_step(),
                  command=strip_run_location(
                      getattr(self, "command_argv", None) or self.args))
         return json.loads(json.dumps(p))
@@ -371,6 +369,12 @@ class GeoApplication(Application):
         o.restart_file = last
         if not given:
             o.output_dir = d
+
+    def run_time_step(self):
+        """The step this command asks for: ``--timestep`` (checked against
+        the CFL bound by :meth:`check_time_step`) or the bound itself."""
+        dt = self.options.time_step
+        return float(dt if dt is not None else self.scheme.get_timestep())
 
     def check_time_step(self):
         """Validate ``--timestep`` against the scheme's CFL bound."""
@@ -663,9 +667,11 @@ class GeoApplication(Application):
         logfile = getattr(self.options, "logfile", None) or self.fname + ".log"
         for name in (logfile, self.fname + ".info", "mayavi_config.py",
                      PARTIAL):
-            if name in had:
+            f = os.path.abspath(os.path.join(path, name))
+            # only what set-up added to this folder (a --logfile elsewhere
+            # may be the user's own, appended to)
+            if os.path.dirname(f) != path or os.path.basename(f) in had:
                 continue
-            f = os.path.join(path, name)
             try:
                 os.rmdir(f) if os.path.isdir(f) else os.remove(f)
             except OSError:
@@ -698,10 +704,8 @@ class GeoApplication(Application):
             # the step is this command's (--timestep, checked against the
             # CFL bound, or the bound), not the file's: that one may be a
             # step shortened to land on an output or the old final time
-            o = self.options
-            s.dt = float(o.time_step if o.time_step is not None else
-                         self.scheme.get_timestep()) * float(
-                             getattr(o, "rescale_dt", 1.0) or 1.0)
+            s.dt = self.run_time_step() * float(
+                getattr(self.options, "rescale_dt", 1.0) or 1.0)
         # properties and output arrays the scheme needs, on every rank
         self.scheme.setup_properties(self.particles)
 

@@ -140,12 +140,10 @@ def _not_a_run_folder(name, directory):
     """Why ``directory`` is not the output folder of a run of scene
     ``name`` (``None`` when it is one): the analyses read its output files
     and its ``params.json``."""
-    import glob
+    from .restart import latest_output
     if not os.path.isdir(directory):
         return "no such folder"
-    outputs = [f for f in glob.glob(os.path.join(directory, name + "_*"))
-               if f.endswith((".hdf5", ".npz"))]
-    if not outputs:
+    if latest_output(directory, name) is None:
         settled = os.path.exists(os.path.join(directory,
                                               "settled_state.hdf5"))
         if settled:

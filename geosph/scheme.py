@@ -19,8 +19,9 @@ Fewer passes would lag something by a step: the wall stress needs the
 soil stress of this step, which needs the velocity gradient of this step,
 and the momentum needs both.  SPEC section 8 times a one-pass variant
 with the correction matrix lagged by a step (1.2x faster there); it would
-use last step's matrix, so it is not offered.  The neighbour lists are cached across the
-groups and, with a Verlet skin, across steps (:class:`SymplecticEuler`).
+use last step's matrix, so it is not offered.  The neighbour lists are
+cached across the groups and, with a Verlet skin, across steps
+(:class:`SymplecticEuler`).
 
 Under MPI the soil's groups run on real particles only and the ghosts
 receive what they wrote (:mod:`geosph.parallel`); the walls' groups run on

@@ -295,7 +295,7 @@ class StagedApplication(GeoApplication):
     def scene_name(self):
         try:
             return self.state_metadata()["scene"]
-        except Exception:      # options not read yet
+        except (AttributeError, KeyError, TypeError):  # options not read yet
             return self.fname
 
     def write_summary(self, data, name="summary.json"):

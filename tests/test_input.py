@@ -453,6 +453,13 @@ def test_a_run_refused_after_set_up_leaves_the_folder_as_it_was(
     code, err = run_scene(scene, ["-d", str(there)] + args, capsys)
     assert code == 2 and "this run would write about" in err, err
     assert sorted(os.listdir(there)) == sorted(["notes.txt", scene + ".log"])
+    # a --logfile in another folder is the user's: a refused run leaves it
+    own = tmp_path / "logs" / "mine.log"
+    own.parent.mkdir()
+    own.write_text("earlier lines")
+    code, err = run_scene(scene, ["-d", str(new), "--logfile", str(own)]
+                          + args, capsys)
+    assert code == 2 and own.exists() and not new.exists(), err
 
 
 def test_overwrite_keeps_the_earlier_run_when_the_new_one_is_refused(
