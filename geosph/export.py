@@ -29,8 +29,15 @@ Each particle array carries every quantity the output file stores, plus
 
 The derived fields are computed by :func:`derived_fields`, which the
 viewer configuration (:mod:`geosph.viewer`) uses as well.
+
+Units are SI (:data:`UNITS`; masses per metre of out-of-plane thickness,
+the runs being plane strain).  The XDMF files say so for every field (an
+``Information Name="units"`` element, and a ``units`` attribute on each
+HDF5 dataset); a ``.vtu`` file, whose format has no place for units,
+lists them in a comment at its top.
 """
 import os
+import re
 from types import SimpleNamespace
 from xml.sax.saxutils import quoteattr
 
@@ -41,7 +48,7 @@ from .analysis import mean_stress, von_mises_q
 from .restart import one_per_step
 
 __all__ = ["point_data", "derived_fields", "export", "export_vtk", "export_xdmf", "write_vtu",
-           "output_files", "FORMATS", "TENSOR_COMPONENTS"]
+           "output_files", "run_name", "FORMATS", "TENSOR_COMPONENTS", "UNITS"]
 
 FORMATS = ("vtk", "xdmf")
 #: component names of the stress tensor, row by row
@@ -49,6 +56,22 @@ TENSOR_COMPONENTS = ("xx", "xy", "xz", "yx", "yy", "yz", "zx", "zy", "zz")
 #: stored stress components under their physical names
 STRESS_NAMES = {"s00": "sigma_xx", "s11": "sigma_yy", "s22": "sigma_zz",
                 "s01": "sigma_xy"}
+#: SI units of the fields an export writes ("1": dimensionless); fields
+#: not named here (integer labels such as ``pid``, ``tag``, ``part``, and
+#: the wall's scratch sums of ``--detailed-output``) have none
+UNITS = dict(
+    {k: "m" for k in ("x", "y", "z", "h", "ux", "uy", "x0", "y0",
+                      "displacement", "displacement_magnitude", "points")},
+    **{k: "m/s" for k in ("u", "v", "uw", "vw", "velocity")},
+    **{k: "m/s^2" for k in ("au", "av")},
+    **{k: "Pa" for k in ("s00", "s01", "s11", "s22", "sigma_xx", "sigma_yy",
+                         "sigma_zz", "sigma_xy", "p", "pressure", "q",
+                         "stress")},
+    **{k: "1/s" for k in ("v00", "v01", "v10", "v11")},
+    **{k: "1" for k in ("eps_acc_p", "eps_vol", "mu", "nx", "ny", "bl00",
+                        "bl01", "bl10", "bl11")},
+    arho="kg/(m^3 s)",
+    m="kg/m", rho="kg/m^3")
 #: properties every array has that say nothing in a picture
 _SKIP = {"x", "y", "z"}
 
@@ -136,6 +159,19 @@ def _stem(fname):
     return os.path.splitext(os.path.basename(fname))[0]
 
 
+def run_name(files):
+    """The run's name (PySPH's ``fname``) from its output files: the
+    stem without the step, and without the rank that a parallel run's
+    files carry (``NAME_0_00150``) where the folder's ``NAME.info`` says
+    so."""
+    name = _stem(files[0]).rsplit("_", 1)[0]
+    m = re.match(r"(.+)_\d+$", name)
+    if m and os.path.exists(os.path.join(os.path.dirname(files[0]),
+                                         m.group(1) + ".info")):
+        return m.group(1)
+    return name
+
+
 # -- VTK XML -----------------------------------------------------------------
 def _data_array(name, values, components=None):
     values = np.asarray(values, dtype=float)
@@ -153,7 +189,11 @@ def _data_array(name, values, components=None):
 def write_vtu(path, points, scalars, vectors, tensors):
     """One VTK XML unstructured grid of vertex cells (ASCII)."""
     n = len(points)
+    units = ["%s [%s]" % (k, UNITS[k]) for k in
+             list(scalars) + list(vectors) + list(tensors) if k in UNITS]
     out = ['<?xml version="1.0"?>\n',
+           '<!-- geosph export; SI units: points [m], %s -->\n'
+           % ", ".join(units),
            '<VTKFile type="UnstructuredGrid" version="1.0" '
            'byte_order="LittleEndian" header_type="UInt64">\n',
            '  <UnstructuredGrid>\n',
@@ -226,7 +266,7 @@ def export_xdmf(files, outdir, name=None):
     describing them; returns the ``.xdmf`` path."""
     import h5py
     os.makedirs(outdir, exist_ok=True)
-    name = name or _stem(files[0]).rsplit("_", 1)[0]
+    name = name or run_name(files)
     steps = []
     for fname in files:
         t, arrays = _arrays(fname)
@@ -238,18 +278,23 @@ def export_xdmf(files, outdir, name=None):
             for pname, pa in arrays.items():
                 points, scalars, vectors, tensors = point_data(pa)
                 g = f.create_group(pname)
-                g.create_dataset("points", data=points)
+                g.create_dataset("points", data=points).attrs["units"] = "m"
                 attrs = []
                 for kind, fields in (("Scalar", scalars),
                                      ("Vector", vectors),
                                      ("Tensor", tensors)):
                     for k, v in fields.items():
-                        g.create_dataset(k, data=v)
+                        d = g.create_dataset(k, data=v)
+                        info = ""
+                        if k in UNITS:
+                            d.attrs["units"] = UNITS[k]
+                            info = ('          <Information Name="units" '
+                                    'Value=%s/>\n' % quoteattr(UNITS[k]))
                         attrs.append(
                             '        <Attribute Name=%s AttributeType="%s" '
-                            'Center="Node">\n          %s\n'
+                            'Center="Node">\n%s          %s\n'
                             '        </Attribute>\n'
-                            % (quoteattr(k), kind,
+                            % (quoteattr(k), kind, info,
                                _xdmf_item(h5, pname, k, v.shape)))
                 n = len(points)
                 grids.append(

@@ -92,6 +92,24 @@ def test_vtk_export_values(run_dir):
     assert f["displacement_magnitude"].max() > 1e-4
     wall, _ = read_vtu(run_dir / "vtk" / "wall_00300.vtu")
     assert "displacement_magnitude" not in wall and "part" in wall
+    # a .vtu has no place for units: a comment at its top names them
+    head = open(run_dir / "vtk" / "soil_00300.vtu").read(3000)
+    assert "SI units: points [m]" in head and "pressure [Pa]" in head \
+        and "velocity [m/s]" in head
+
+
+def test_xdmf_of_a_parallel_run_is_named_after_the_run(tmp_path):
+    """A 2-rank run's files carry the rank (NAME_0_00150): the series is
+    NAME.xdmf, as the folder's NAME.info says, not NAME_0.xdmf; without
+    an info file naming it a trailing number is part of the name."""
+    from geosph.export import run_name
+    (tmp_path / "retaining_wall.info").write_text("{}")
+    files = [str(tmp_path / ("retaining_wall_0_%05d.hdf5" % i))
+             for i in (0, 150)]
+    assert run_name(files) == "retaining_wall"
+    assert run_name([str(tmp_path / "layer_2_00150.hdf5")]) == "layer_2"
+    assert run_name([str(tmp_path / "retaining_wall_00150.hdf5")]) == \
+        "retaining_wall"
 
 
 def test_xdmf_export_values(run_dir):
@@ -124,6 +142,19 @@ def test_xdmf_export_values(run_dir):
         for k, v in reference(soil).items():
             np.testing.assert_allclose(got[k][1], v, rtol=1e-14, atol=1e-12,
                                        err_msg=k)
+        # the units travel with the fields (SI; masses per metre of
+        # thickness in plane strain)
+        units = {att.get("Name"): att.find("Information").get("Value")
+                 for att in grids["soil"].findall("Attribute")
+                 if att.find("Information") is not None}
+        assert units["stress"] == units["q"] == units["sigma_xx"] == "Pa"
+        assert units["displacement"] == "m" and units["velocity"] == "m/s"
+        assert units["m"] == "kg/m" and units["rho"] == "kg/m^3"
+        assert units["eps_acc_p"] == "1" and "pid" not in units
+        fname = grids["soil"].find("Geometry/DataItem").text.split(":")[0]
+        with h5py.File(xdmf.parent / fname, "r") as h:
+            assert h["soil/points"].attrs["units"] == "m"
+            assert h["soil/pressure"].attrs["units"] == "Pa"
 
 
 def test_vtk_library_reads_both_formats(run_dir):
