@@ -390,6 +390,8 @@ class GeoApplication(Application):
         """Set up and solve; bad input ends with one line and status 2."""
         try:
             self.setup(argv)
+            if self._nothing_to_continue():
+                return
             self._prepare_safe_run()
         except (UserError, ValueError) as e:
             self._fail(e)
@@ -413,6 +415,33 @@ class GeoApplication(Application):
         self._progress.finish(self.solver)
         self.finish()
         self._tidy()
+
+    def _nothing_to_continue(self):
+        """A resumed run that already reached its end (its final time, or
+        the --max-steps given) has no step to make: say so and leave its
+        folder as it was -- output files, summary, figures and the wall
+        time of the run that made them (exit status 0: the run is done)."""
+        s = self.solver
+        if not self.options.restart_file:
+            return False
+        at_end = s.tf - s.t <= 1e-9 * max(1.0, abs(s.tf))
+        if not (at_end or s.count >= s.max_steps):
+            return False
+        if at_end:
+            why = "reached its end (t = %g s, step %d)" % (s.t, s.count)
+            hint = ""
+        else:
+            why = ("made the %d steps --max-steps allows (t = %g s of "
+                   "%g s)" % (s.max_steps, s.t, s.tf))
+            hint = "; give a larger --max-steps to go on"
+        if self.rank == 0:
+            print("geosph: nothing to continue: the run in %s already %s; "
+                  "its output and summary are left as they are%s"
+                  % (self.resume_dir(), why, hint))
+        _wait_for_ranks(self.mpi_comm, 10.0)
+        if self.rank == 0:
+            self._remove_setup_files()
+        return True
 
     def _tidy(self):
         """Remove the (empty) folder of partial files."""
@@ -648,6 +677,13 @@ class GeoApplication(Application):
         except OSError:     # not there (or removed by a refused rank 0)
             had, existed = set(), False
         self._folder_before = (path, existed, had)
+        # set-up rewrites the run's info file ("completed": false, this
+        # command's arguments): a refused resume puts the old one back
+        try:
+            with open(os.path.join(path, self.fname + ".info"), "rb") as f:
+                self._info_before = f.read()
+        except OSError:
+            self._info_before = None
 
     def _remove_setup_files(self):
         """A run refused after PySPH's set-up leaves the output folder as
@@ -665,6 +701,9 @@ class GeoApplication(Application):
                 h.close()
                 logging.root.removeHandler(h)
         logfile = getattr(self.options, "logfile", None) or self.fname + ".log"
+        info = getattr(self, "_info_before", None)
+        if info is not None:
+            write_bytes(os.path.join(path, self.fname + ".info"), info)
         for name in (logfile, self.fname + ".info", "mayavi_config.py",
                      PARTIAL):
             f = os.path.abspath(os.path.join(path, name))
@@ -807,6 +846,14 @@ def _wait_for_ranks(comm, timeout):
 def signal_name(signum):
     import signal
     return signal.Signals(signum).name
+
+
+def write_bytes(path, data):
+    """``data`` at ``path``, written aside and moved in."""
+    tmp = path + ".tmp"
+    with open(tmp, "wb") as f:
+        f.write(data)
+    os.replace(tmp, path)
 
 
 def write_json(path, data):

@@ -336,3 +336,61 @@ def test_a_resume_with_another_time_step_is_refused(tmp_path):
     assert "time_step 0.0001 then, " in r.stderr
     run(["-d", str(d), "--max-steps", "6", "--timestep", "1e-4", "--resume",
          str(d)])
+
+
+def test_resuming_a_finished_run_changes_nothing(tmp_path):
+    """A run resumed after it reached its end (its final time, or the
+    --max-steps it was given) makes no step: it says so, exits 0 and
+    leaves every file as it was -- the summary keeps the wall time and
+    rate of the run that made it (it was overwritten with 0 steps and a
+    rate of 0), the last output file and the info file are not
+    rewritten; a larger --max-steps goes on."""
+    d = tmp_path / "run"
+    run(["-d", str(d), "--tf", "0.02"])
+    before = {p.name: p.read_bytes() for p in d.iterdir() if p.is_file()}
+    r = run(["-d", str(d), "--tf", "0.02", "--resume", str(d)])
+    assert "nothing to continue" in r.stdout and "reached its end" in \
+        r.stdout
+    after = {p.name: p.read_bytes() for p in d.iterdir() if p.is_file()}
+    assert set(after) == set(before)
+    changed = [k for k in before if after[k] != before[k]]
+    assert changed == ["geostatic_column.log"], changed   # appended to
+    summary = json.loads(after["summary.json"])
+    assert summary["particle_steps_per_s"] > 0 and "steps_this_run" not in \
+        summary
+    # stopped by --max-steps: the same limit has nothing left, a larger
+    # one continues
+    e = tmp_path / "short"
+    run(["-d", str(e), "--tf", "0.02", "--max-steps", "20"])
+    r = run(["-d", str(e), "--tf", "0.02", "--max-steps", "20", "--resume",
+             str(e)])
+    assert "made the 20 steps --max-steps allows" in r.stdout
+    assert json.load(open(e / "summary.json"))["steps"] == 20
+    run(["-d", str(e), "--tf", "0.02", "--max-steps", "30", "--resume",
+         str(e)])
+    s = json.load(open(e / "summary.json"))
+    assert s["steps"] == 30 and s["steps_this_run"] == 10
+
+
+def test_a_refused_resume_keeps_the_info_file(tmp_path):
+    """PySPH's set-up rewrites NAME.info ("completed": false, the new
+    command); a run refused after set-up (here: a restart file written by
+    another scene) puts the folder's own back."""
+    import h5py
+    from geosph.restart import STATE_GROUP, read_extra_state
+    d = tmp_path / "run"
+    run(["-d", str(d), "--max-steps", "5"])
+    info = (d / "geostatic_column.info").read_bytes()
+    assert json.loads(info)["completed"] is True
+    last = get_files(str(d))[-1]
+    state = read_extra_state(last)
+    state["scene"] = "RetainingWall"
+    with h5py.File(last, "a") as f:
+        del f[STATE_GROUP]["state"]
+        f[STATE_GROUP]["state"] = json.dumps(state)
+    r = subprocess.run(GEOSPH + SMALL + ["-d", str(d), "--max-steps", "9",
+                                         "--restart-file", last],
+                       capture_output=True, text=True, env=env(), timeout=600)
+    assert r.returncode == 2 and "written by scene RetainingWall" in \
+        r.stderr, r.stderr[-2000:]
+    assert (d / "geostatic_column.info").read_bytes() == info
