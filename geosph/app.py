@@ -530,8 +530,9 @@ class GeoApplication(Application):
             props = pa.output_property_arrays
             if o.detailed_output or not props:
                 props = list(pa.properties)
+            # real particles: a rank's ghosts are not written
             for p in props:
-                nbytes += pa.get_number_of_particles() * \
+                nbytes += pa.get_number_of_particles(real=True) * \
                     pa.get(p, only_real_particles=False).itemsize
         if self.mpi_comm is not None and self.particles:
             nbytes = self.mpi_comm.allreduce(nbytes)

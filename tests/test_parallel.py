@@ -215,3 +215,30 @@ def test_a_waiting_rank_sleeps_unless_told_to_poll():
         assert 0.99 < wall < 5.0, (mode, wall)
     assert cpu["sleep"] < 0.5, cpu
     assert cpu["poll"] > max(0.5, 2.0 * cpu["sleep"]), cpu
+
+
+def test_announced_output_size_counts_real_particles_only(tmp_path):
+    """Before the run, the size of each output file is announced (and the
+    disk checked against it): on 2 ranks it is the serial one, within the
+    few hundred bytes of metadata -- the ranks' ghosts are not written
+    (counted, they made a 147 kB file 207 kB)."""
+    import re
+    said = []
+    for np_ in (1, 2):
+        cmd = [sys.executable, "-m", "geosph.cli", "run", "geostatic_column",
+               "-d", str(tmp_path / str(np_)), "--width", "2", "--height",
+               "2", "--dx", "0.1", "--tf", "0.002"]
+        if np_ > 1:
+            cmd = ["mpirun", "--allow-run-as-root", "--oversubscribe",
+                   "-np", str(np_)] + cmd
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=600,
+                           env=dict(os.environ, OMP_NUM_THREADS="1"))
+        assert r.returncode == 0, r.stderr[-3000:]
+        m = re.search(r"output: at most \d+ files of about ([\d.]+) kB",
+                      r.stdout)
+        assert m, r.stdout
+        said.append(float(m.group(1)))
+    files = sorted((tmp_path / "2").glob("geostatic_column_0_*.hdf5"))
+    written = os.path.getsize(files[-1]) / 1e3
+    assert abs(said[1] - said[0]) <= 1.0, said
+    assert abs(said[1] - written) < 0.1 * written, (said, written)
