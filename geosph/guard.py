@@ -94,6 +94,27 @@ class RunGuard:
                 return problem
         return None
 
+    def _order(self, problem):
+        """Where ``problem`` comes in the order a serial run reports in:
+        the array, then the check (a non-finite value by property, the
+        speed, the box), then the particle (the fastest one for the speed,
+        the lowest index otherwise)."""
+        names = [pa.name for pa in self.app.particles]
+        name, index, x, y, quantity, value = problem
+        if quantity in self.props:
+            check, within = self.props.index(quantity), index
+        elif quantity.startswith("speed"):
+            check, within = len(self.props), -float(value.split()[0])
+        else:
+            check, within = len(self.props) + 1, index
+        return (names.index(name), check, within)
+
+    def first_problem(self, problems):
+        """Of the problems the ranks found (``None``: none on that rank),
+        the one a serial run of the same state would report."""
+        found = [p for p in problems if p is not None]
+        return min(found, key=self._order) if found else None
+
     def _array_problem(self, pa):
         """The first problem of one array (real particles), or ``None``.
         Fast path: one reduction or two per property -- the extremes of
@@ -168,9 +189,8 @@ class RunGuard:
             with profile_ctx("RunGuard.allreduce"):
                 bad = allreduce(comm, problem is not None, MPI.MAX) > 0.0
             if bad:
-                found = [p for p in comm.allgather(problem)
-                         if p is not None]
-                problem = found[0]
+                # the one a serial run would name, not rank 0's
+                problem = self.first_problem(comm.allgather(problem))
         if problem is not None:
             name, index, x, y, quantity, value = problem
             raise Unstable(dict(t=solver.t + solver.dt, step=solver.count + 1,

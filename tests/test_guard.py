@@ -88,3 +88,23 @@ def test_ghosts_are_not_checked():
     pa.s00[n:] = math.nan
     pa.y[n:] = 99.0
     _guard(pa)(_Solver())
+
+
+def test_ranks_report_what_a_serial_run_would():
+    """Under MPI each rank finds its own first problem; the one reported
+    is the one a serial run would name (rank 0's used to win): the first
+    array, then a non-finite value before the speed before the box, the
+    fastest particle for the speed, the lowest global index otherwise."""
+    wall = get_particle_array(name="wall", x=[0.0], y=[0.0])
+    g = RunGuard(_App([_soil(), wall]), ["soil", "wall"], vmax=100.0)
+    fast = lambda i, v: ("soil", i, 0.0, 0.0, "speed (limit 100 m/s)",
+                         "%.4g m/s" % v)
+    nan = lambda a, i, p: (a, i, 0.0, 0.0, p, "nan")
+    box = ("soil", 3, 0.0, 9.0, "position (outside ...)", "(0, 9) m")
+    assert g.first_problem([fast(5, 120.0), None, fast(9, 300.0)]) == \
+        fast(9, 300.0)
+    assert g.first_problem([box, fast(9, 300.0)]) == fast(9, 300.0)
+    assert g.first_problem([nan("wall", 0, "x"), box]) == box
+    assert g.first_problem([nan("soil", 40, "v"), nan("soil", 7, "s00"),
+                            nan("soil", 12, "v")]) == nan("soil", 12, "v")
+    assert g.first_problem([None, None]) is None
