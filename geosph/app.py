@@ -390,6 +390,7 @@ class GeoApplication(Application):
         """Set up and solve; bad input ends with one line and status 2."""
         try:
             self.setup(argv)
+            self._restore_restart_state()
             if self._nothing_to_continue():
                 return
             self._prepare_safe_run()
@@ -464,6 +465,26 @@ class GeoApplication(Application):
         return dict(scene=type(self).__name__, callbacks={
             k: c.get_state() for k, c in self._stateful_callbacks().items()})
 
+    def _restore_restart_state(self):
+        """A restarted run: the file's scene checked, and the memory of
+        the callbacks restored (a settling that had ended restores the end
+        time it set)."""
+        restart = self.options.restart_file
+        if not restart:
+            return
+        state = read_extra_state(restart) if self.rank == 0 else None
+        if self.mpi_comm is not None:
+            state = self.mpi_comm.bcast(state, root=0)
+        scene = state.get("scene")
+        if scene not in (None, type(self).__name__):
+            raise UserError("%s was written by scene %s, not %s; resume "
+                            "it with that scene" % (restart, scene,
+                                                    type(self).__name__))
+        cbs = self._stateful_callbacks()
+        for k, v in state.get("callbacks", {}).items():
+            if k in cbs:
+                cbs[k].set_state(v)
+
     def _prepare_safe_run(self):
         """Atomic output, callback state from a restart file, the snapshot
         of the last good state and the signal handling."""
@@ -471,22 +492,10 @@ class GeoApplication(Application):
         self.check_output_volume()
         self.clear_earlier_run()
         install_atomic_output(solver, self._extra_state)
-        restart = self.options.restart_file
-        if restart:
-            state = read_extra_state(restart) if self.rank == 0 else None
-            if self.mpi_comm is not None:
-                state = self.mpi_comm.bcast(state, root=0)
-            scene = state.get("scene")
-            if scene not in (None, type(self).__name__):
-                raise UserError("%s was written by scene %s, not %s; resume "
-                                "it with that scene" % (restart, scene,
-                                                        type(self).__name__))
-            cbs = self._stateful_callbacks()
-            for k, v in state.get("callbacks", {}).items():
-                if k in cbs:
-                    cbs[k].set_state(v)
+        if self.options.restart_file:
             self._message("continuing from %s (t = %g s, step %d)"
-                          % (restart, solver.t, solver.count))
+                          % (self.options.restart_file, solver.t,
+                             solver.count))
         if self.comm is not None:
             # PySPH's command manager (interactive control) broadcasts every
             # step under MPI; geosph does not use it: every 100th step

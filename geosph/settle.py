@@ -105,6 +105,11 @@ class KineticEnergySettling:
         self.below = state["below"]
         self.settled = state["settled"]
         self.settled_time = state["settled_time"]
+        solver = getattr(self.app, "solver", None)
+        if self.settled and self.settled_time is not None and solver:
+            # the stage ended there: a resumed run does not go on to the
+            # stage's longest time
+            solver.tf = min(solver.tf, self.settled_time)
 
     def write_history(self, path):
         """Write the measured (step, time, KE) history as CSV."""

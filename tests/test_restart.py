@@ -358,6 +358,20 @@ def test_resuming_a_finished_run_changes_nothing(tmp_path):
     summary = json.loads(after["summary.json"])
     assert summary["particle_steps_per_s"] > 0 and "steps_this_run" not in \
         summary
+    # ended by its settling criterion (before the stage's longest time):
+    # the criterion restores the end it set, so the resume has nothing to
+    # do either (it used to run on to the longest time, rewriting the
+    # column's results)
+    c = tmp_path / "settled"
+    run(["-d", str(c)])
+    s = json.load(open(c / "summary.json"))
+    assert s["settling"]["settled"] and s["t_end"] == pytest.approx(
+        s["settling"]["settled_time_s"])
+    last = get_files(str(c))[-1]
+    r = run(["-d", str(c), "--resume", str(c)])
+    assert "nothing to continue" in r.stdout
+    assert get_files(str(c))[-1] == last
+    assert json.load(open(c / "summary.json")) == s
     # stopped by --max-steps: the same limit has nothing left, a larger
     # one continues
     e = tmp_path / "short"
