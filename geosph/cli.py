@@ -144,12 +144,18 @@ def _not_a_run_folder(name, directory):
     if not os.path.isdir(directory):
         return "no such folder"
     if latest_output(directory, name) is None:
-        settled = os.path.exists(os.path.join(directory,
-                                              "settled_state.hdf5"))
-        if settled:
+        # a settling stage's folder (the top folder's geostatic/) holds
+        # geostatic.info; a column run's has geostatic_column.info
+        stage = os.path.exists(os.path.join(directory, "geostatic.info"))
+        if stage:
             return ("this is the settling stage of a run; its loading is "
                     "analysed in the folder above, %s"
                     % (os.path.dirname(os.path.abspath(directory))))
+        others = sorted(os.path.splitext(f)[0] for f in
+                        os.listdir(directory) if f.endswith(".info"))
+        if others:
+            return ("this folder holds a run of %s (%s.info), not of %s"
+                    % (others[0], others[0], name))
         return ("no output files of a %s run there (%s_<step>.hdf5); give "
                 "the folder the run wrote into (its -d)" % (name, name))
     if not os.path.isfile(os.path.join(directory, "params.json")):

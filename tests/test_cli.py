@@ -81,12 +81,20 @@ def test_help_of_the_commands():
 def test_analyse_of_a_folder_that_is_not_a_run(tmp_path):
     """geosph analyse names what the folder lacks, in one line: no folder,
     no output files of that scene, a settling stage (its loading is the
-    folder above), no params.json (the run's settings)."""
+    folder above), a run of another scene, no params.json (the run's
+    settings)."""
     empty = tmp_path / "empty"
     empty.mkdir()
     settle = tmp_path / "run" / "geostatic"
     settle.mkdir(parents=True)
     (settle / "settled_state.hdf5").write_text("x")
+    (settle / "geostatic.info").write_text("{}")
+    # a column run saves a settled state too, but is not a stage
+    column = tmp_path / "column"
+    column.mkdir()
+    for f in ("settled_state.hdf5", "geostatic_column.info",
+              "geostatic_column_00000.hdf5"):
+        (column / f).write_text("x")
     bare = tmp_path / "bare"
     bare.mkdir()
     (bare / "retaining_wall_00000.hdf5").write_text("x")
@@ -96,6 +104,8 @@ def test_analyse_of_a_folder_that_is_not_a_run(tmp_path):
              "(retaining_wall_<step>.hdf5)"),
             (settle, "this is the settling stage of a run; its loading is "
              "analysed in the folder above, %s" % (tmp_path / "run")),
+            (column, "this folder holds a run of geostatic_column "
+             "(geostatic_column.info), not of retaining_wall"),
             (bare, "no params.json there")):
         r = geosph("analyse", "retaining_wall", str(d))
         assert r.returncode == 2, r.stderr
