@@ -146,6 +146,14 @@ class GeoApplication(Application):
         # geosph's own reading of argv (--fidelity, the two-stage driver)
         self.arg_parse.allow_abbrev = False
         parser = self.arg_parse
+        # PySPH's usage line and description name a script and
+        # "/path/to/your/python %prog": say how a geosph scene is run
+        parser.prog = "geosph run %s" % self.fname
+        parser.formatter_class = HelpFormatter
+        what = self.description[:1].upper() + self.description[1:]
+        parser.description = (
+            "%s. In parallel: mpirun -np 2 geosph run %s [options] (MPI "
+            "ranks), or --openmp (threads)." % (what, self.fname))
 
         def error(message):
             # argparse's own errors (unknown option, bad number): one line
@@ -841,6 +849,24 @@ class GeoApplication(Application):
                                 or os.cpu_count()) if get_config().use_openmp
                    else 1)
         return out
+
+
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """PySPH's help formatter, which adds ``(default: ...)`` to every
+    option, without the defaults that say nothing or mislead: ``None``
+    (an option whose default the scene or scheme decides, and whose help
+    says it), the switch that turns an on-by-default option off (it
+    showed ``--no-kernel-correction ... (default: True)``), and a help
+    that already names its default."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if (action.default is None or "(default" in text or
+                isinstance(action, argparse._StoreFalseAction) or
+                action.option_strings[:1] and
+                action.option_strings[0].startswith("--no-")):
+            return text
+        return super()._get_help_string(action)
 
 
 def _wait_for_ranks(comm, timeout):

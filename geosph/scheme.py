@@ -40,7 +40,7 @@ from pysph.base.kernels import WendlandQuintic
 from pysph.sph.equation import Group
 from pysph.sph.integrator import EulerIntegrator
 from pysph.sph.integrator_step import IntegratorStep
-from pysph.sph.scheme import Scheme, add_bool_argument
+from pysph.sph.scheme import Scheme
 
 from . import equations as eq
 from .parallel import (GroupSync, ghost_inputs, restrict, source_props,
@@ -282,9 +282,15 @@ class GeoScheme(Scheme):
     # -- command line ----------------------------------------------------
     def add_user_options(self, group):
         """Scheme options on the command line (correction, CFL, k_h)."""
-        add_bool_argument(group, "kernel-correction", "kernel_correction",
-                          "Bonet-Lok kernel gradient correction",
-                          self.kernel_correction)
+        on = "on" if self.kernel_correction else "off"
+        group.add_argument("--kernel-correction", action="store_true",
+                           dest="kernel_correction",
+                           default=self.kernel_correction,
+                           help="Bonet-Lok kernel gradient correction on "
+                           "(default %s)" % on)
+        group.add_argument("--no-kernel-correction", action="store_false",
+                           dest="kernel_correction",
+                           help="Bonet-Lok kernel gradient correction off")
         group.add_argument("--cfl", action="store", type=float, dest="cfl",
                            default=None,
                            help="CFL factor a in dt = a h / c (default %g)"

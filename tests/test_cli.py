@@ -78,6 +78,23 @@ def test_help_of_the_commands():
         assert r.returncode == 0 and needle in r.stdout, (args, r.stderr)
 
 
+def test_help_of_a_scene_says_how_to_run_it():
+    """``geosph run NAME -h``: the usage line is the geosph command (PySPH's
+    named a script and "/path/to/your/python %prog"), and no option shows
+    a default that misleads ("(default: None)" beside the real default
+    its help names, "--no-kernel-correction ... (default: True)")."""
+    r = geosph("run", "retaining_wall", "-h")
+    assert r.returncode == 0, r.stderr
+    text = " ".join(r.stdout.split())
+    assert text.startswith("usage: geosph run retaining_wall [options]")
+    assert "mpirun -np 2 geosph run retaining_wall [options]" in text
+    assert "%prog" not in text and "(default: None)" not in text
+    assert "--cfl CFL CFL factor a in dt = a h / c (default 0.1) --hdx" in \
+        text
+    assert "--no-kernel-correction Bonet-Lok kernel gradient correction " \
+        "off --cfl" in text
+
+
 def test_analyse_of_a_folder_that_is_not_a_run(tmp_path):
     """geosph analyse names what the folder lacks, in one line: no folder,
     no output files of that scene, a settling stage (its loading is the
