@@ -33,7 +33,7 @@ with the other options of ``fast``.
 import sys
 
 __all__ = ["PRESETS", "LEVELS", "preset", "expand_argv", "describe",
-           "add_option"]
+           "timed", "add_option"]
 
 LEVELS = ("fast", "balanced", "paper")
 
@@ -47,8 +47,9 @@ PRESETS = {
         "_study": {"--mode": "active", "--wall-displacement": 0.16,
                    "--length": 10.0, "--height": 5.0,
                    "--wall-friction": "rough"},
-        # what the quoted seconds cover
-        "_timed": "the whole command, settling included",
+        # what the quoted seconds cover ({settling}: what the preset's
+        # start adds)
+        "_timed": "the whole command{settling}",
         "_measured_on": "2-core Intel Xeon VM, 2 OpenMP threads (dx 0.05 "
                         "settled cases serial beside other runs)",
         # time_to_result_s: the same runs timed on the current code, alone
@@ -144,17 +145,28 @@ def describe(scene, level):
                     for k, v in e["options"].items())
     table = PRESETS[scene]
     sec, where = seconds(scene, level)
-    if sec is None:
-        cost = "not measured (too long for this machine)"
-    else:
-        cost = "measured %.0f s wall time for %s%s, %s" % (
-            sec, table["_timed"],
-            "" if where == table["_source"] else " (%s)" % where,
-            table["_errors"].format(**e))
     study = " ".join("%s %s" % (k, "%g" % v if isinstance(v, float) else v)
                      for k, v in table["_study"].items())
+    if sec is None:
+        return ("fidelity %s: %s (%s start); its cost and error are not "
+                "measured (too long for this machine; the other presets "
+                "were, in %s, for %s)" % (level, opts, e["start"],
+                                          table["_source"], study))
+    cost = "measured %.0f s wall time for %s%s, %s" % (
+        sec, timed(scene, e["start"]),
+        "" if where == table["_source"] else " (%s)" % where,
+        table["_errors"].format(**e))
     return "fidelity %s: %s (%s start); %s (%s; measured for %s)" % (
         level, opts, e["start"], cost, table["_source"], study)
+
+
+def timed(scene, start=None):
+    """What the quoted seconds of ``scene``'s presets cover, for a preset
+    with ``start`` (``None``: said for all of them)."""
+    settling = {"settled": ", settling included",
+                "k0": " (a K0 start: no settling)",
+                None: ", settling included for the settled starts"}[start]
+    return PRESETS[scene]["_timed"].format(settling=settling)
 
 
 def add_option(parser, scene):
@@ -167,7 +179,7 @@ def add_option(parser, scene):
                                       "not measured")
                           for k, sec in ((k, seconds(scene, k)[0])
                                          for k in LEVELS)),
-                PRESETS[scene]["_timed"]))
+                timed(scene)))
 
 
 def _given(argv, name):

@@ -116,10 +116,15 @@ def test_retaining_wall_preset_times_are_the_time_to_result_runs():
             e["options"]["--dx"], e["options"]["--wall-velocity"])
         assert run["start"] == e["start"]
         assert abs(e["time_to_result_s"] - run["wall_time_s"]) < 0.1
-        assert "measured %.0f s wall time for the whole command, settling " \
-            "included (%s" % (
-                e["time_to_result_s"], t["_time_source"]) in fidelity.describe(
-                "retaining_wall", level)
+        # what the seconds cover: a settled start's include the settling
+        # (the benchmark timed one), a K0 start has none
+        covers = (", settling included" if run.get("settling_wall_time_s")
+                  else " (a K0 start: no settling)")
+        assert (run.get("settling_wall_time_s") is None) == (
+            e["start"] == "k0")
+        assert "measured %.0f s wall time for the whole command%s (%s" % (
+            e["time_to_result_s"], covers, t["_time_source"]) in \
+            fidelity.describe("retaining_wall", level)
 
 
 def test_fault_presets_follow_the_study():
@@ -143,7 +148,14 @@ def test_fault_presets_follow_the_study():
                                                             b["velocity"])
     assert t["paper"]["options"]["--slip-velocity"] == 0.01
     # a preset without a measurement says so instead of inventing a cost
-    assert "not measured" in fidelity.describe("fault_propagation", "paper")
+    paper = fidelity.describe("fault_propagation", "paper")
+    assert "not measured" in paper and "measured for" not in paper
+    # what the seconds cover follows the preset's start (balanced starts
+    # from K0: nothing settles)
+    assert "(a K0 start: no settling)" in fidelity.describe(
+        "retaining_wall", "balanced")
+    assert "settling included" in fidelity.describe("retaining_wall",
+                                                    "fast")
     assert "d_cr +0.10 m" in fidelity.describe("fault_propagation", "fast")
     # the case the costs were measured for is the study's, and is said
     c, study = d["case"], t["_study"]
