@@ -182,6 +182,32 @@ def test_momentum_artificial_viscosity_only_on_approach():
     assert np.allclose(soil.au, 0.0)
 
 
+@pytest.mark.parametrize("speed", [0.1, 10.0])
+def test_artificial_viscosity_has_the_size_of_eqs_36_37(speed):
+    """The viscous acceleration of an approaching pair is m Pi dW/dx with
+    Pi = (alpha c phi - beta phi^2)/rho_bar, phi = h v.x/(r^2 + eta^2),
+    alpha = 0.2, beta = 0.4, eta = 0.01 h, c the material sound speed
+    (SPEC 3.6).  At 0.1 m/s the alpha term is 99.5 % of it, at 10 m/s
+    the beta term is 37 %: a wrong constant in either shows."""
+    dx = 0.1
+    soil = soil_array("soil", np.array([0.0, dx]), np.zeros(2), MAT, dx)
+    soil.u[:] = [speed, -speed]
+    s = GeoScheme(["soil"], [], MAT, dx=dx, kernel_correction=False,
+                  gravity=(0.0, 0.0))
+    evaluate(s, [soil])
+    h, c = s.h, MAT.sound_speed
+    vx = (2 * speed) * (-dx)                 # v_ij . x_ij for particle 0
+    phi = h * vx / (dx ** 2 + (0.01 * h) ** 2)
+    pi = (0.2 * c * phi - 0.4 * phi ** 2) / MAT.rho
+    dw = np.zeros(3)
+    s.kernel().gradient(np.array([-dx, 0.0, 0.0]), dx, h, dw)
+    m = MAT.rho * dx * dx
+    assert soil.au[0] == pytest.approx(m * pi * dw[0], rel=1e-10)
+    assert soil.au[1] == pytest.approx(-soil.au[0], rel=1e-12)
+    share = 0.4 * phi ** 2 / abs(0.2 * c * phi - 0.4 * phi ** 2)
+    assert (share < 0.01) if speed < 1 else (share > 0.3)
+
+
 def names(scheme):
     return [type(e).__name__ for g in scheme.get_equations()
             for e in g.equations]
@@ -240,6 +266,36 @@ def test_artificial_stress_repels_under_tension():
     R = 2 * 0.2 * 1e4 / cohesive.rho ** 2
     m = cohesive.rho * dx * dx
     assert with_as[0] - without[0] == pytest.approx(-m * R * dw[0], rel=1e-10)
+
+
+@pytest.mark.parametrize("pj,share", [(1e4, 2.0), (-1e4, 1.0), (-3e4, 0.0)])
+def test_artificial_stress_counts_tension_only_with_exponent_n(pj, share):
+    """Closer than dx, f = W(r)/W(dx) > 1 and the repulsion grows as f^4
+    (eq. 41, n = 4): at r = 0.8 dx, f^4 = 2.83.  Only a tensile mean
+    stress contributes (R = eps p/rho^2 for p > 0, else 0, eq. 40): a pair
+    with one particle in compression gets half the push of two in
+    tension, two in compression none."""
+    cohesive = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=30, psi=0, c=1e6)
+    dx, r = 0.1, 0.08
+    acc = []
+    for stress in (True, False):
+        soil = soil_array("soil", np.array([0.0, r]), np.zeros(2), cohesive,
+                          dx)
+        p = np.array([1e4 if share > 0 else -1e4, pj])
+        soil.s00[:], soil.s11[:], soil.s22[:] = p, p, p
+        s = GeoScheme(["soil"], [], cohesive, dx=dx, kernel_correction=False,
+                      gravity=(0, 0), artificial_stress=stress)
+        evaluate(s, [soil])
+        acc.append(soil.au.copy())
+    k, h = s.kernel(), s.h
+    dw = np.zeros(3)
+    k.gradient(np.array([-r, 0, 0.0]), r, h, dw)
+    f = k.kernel([r, 0, 0], r, h) / k.kernel([dx, 0, 0], dx, h)
+    assert f ** 4 == pytest.approx(2.828, abs=1e-3)
+    R1 = 0.2 * 1e4 / cohesive.rho ** 2           # one particle at +1e4 Pa
+    m = cohesive.rho * dx * dx
+    assert acc[0][0] - acc[1][0] == pytest.approx(
+        -m * f ** 4 * share * R1 * dw[0], rel=1e-10, abs=1e-300)
 
 
 def test_stress_update_in_pass_uses_dt():
@@ -301,6 +357,94 @@ def test_frictional_wall_sticks_or_slides_with_capped_shear(tau, slides):
     else:
         assert np.all(wall.slid[left] == 0)
         assert np.allclose(wall.s01[left], tau, rtol=1e-9)
+
+
+@pytest.mark.parametrize("contact", [8.0, "free"])
+def test_friction_cap_on_an_inclined_wall_keeps_normal_stress(contact):
+    """A wall whose normal is inclined 30 degrees, n = (cos 30, sin 30) (a
+    vertical wall hides the sigma_xx/sigma_yy part of the cap, 2 dsn nx
+    ny, and at 45 degrees sigma_xy would not enter s_nt): after
+    the cap (delta = 8 deg: the soil's own strength bounds the shear the
+    wall sees) the wall's normal stress s_nn, its s_tt and the trace are
+    those of the uncapped (rough) wall; the shear s_nt is tan(delta)
+    |s_nn| with the sign of the uncapped one, zero on a free-slip wall."""
+    def left_wall(kind):
+        soil, _ = column(height=2.0, k0=0.6)
+        soil.s01[:] = -4e4                     # beyond the friction limit
+        wall = wall_array("wall", box_walls(1.0, 2.0, 0.1, 2), MAT.rho, 0.1,
+                          contact={"left": kind})
+        left = wall.part == 1
+        wall.nx[left], wall.ny[left] = np.cos(np.pi / 6), np.sin(np.pi / 6)
+        evaluate(GeoScheme(["soil"], ["wall"], MAT, dx=0.1), [soil, wall])
+        sel = left & (wall.wsum > 1e-12) & (wall.y > 0.3) & (wall.y < 1.0)
+        n = np.array([np.cos(np.pi / 6), np.sin(np.pi / 6)])
+        t = np.array([-n[1], n[0]])
+        sig = np.stack([[wall.s00[sel], wall.s01[sel]],
+                        [wall.s01[sel], wall.s11[sel]]])
+        proj = lambda a, b: np.einsum("i,ijk,j->k", a, sig, b)
+        return (proj(n, n), proj(n, t), proj(t, t), wall.s22[sel],
+                wall.slid[sel], sel.sum())
+    nn0, nt0, tt0, zz0, _, count = left_wall("rough")
+    nn, nt, tt, zz, slid, _ = left_wall(contact)
+    mu = 0.0 if contact == "free" else np.tan(np.radians(contact))
+    # the uncapped wall is in compression and beyond the limit: the cap acts
+    assert count >= 10 and np.all(nn0 < 0)
+    assert np.all(np.abs(nt0) > 1.2 * np.tan(np.radians(8.0)) * -nn0)
+    scale = np.abs(nn0).max()
+    for a, b in ((nn, nn0), (tt, tt0), (zz, zz0)):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-9 * scale)
+    assert np.all(slid == 1)
+    np.testing.assert_allclose(nt, mu * np.abs(nn0) * np.sign(nt0),
+                               rtol=0, atol=1e-9 * scale)
+
+
+def test_corrected_momentum_uses_this_pass_correction_matrix():
+    """With ``correct_momentum`` (SPEC 3.2, momentum by option) the stress
+    divergence takes the corrected gradient L_i grad W_ij, with the L_i of
+    the same step (PySPH recomputes DWIJ in each group: a correction
+    applied in the kinematics group alone would not reach momentum).  A
+    linear stress field on a free block: the accelerations are the sum
+    sum_j m_j/(rho_i rho_j) (sigma_i + sigma_j) . L_i grad W_ij, evaluated
+    here with numpy from the stored L (rel 1e-10); and at the surface,
+    where L is far from the identity, they differ from the uncorrected
+    ones by more than the exact divergence itself."""
+    # compressive and far inside the cone (c = 10 MPa): the stress update
+    # of the same pass leaves it as it is
+    strong = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=23.1, psi=0, c=1e7)
+    A = 1e4
+    out = {}
+    for correct in (False, True):
+        x, y = rectangle(0, 1.0, 0, 1.0, 0.1)
+        soil = soil_array("soil", x, y, strong, 0.1)
+        soil.s00[:] = -A * (1.0 + soil.x)
+        soil.s01[:] = -0.3 * A * soil.y
+        s = GeoScheme(["soil"], [], strong, dx=0.1, gravity=(0.0, 0.0),
+                      correct_momentum=correct, artificial_stress=False)
+        evaluate(s, [soil])
+        assert np.allclose(soil.s00, -A * (1.0 + soil.x), rtol=1e-12)
+        out[correct] = np.c_[soil.au, soil.av]
+    k, h = s.kernel(), s.h
+    L = np.c_[soil.bl00, soil.bl01, soil.bl10, soil.bl11].reshape(-1, 2, 2)
+    sig = np.zeros((len(soil.x), 2, 2))
+    sig[:, 0, 0], sig[:, 1, 1] = soil.s00, soil.s11
+    sig[:, 0, 1] = sig[:, 1, 0] = soil.s01
+    ref = np.zeros((len(soil.x), 2))
+    dw = np.zeros(3)
+    for i in range(len(soil.x)):
+        for j in range(len(soil.x)):
+            xij = np.array([soil.x[i] - soil.x[j], soil.y[i] - soil.y[j], 0])
+            r = np.hypot(xij[0], xij[1])
+            if i == j or r >= 2.0 * h:
+                continue
+            k.gradient(xij, r, h, dw)
+            g = L[i] @ dw[:2]
+            ref[i] += soil.m[j] / (soil.rho[i] * soil.rho[j]) * (
+                (sig[i] + sig[j]) @ g)
+    scale = np.abs(ref).max()
+    assert np.abs(out[True] - ref).max() < 1e-10 * scale
+    edge = (soil.x < 0.15) | (soil.x > 0.85)
+    assert np.abs(out[True][edge] - out[False][edge]).max() > A / strong.rho
+    assert not np.allclose(L[edge], np.eye(2), atol=0.1)
 
 
 def test_rough_walls_declared_skip_their_loops_with_the_same_result():
