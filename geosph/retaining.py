@@ -18,8 +18,9 @@ Shear band (SPEC section 5)
     field, away from the walls (3 dx).  In each horizontal slice (height dx)
     the band centre is the strain-weighted mean x of band particles within
     1.5 h of the slice's strain maximum.  The surface angle is the slope
-    of a straight line fitted to the centres between 10 % and 50 % of H
-    below the surface, in degrees from the horizontal.  Onset and tracing
+    of a straight line x(y) fitted to the centres between 10 % and 50 % of
+    H below the surface (x is the measured coordinate of each centre), in
+    degrees from the horizontal.  Onset and tracing
     are read from the plastic strain gained between two outputs (where the
     soil is yielding now): localisation onset is the first output whose
     increment peaks above five times its mean; the band is fully traced at
@@ -143,16 +144,25 @@ def band_centres(soil, wall_x, length, height, dx, h, zmin=0.05, zmax=0.95,
 
 def band_angle(pts, height, top=0.1, bottom=0.5):
     """Slope of the band centre line near the surface, degrees from the
-    horizontal, with the fitted line ``(slope, intercept)``; ``None`` when
-    fewer than 3 centres lie in the window."""
+    horizontal, with the fitted line ``(dxdy, x0)``: ``x = x0 + dxdy y``;
+    ``None`` when fewer than 3 centres lie in the window.
+
+    Each centre is the band's x in a slice of fixed height y, so x is the
+    measured (scattered) quantity and the line is fitted as x(y), as the
+    fault analysis does.  Fitted as y(x), the scatter of the centres
+    flattened the angle (least squares shrinks the slope of a fit against
+    a scattered variable): 0.3 deg at dx = 0.1 (51.57 instead of 51.89
+    deg), 1.2-1.4 deg for a 53.1-degree band whose centres scatter
+    0.1 m (tests/test_retaining_wall.py)."""
     if len(pts) == 0:
         return None, None
     y = pts[:, 1]
     sel = (y > (1 - bottom) * height) & (y < (1 - top) * height)
     if sel.sum() < 3:
         return None, None
-    b, a = np.polyfit(pts[sel, 0], pts[sel, 1], 1)
-    return float(math.degrees(math.atan(abs(b)))), (float(b), float(a))
+    d, c = np.polyfit(pts[sel, 1], pts[sel, 0], 1)
+    angle = 90.0 if d == 0 else math.degrees(math.atan(1.0 / abs(d)))
+    return float(angle), (float(d), float(c))
 
 
 def traced_fraction(pts, height, dx, h, lo=0.1, hi=0.9):
@@ -384,9 +394,9 @@ def plot_band(soil, pts, line, angle, ref, H, L, png):
     if len(pts):
         ax.plot(pts[:, 0], pts[:, 1], "r.", ms=5, label="band centres")
     if line is not None:
-        b, a = line
+        d, c = line
         ys = np.array([0.5 * H, 0.9 * H])
-        ax.plot((ys - a) / b, ys, "r-", lw=2,
+        ax.plot(c + d * ys, ys, "r-", lw=2,
                 label=r"fit: $\Theta$ = %.1f$^\circ$" % angle)
     ax.set_title(r"band at the surface: %s; Arthur %.2f$^\circ$, Coulomb "
                  r"%.2f$^\circ$, Roscoe %.2f$^\circ$"

@@ -109,3 +109,30 @@ def test_passive_force_rises_above_at_rest(tmp_path):
     assert np.all(pn > 0)
     # the rise is steady: every output pushes harder than the one before
     assert np.all(np.diff(pn[1:]) > 0)
+
+
+@pytest.mark.parametrize("angle", [53.1, 36.2])
+def test_band_angle_fit_is_not_flattened_by_scattered_centres(angle):
+    """Band centres are measured as x in slices of fixed height y: their
+    scatter is in x.  The fit is x(y), so the angle is unbiased: over 300
+    bands of centres scattered 0.1 m about a line at the paper's active
+    (53.1 deg) and passive (36.2 deg) angles the mean is within 0.2 deg
+    of the true angle.  The earlier fit y(x) was flattened by the scatter
+    (least squares against a noisy x): 1.4 deg at 53.1, 0.4 at 36.2."""
+    from geosph.retaining import band_angle
+    H, dx = 5.0, 0.1
+    y = np.arange(0.05 * H, 0.95 * H, dx) + 0.5 * dx
+    rng = np.random.default_rng(7)
+    got, old = [], []
+    for _ in range(300):
+        x = 1.0 + y / np.tan(np.radians(angle)) + rng.normal(0, 0.1, y.size)
+        pts = np.c_[x, y]
+        a, (d, c) = band_angle(pts, H)
+        got.append(a)
+        sel = (y > 0.5 * H) & (y < 0.9 * H)
+        b = np.polyfit(x[sel], y[sel], 1)[0]
+        old.append(np.degrees(np.arctan(abs(b))))
+        # the line returned is the one fitted: x = c + d y through the data
+        assert np.abs(c + d * y[sel] - x[sel]).mean() < 0.2
+    assert abs(np.mean(got) - angle) < 0.2, np.mean(got)
+    assert angle - np.mean(old) > 0.3         # the bias the fit removes
