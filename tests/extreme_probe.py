@@ -4,7 +4,8 @@ The geostatic column, optionally undamped (``--undamped``: an elastic
 block released from rest onto its base, whose total energy must not grow),
 with a post-step callback that every ``--probe-every`` steps records the
 kinetic, elastic and gravitational energy, the largest yield function
-value, the total soil mass and the worst wall penetration; they are
+value, the continuity error of the density and the worst wall
+penetration; they are
 written to ``probe.json`` at the end (also when the guard stops the run).
 """
 import json
@@ -64,7 +65,10 @@ class Probe:
             f_max=float(np.max(F / scale)),
             finite=bool(np.all(np.isfinite(soil.s00 + soil.s11 + soil.s01
                                            + soil.u + soil.v + soil.x))),
-            mass=float(np.sum(soil.m)), n=int(len(soil.x)),
+            # continuity: rho = rho0 exp(-eps_vol), released at rho0
+            continuity=float(np.max(np.abs(
+                soil.rho / (mat.rho * np.exp(-soil.eps_vol)) - 1.0))),
+            eps_vol=float(np.max(np.abs(soil.eps_vol))),
             penetration=pen, speed=float(np.sqrt(
                 (soil.u ** 2 + soil.v ** 2).max()))))
 

@@ -11,7 +11,15 @@ and asserts, at every probe (every 10 steps) or every output file:
 * no soil particle inside or through a wall: no centre more than
   ``PENETRATION = 0.25 dx`` beyond a wall face (the first wall row is
   0.5 dx beyond it);
-* total soil mass and particle count constant (to round-off);
+* continuity: the density of every particle is ``rho0 exp(-eps_vol)``
+  to ``CONTINUITY_REL = 10 %`` of the largest ``|eps_vol|`` (the step
+  multiplies rho by ``1 - dt tr d`` and adds ``dt tr d`` to eps_vol: they
+  differ by the sum of ``(dt tr d)^2 / 2``, at most half the largest
+  ``|dt tr d|`` times the strain, which these extreme steps make large;
+  measured up to 3.2 % (eps_vol 0.07) and 1.0 % (eps_vol 0.20) in the
+  elastic block cases, 0.35 % in the passive push at 10 m/s, eps_vol
+  0.71; a density that missed continuity would be off by all of it).  Mass and particle count are constant by
+  construction -- nothing writes ``m`` -- so they are not asserted;
 * energy: an elastic block released from rest, undamped, never has more
   total energy (kinetic + elastic + gravitational) than at release, to
   within 1 % of the gravitational work done on it (artificial viscosity
@@ -38,6 +46,7 @@ PROBE = os.path.join(HERE, "extreme_probe.py")
 YIELD_TOL = 1e-9
 PENETRATION = 0.25
 ENERGY_DRIFT = 0.01
+CONTINUITY_REL = 0.1
 G = 9.81
 
 
@@ -65,8 +74,7 @@ def check_probe(data, energy):
         assert r["finite"], r
         assert r["f_max"] <= YIELD_TOL, r
         assert r["penetration"] <= PENETRATION, r
-        assert r["n"] == rows[0]["n"]
-        assert r["mass"] == pytest.approx(rows[0]["mass"], rel=1e-12)
+        assert r["continuity"] <= CONTINUITY_REL * r["eps_vol"] + 1e-12, r
     if energy:
         e0 = data["e0"]
         total = np.array([r["ke"] + r["elastic"] + r["grav"] for r in rows])
@@ -165,10 +173,17 @@ def wall_run(tmp_path, mode, speed):
     mat = DruckerPrager(E=26e6, nu=0.3, rho=2000.0, phi=23.1, psi=10.6, c=0)
     files = sorted(glob.glob(str(out / "retaining_wall_*.hdf5")))
     assert len(files) >= 5
-    m0 = n0 = None
+    rho0 = None
     for f in files:
         arrays = load(f)["arrays"]
         soil, wall = arrays["soil"], arrays["wall"]
+        order = np.lexsort((soil.y0, soil.x0))
+        # continuity from the loading's start (its eps_vol starts at 0 from
+        # the settled density)
+        rho0 = soil.rho[order] if rho0 is None else rho0
+        err = soil.rho[order] / (rho0 * np.exp(-soil.eps_vol[order])) - 1.0
+        assert np.abs(err).max() <= CONTINUITY_REL * np.abs(
+            soil.eps_vol).max() + 1e-12, (f, np.abs(err).max())
         for p in ("x", "y", "u", "v", "s00", "s01", "s11", "s22"):
             assert np.isfinite(soil.get(p)).all(), (f, p)
         F = np.array([mat.yield_function(*s) for s in zip(
@@ -181,9 +196,6 @@ def wall_run(tmp_path, mode, speed):
         tol = PENETRATION * 0.25
         assert soil.x.min() > face - tol, f
         assert soil.x.max() < 2.5 + tol and soil.y.min() > -tol, f
-        m0 = m0 if m0 is not None else soil.m.sum()
-        n0 = n0 if n0 is not None else len(soil.x)
-        assert len(soil.x) == n0 and soil.m.sum() == pytest.approx(m0)
         vmax = np.sqrt(soil.u ** 2 + soil.v ** 2).max()
         assert vmax < 2.0 * speed + 2.0 * np.sqrt(2.0 * G * 1.25), (f, vmax)
 

@@ -55,9 +55,33 @@ def test_column_matches_oedometer(settled):
 def test_settling_ends_on_kinetic_energy(settled):
     out, s = settled
     st = s["settling"]
-    assert st["ke_final"] < st["ke_ratio"] * st["ke_peak"]
     # it stopped well before the time limit: the criterion, not tf, ended it
-    assert s["t_end"] < 0.5
+    assert st["settled"] and s["t_end"] < 0.5
+    assert s["t_end"] == pytest.approx(st["settled_time_s"])
+    # the criterion's record is the run's: the kinetic energy measured last
+    # is that of the final output file (a ratio that only restated the
+    # settled flag could not fail)
+    final = load(sorted(glob.glob(str(out / "geostatic_column_*.hdf5")))[-1])
+    soil = final["arrays"]["soil"]
+    ke = 0.5 * np.sum(soil.m * (soil.u ** 2 + soil.v ** 2))
+    assert ke == pytest.approx(st["ke_final"], rel=1e-9)
+    assert ke < st["ke_ratio"] * st["ke_peak"]
+
+
+def test_density_follows_the_volumetric_strain(settled):
+    """Continuity integrated over the settling: rho = rho0 exp(-eps_vol)
+    at every particle (the step's rho_{n+1} = rho_n (1 - dt tr d) and the
+    accumulated eps_vol differ by the sum of (dt tr d)^2, measured
+    6e-9 of rho), with eps_vol the compaction of the column (about
+    rho g H / M = 2.8e-3 at the base)."""
+    out, s = settled
+    final = load(sorted(glob.glob(str(out / "geostatic_column_*.hdf5")))[-1])
+    soil = final["arrays"]["soil"]
+    np.testing.assert_allclose(soil.rho, 2000.0 * np.exp(-soil.eps_vol),
+                               rtol=1e-7)
+    M = DruckerPrager(26e6, 0.3, 2000, c=1e6).M
+    assert soil.eps_vol.min() == pytest.approx(-2000 * 9.81 * 5.0 / M,
+                                               rel=0.1)
 
 
 def test_saved_state_is_reset_and_keeps_stress(settled):
@@ -99,6 +123,12 @@ def test_serial_openmp_mpi_agree(tmp_path):
         r = run(["-d", d] + args + extra, env=env, mpi=mpi)
         assert r.returncode == 0, (name, r.stderr[-3000:])
         outs[name] = _final_soil(d)
+        # each run ran as asked (a flag ignored, or ranks that fell back to
+        # serial, would match the serial run trivially)
+        summary = json.load(open(os.path.join(d, "summary.json")))
+        assert (summary["ranks"], summary["openmp"], summary["omp_threads"]) \
+            == {"serial": (1, False, 1), "openmp": (1, True, 2),
+                "mpi": (2, False, 1)}[name]
     ref = outs["serial"]
     scale = np.abs(ref["s11"]).max()
     assert scale > 1e4                  # the column is loaded by then

@@ -51,6 +51,17 @@ def run(out, extra=(), mpi=0, env=None):
     return r
 
 
+def ran_on(out, ranks):
+    """The run in ``out`` really used ``ranks`` MPI ranks (a run that fell
+    back to serial on each rank would match the serial one trivially):
+    its summary says so, and its output particles came from every rank."""
+    import json
+    s = json.load(open(os.path.join(str(out), "summary.json")))
+    assert s["ranks"] == ranks, s["ranks"]
+    pid = load(get_files(str(out))[-1])["arrays"]["soil"].pid
+    assert set(np.unique(pid).astype(int)) == set(range(ranks))
+
+
 def final_soil(out, fname="retaining_wall"):
     files = [f for f in get_files(str(out), fname)]
     pa = load(files[-1])["arrays"]["soil"]
@@ -63,6 +74,8 @@ def test_two_ranks_match_serial(tmp_path, skin):
     extra = ["--neighbour-skin", skin]
     run(tmp_path / "serial", extra)
     run(tmp_path / "mpi", extra, mpi=2)
+    ran_on(tmp_path / "mpi", 2)
+    ran_on(tmp_path / "serial", 1)
     ref, got = final_soil(tmp_path / "serial"), final_soil(tmp_path / "mpi")
     assert len(ref["x"]) == len(got["x"]) == 800
     # the run did something: the soil moved and yielded
@@ -90,6 +103,7 @@ def test_two_ranks_match_serial_on_the_fault_scene(tmp_path):
         r = subprocess.run(cmd, capture_output=True, text=True, timeout=900,
                            env=dict(os.environ, OMP_NUM_THREADS="1"))
         assert r.returncode == 0, r.stderr[-3000:]
+    ran_on(tmp_path / "mpi", 2)
     ref = final_soil(tmp_path / "serial", "fault_propagation")
     got = final_soil(tmp_path / "mpi", "fault_propagation")
     assert len(ref["x"]) == len(got["x"]) == 960
