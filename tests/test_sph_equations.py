@@ -513,3 +513,30 @@ def test_correction_off_ignores_a_stored_matrix():
     with pytest.raises(ValueError, match="correct_momentum needs"):
         GeoScheme(["soil"], [], MAT, dx=0.1, kernel_correction=False,
                   correct_momentum=True).get_equations()
+
+
+def test_free_fall_is_symplectic_euler_with_gravity_once():
+    """A lone, unstressed particle falls under gravity through the real
+    integrator (SPEC 3.9: v += dt a, then x += dt v with the new v):
+    after n steps v = -g n dt and y = y0 - g dt^2 n (n + 1)/2 exactly (to
+    round-off).  Positions advanced with the old velocity would give
+    n (n - 1)/2, gravity entering twice 2 g."""
+    from pysph.base.nnps import LinkedListNNPS
+    soil = soil_array("soil", np.array([0.0]), np.array([10.0]), MAT, 0.1)
+    s = GeoScheme(["soil"], [], MAT, dx=0.1)
+    s.setup_properties([soil])
+    dt, n = 1e-3, 100
+    s.configure_solver(dt=dt, tf=n * dt)
+    solver = s.get_solver()
+    solver.pm = None            # no parallel manager (an Application's)
+    solver.setup(particles=[soil], equations=s.get_equations(),
+                 nnps=LinkedListNNPS(dim=2, particles=[soil],
+                                     radius_scale=2.0, cache=True),
+                 kernel=s.kernel())
+    solver.set_disable_output(True)
+    solver.solve(show_progress=False)
+    assert solver.count == n
+    assert soil.v[0] == pytest.approx(-G * n * dt, rel=1e-12)
+    assert soil.y[0] == pytest.approx(10.0 - G * dt ** 2 * n * (n + 1) / 2,
+                                      rel=1e-12)
+    assert soil.x[0] == 0.0 and soil.u[0] == 0.0
