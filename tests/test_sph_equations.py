@@ -540,3 +540,35 @@ def test_free_fall_is_symplectic_euler_with_gravity_once():
     assert soil.y[0] == pytest.approx(10.0 - G * dt ** 2 * n * (n + 1) / 2,
                                       rel=1e-12)
     assert soil.x[0] == 0.0 and soil.u[0] == 0.0
+
+
+def test_plastic_strain_of_a_pass_is_the_stress_point_return():
+    """A uniform stress near the yield surface and a uniform velocity
+    gradient that pushes it through (the correction makes the gradient
+    exact at every particle): one SPH pass gives every particle the
+    stress and the plastic strain increment of the stress-point algorithm
+    run by hand -- eps_acc_p += dlam sqrt(1 + 3 alpha_psi^2), once (the
+    size of eps_acc_p is what no band-angle test sees) -- and eps_vol
+    += dt tr(d)."""
+    from geosph.equations import drucker_prager_return, jaumann_elastic_trial
+    sig0 = np.array([-60e3, -80e3, -60e3, 5e3])       # s00, s11, s22, s01
+    assert MAT.yield_function(*sig0) < 0
+    A = np.array([[1.0, 0.3], [-0.3, -1.1]])          # l = dv_a/dx_b, 1/s
+    dt = 1e-3
+    soil = free_block()
+    soil.s00[:], soil.s11[:], soil.s22[:], soil.s01[:] = sig0
+    soil.u[:] = A[0, 0] * soil.x + A[0, 1] * soil.y
+    soil.v[:] = A[1, 0] * soil.x + A[1, 1] * soil.y
+    evaluate(GeoScheme(["soil"], [], MAT, dx=0.1, gravity=(0, 0)), [soil],
+             dt=dt)
+    sig = sig0.copy()
+    trd = jaumann_elastic_trial(sig, A.ravel().copy(), dt, MAT.K, MAT.G)
+    assert MAT.yield_function(*sig) > 0               # the trial is outside
+    deps = drucker_prager_return(sig, MAT.K, MAT.G, MAT.alpha_phi, MAT.k_c,
+                                 MAT.alpha_psi)
+    assert deps > 1e-6
+    np.testing.assert_allclose(soil.eps_acc_p, deps, rtol=1e-8)
+    np.testing.assert_allclose(soil.eps_vol, dt * np.trace(A), rtol=1e-8)
+    for k, p in enumerate(("s00", "s11", "s22", "s01")):
+        np.testing.assert_allclose(soil.get(p), sig[k], rtol=1e-8,
+                                   atol=1e-8 * abs(sig).max())
