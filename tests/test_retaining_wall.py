@@ -42,7 +42,11 @@ def test_active_band_reaches_surface_at_arthur_angle(active):
     assert angle is not None                       # it reached the surface
     assert abs(angle - ref["arthur_angle"]) < 3.0
     assert abs(angle - ref["arthur_angle"]) < abs(angle - ref["coulomb_angle"])
-    assert m["localisation_onset_displacement"] is not None
+    # the band localises at once (first output, 5 mm; the paper: 0.01 m)
+    # and is traced through the backfill soon after (10 mm measured)
+    assert m["localisation_onset_displacement"] <= 0.0101
+    assert m["fully_traced_displacement"] is not None and \
+        m["fully_traced_displacement"] <= 0.05
     for f in ("fields.png", "wall_force.png", "band.png"):
         assert os.path.getsize(os.path.join(d, f)) > 10000
 
@@ -72,6 +76,9 @@ def test_active_force_drops_below_at_rest_smoothly(active):
     assert abs(pn[-1] - ref["coulomb_Pn"]) < 0.15 * ref["coulomb_Pn"]
     # the soil drags the wall down; no sign flips from noise
     assert np.all(pn > 0) and np.all(pv[1:] > 0)
+    # ... with Coulomb's vertical force P_a sin(delta) (measured 9.6 % above
+    # it at this coarse setting)
+    assert abs(pv[-1] - ref["coulomb_Pv"]) < 0.25 * ref["coulomb_Pv"]
     # readable: after the drop, the curve stays within 3 % of a smooth
     # (quadratic) trend -- at 5x the paper's wall speed and dx = 0.25 m the
     # elastic waves leave about +-2 % early on
@@ -109,6 +116,17 @@ def test_passive_force_rises_above_at_rest(tmp_path):
     assert np.all(pn > 0)
     # the rise is steady: every output pushes harder than the one before
     assert np.all(np.diff(pn[1:]) > 0)
+    # towards the passive limit: above Rankine's (a smooth wall; the rough
+    # wall mobilises friction), below Coulomb's plane wedge, which
+    # overestimates the passive force (measured 795.7 kN/m against 561.9
+    # and 909.8 after 0.2 m); the soil pushes the rough wall up (P_v < 0)
+    # with a shear/normal ratio below the soil's tan(phi)
+    s = json.load(open(os.path.join(d, "summary.json")))
+    ref, m = s["references"], s["metrics"]
+    assert ref["rankine_Pn"] < pn[-1] < 1.05 * ref["coulomb_Pn"]
+    assert pv[-1] < 0 and -pv[-1] / pn[-1] < np.tan(np.radians(23.1))
+    # a band localises within the first two outputs (0.02 m each)
+    assert m["localisation_onset_displacement"] <= 0.0401
 
 
 @pytest.mark.parametrize("angle", [53.1, 36.2])
