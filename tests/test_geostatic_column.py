@@ -42,6 +42,9 @@ def test_column_matches_oedometer(settled):
     assert s["settling"]["settled"] is True
     assert e["vertical_stress"] < 0.02          # issue: 2 % of rho g depth
     assert e["lateral_ratio"] < 0.05            # 5 % of nu / (1 - nu)
+    # plane strain keeps sigma_zz: it carries the same elastic ratio
+    lat = s["checks"]["lateral_ratio"]
+    assert lat["szz_over_syy"] == pytest.approx(0.3 / 0.7, rel=0.05)
     assert e["settlement"] < 0.05               # 5 % of rho g H^2 / (2 M)
     # the settlement is the right size and sign, not just a small number
     assert s["checks"]["settlement"]["measured"] == pytest.approx(

@@ -26,7 +26,8 @@ from pysph.solver.utils import get_files, load
 GEOSPH = [sys.executable, "-m", "geosph.cli", "run", "geostatic_column"]
 #: a coarse column: 5 x 10 soil particles, ~1 ms a step
 SMALL = ["--dx", "0.2", "--height", "2", "-q"]
-FIELDS = ("x", "y", "u", "v", "rho", "s00", "s01", "s11", "s22", "ux", "uy")
+FIELDS = ("x", "y", "u", "v", "rho", "s00", "s01", "s11", "s22", "ux", "uy",
+          "eps_vol")
 
 
 def env():
