@@ -47,8 +47,13 @@ def geostatic_checks(fname, height, dx, material, g=9.81,
 
     * ``vertical_stress``: max over interior particles of
       ``|sigma_yy + rho g d| / (rho g d)``;
-    * ``lateral_ratio``: ``|K - nu/(1-nu)| / (nu/(1-nu))`` with ``K`` the
-      mean of ``sigma_xx/sigma_yy`` over interior particles;
+    * ``lateral_ratio``: ``|K - K_ref| / K_ref`` with ``K`` the mean of
+      ``sigma_xx/sigma_yy`` over interior particles and ``K_ref`` the mean
+      of the material's own at-rest ratio at their depths
+      (:meth:`~geosph.materials.DruckerPrager.k0_oedometric`: the elastic
+      ``nu/(1-nu)``, or the ratio on the yield cone where the elastic
+      state would lie outside it -- a cohesionless Table 1 column yields
+      under its own weight and rests at 0.540, not 0.429);
     * ``settlement``: ``|w - w_ref| / w_ref`` with ``w`` the mean
       settlement of the top row and ``w_ref = rho g (H^2 - z^2) / (2 M)``
       the oedometric settlement at that row's depth ``z`` (``= dx/2``;
@@ -63,7 +68,8 @@ def geostatic_checks(fname, height, dx, material, g=9.81,
         np.abs(sv_ref[interior])
     ratio = soil.s00[interior] / soil.s11[interior]
     ratio_z = soil.s22[interior] / soil.s11[interior]
-    k0 = material.k0_elastic
+    k_ref = material.k0_oedometric(sv_ref[interior])
+    k0 = float(np.mean(k_ref))
     top = depth < dx
     z = float(np.mean(depth[top]))
     w = -float(np.mean(soil.uy[top]))
@@ -80,7 +86,10 @@ def geostatic_checks(fname, height, dx, material, g=9.81,
         lateral_ratio=dict(measured=float(ratio.mean()),
                            std=float(ratio.std()),
                            szz_over_syy=float(ratio_z.mean()),
-                           reference=k0),
+                           reference=k0,
+                           reference_kind="elastic" if np.allclose(
+                               k_ref, material.k0_elastic) else
+                           "yield cone"),
         settlement=dict(measured=w, reference=w_ref,
                         reference_surface=w_surface, row_depth=z),
         relative_errors=dict(
@@ -104,9 +113,10 @@ def plot_geostatic(fname, checks, png, height, material, g=9.81):
     ax[0].plot(-soil.s11 / 1e3, depth, ".", ms=2, label=r"$-\sigma_{yy}$ SPH")
     ax[0].plot(-soil.s00 / 1e3, depth, ".", ms=2, label=r"$-\sigma_{xx}$ SPH")
     ax[0].plot(rho * g * d / 1e3, d, "k-", lw=1, label=r"$\rho g d$")
-    k0 = material.k0_elastic
+    k0 = material.k0_oedometric(-rho * g * np.maximum(d, 1e-9))
     ax[0].plot(k0 * rho * g * d / 1e3, d, "k--", lw=1,
-               label=r"$K_0 \rho g d$, $K_0=\nu/(1-\nu)$")
+               label=r"$K_0 \rho g d$, $K_0$ at rest (%s)"
+               % checks["lateral_ratio"].get("reference_kind", "elastic"))
     ax[0].invert_yaxis()
     ax[0].set_xlabel("stress [kPa] (compression positive)")
     ax[0].set_ylabel("depth [m]")

@@ -152,10 +152,14 @@ def describe(scene, level):
                 "measured (too long for this machine; the other presets "
                 "were, in %s, for %s)" % (level, opts, e["start"],
                                           table["_source"], study))
+    # errors re-measured since the study (its runs rerun and measured by
+    # the current analysis) replace the study's
+    errors = table["_errors"].format(**dict(e, **e.get("refit", {})))
+    if "refit" in e:
+        errors += " (%s)" % table["_refit_note"]
     cost = "measured %.0f s wall time for %s%s, %s" % (
         sec, timed(scene, e["start"]),
-        "" if where == table["_source"] else " (%s)" % where,
-        table["_errors"].format(**e))
+        "" if where == table["_source"] else " (%s)" % where, errors)
     return "fidelity %s: %s (%s start); %s (%s; measured for %s)" % (
         level, opts, e["start"], cost, table["_source"], study)
 

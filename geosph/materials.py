@@ -150,6 +150,27 @@ class DruckerPrager:
         """Elastic at-rest coefficient ``nu/(1 - nu)``."""
         return self.nu / (1.0 - self.nu)
 
+    def k0_oedometric(self, sigma_v):
+        """The lateral ratio ``sigma_h/sigma_v`` this material takes at rest
+        under a vertical stress ``sigma_v`` (< 0, compression), loaded
+        oedometrically from zero (``sigma_xx = sigma_zz`` by symmetry):
+        the elastic ``nu/(1 - nu)`` while that state lies inside the cone,
+        else the ratio on the cone, ``(sqrt(2/3) |sigma_v| - alpha_phi
+        |sigma_v| - k_c) / ((sqrt(2/3) + 2 alpha_phi) |sigma_v|)`` (0.540
+        for Table 1's cohesionless soil, whose elastic 0.429 lies outside).
+        Works on arrays."""
+        import numpy as np
+        sv = np.abs(np.asarray(sigma_v, dtype=float))
+        r = math.sqrt(2.0 / 3.0)
+        k = self.k0_elastic
+        # F at sigma_h = k sigma_v: ||s|| = r (1 - k) |sv|, I1 = -(1+2k)|sv|
+        F = r * (1.0 - k) * sv - self.alpha_phi * (1.0 + 2.0 * k) * sv - \
+            self.k_c
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cone = (r * sv - self.alpha_phi * sv - self.k_c) / (
+                (r + 2.0 * self.alpha_phi) * sv)
+        return np.where(F > 0.0, cone, k)
+
     @property
     def k0_jaky(self):
         """Jaky's at-rest coefficient ``1 - sin(phi)``."""

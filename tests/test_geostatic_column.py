@@ -183,3 +183,25 @@ def test_saved_state_starts_a_loading_stage_at_rest(settled):
     below = soil.y < meta["height"] - 3 * meta["dx"]
     a = np.hypot(soil.au[below], soil.av[below])
     assert a.max() < 0.01 * 9.81
+
+
+def test_cohesionless_column_rests_on_the_yield_cone(tmp_path):
+    """Table 1's soil without cohesion cannot carry the elastic at-rest
+    state (nu/(1-nu) = 0.429 lies outside its cone): the column yields
+    under its own weight and rests with sigma_xx = sigma_zz on the cone,
+    K = (sqrt(2/3) - alpha_phi)/(sqrt(2/3) + 2 alpha_phi) = 0.540 (the
+    oedometric return, plane strain keeping sigma_zz); measured 0.5401.
+    The check's reference is that ratio, not the elastic one (which made a
+    correct run report a 26 % error)."""
+    out = tmp_path / "c0"
+    r = run(["-d", str(out), "-q", "--cohesion", "0"])
+    assert r.returncode == 0, r.stderr[-3000:]
+    lat = json.load(open(out / "summary.json"))["checks"]["lateral_ratio"]
+    mat = DruckerPrager(26e6, 0.3, 2000, phi=23.1, psi=10.6, c=0)
+    a, q = mat.alpha_phi, np.sqrt(2.0 / 3.0)
+    k = (q - a) / (q + 2 * a)
+    assert k == pytest.approx(0.5403, abs=1e-4)
+    assert lat["reference"] == pytest.approx(k, rel=1e-12)
+    assert lat["reference_kind"] == "yield cone"
+    assert lat["measured"] == pytest.approx(k, rel=0.01)
+    assert lat["szz_over_syy"] == pytest.approx(k, rel=0.01)

@@ -1,0 +1,121 @@
+"""Band angles of the retaining-wall study's key runs, re-measured with
+the band-angle fit x(y).
+
+The trade-off study (``retaining_wall_tradeoff.py``, 2026-12-12) measured
+its angles with a line fitted as y(x) to the band centres; each centre is
+the band's x in a slice of fixed height, so that fit was flattened by
+the centres' scatter (``geosph.retaining.band_angle``).  Its output files
+were not kept.  This script reruns the four runs the fidelity presets
+stand on -- the study's reference (dx 0.05, 0.01 m/s), the paper setting
+(dx 0.1, 0.01 m/s) and the ``fast`` (dx 0.1, 0.1 m/s) and ``balanced``
+(dx 0.05, 0.1 m/s, K0 start) presets -- with the study's own commands
+(``retaining_wall_tradeoff.run_case``: resumable, a completed case is
+not rerun; ``--paper-run DIR`` takes an existing paper-setting run, e.g.
+the README's first command's ``output/retaining_wall``), measures each
+with the current analysis, and writes
+``benchmarks/results/retaining_wall_refit.json``: per run the study's
+angle, the re-measured one and ``P_n``, and each preset's errors against
+the re-measured reference and paper setting, with whether it keeps the
+study's tolerances (``fast``: 1 deg and 3 %, ``balanced``: half).
+
+    python benchmarks/retaining_wall_refit.py [--out DIR] [--threads N]
+        [--paper-run DIR]
+"""
+import argparse
+import json
+import os
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import retaining_wall_tradeoff as study  # noqa: E402
+
+#: (name, dx, wall speed, start): the runs the presets stand on
+RUNS = (("reference", 0.05, 0.01, "settled"),
+        ("paper", 0.1, 0.01, "settled"),
+        ("fast", 0.1, 0.1, "settled"),
+        ("balanced", 0.05, 0.1, "k0"))
+#: the share of the study's tolerances each preset keeps (fidelity.py)
+SHARE = {"fast": 1.0, "balanced": 0.5, "paper": None}
+
+
+def measured(d):
+    """Band angle and final ``P_n`` of the run in ``d``, analysed afresh
+    from its output files (as ``geosph analyse`` does; its summary is
+    left as it is)."""
+    from geosph import retaining
+    m = retaining.analyse(d, figures=False)["metrics"]
+    return m["band_angle_surface_deg"], m["Pn_final"]
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                allow_abbrev=False)
+    p.add_argument("--out", default=os.path.join(HERE, "runs",
+                                                 "retaining_wall_refit"))
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--paper-run", default=None, metavar="DIR",
+                   help="an existing run at the paper setting to measure "
+                   "instead of running it")
+    p.add_argument("--json", default=os.path.join(
+        study.RESULTS, "retaining_wall_refit.json"))
+    a = p.parse_args(argv)
+    with open(os.path.join(study.RESULTS,
+                           "retaining_wall_tradeoff.json")) as f:
+        old = json.load(f)
+
+    def old_angle(dx, v, start):
+        for r in old["runs"]:
+            if (r["dx"], r["wall_velocity"], r["start"]) == (dx, v, start):
+                return r["band_angle"]
+        return None
+
+    rows = {}
+    for name, dx, v, start in RUNS:
+        if name == "paper" and a.paper_run:
+            d = os.path.abspath(a.paper_run)
+        else:
+            study.run_case(a.out, dx, v, start, a.threads)
+            d = os.path.join(a.out, study.case_name(dx, v, start))
+        angle, pn = measured(d)
+        rows[name] = dict(dx=dx, wall_velocity=v, start=start, folder=d,
+                          band_angle_study=old_angle(dx, v, start),
+                          band_angle=angle, Pn_final=pn)
+        print("%-9s dx %-4g V %-4g %-7s angle %.2f (study %.2f) P_n %.2f "
+              "kN/m" % (name, dx, v, start, angle,
+                        rows[name]["band_angle_study"], pn / 1e3))
+    ref, paper = rows["reference"], rows["paper"]
+    tol = old["tolerance"]
+    presets = {}
+    for name in ("fast", "balanced", "paper"):
+        r = rows[name]
+        e = dict(angle_error_deg=abs(r["band_angle"] - ref["band_angle"]),
+                 Pn_error=abs(r["Pn_final"] - ref["Pn_final"]) /
+                 ref["Pn_final"],
+                 angle_error_paper_deg=abs(r["band_angle"] -
+                                           paper["band_angle"]),
+                 Pn_error_paper=abs(r["Pn_final"] - paper["Pn_final"]) /
+                 paper["Pn_final"])
+        if SHARE[name] is not None:
+            e["inside_tolerance"] = bool(
+                e["angle_error_deg"] <= SHARE[name] * tol["angle_deg"] and
+                e["Pn_error"] <= SHARE[name] * tol["Pn"])
+        presets[name] = e
+        print("%-9s against the reference: %.2f deg, %.1f %%; against the "
+              "paper setting: %.2f deg, %.1f %%%s"
+              % (name, e["angle_error_deg"], 100 * e["Pn_error"],
+                 e["angle_error_paper_deg"], 100 * e["Pn_error_paper"],
+                 "" if "inside_tolerance" not in e else
+                 "; inside %g of the tolerances: %s"
+                 % (SHARE[name], e["inside_tolerance"])))
+    out = dict(fit="x(y)", study_fit="y(x)", tolerance=tol, runs=rows,
+               presets=presets)
+    with open(a.json, "w") as f:
+        json.dump(out, f, indent=2)
+        f.write("\n")
+    print("wrote %s" % a.json)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
