@@ -55,12 +55,14 @@ def geostatic_checks(fname, height, dx, material, g=9.81,
       state would lie outside it -- a cohesionless Table 1 column yields
       under its own weight and rests at 0.540, not 0.429);
     * ``settlement``: ``|w - w_ref| / w_ref`` with ``w`` the mean
-      settlement of the top row and ``w_ref = rho g (H^2 - z^2) / (2 M)``
-      the oedometric settlement at that row's depth ``z`` (``= dx/2``;
-      ``rho g H^2 / (2 M)`` at the surface itself).
+      settlement of the top row and ``w_ref`` the oedometric settlement at
+      that row's depth ``z`` (``= dx/2``):
+      ``rho g (H^2 - z^2) / (2 M)`` while the column stays elastic, with
+      the cone's oedometric tangent below the depth where it yields
+      (:meth:`~geosph.materials.DruckerPrager.oedometric_settlement`).
     """
     soil = load_arrays(fname)["soil"]
-    rho, M = material.rho, material.M
+    rho = material.rho
     depth = height - soil.y0
     interior = (depth > margin * dx) & (depth < height - margin * dx)
     sv_ref = -rho * g * depth
@@ -73,8 +75,8 @@ def geostatic_checks(fname, height, dx, material, g=9.81,
     top = depth < dx
     z = float(np.mean(depth[top]))
     w = -float(np.mean(soil.uy[top]))
-    w_ref = rho * g * (height ** 2 - z ** 2) / (2.0 * M)
-    w_surface = rho * g * height ** 2 / (2.0 * M)
+    w_ref = material.oedometric_settlement(height, z, g)
+    w_surface = material.oedometric_settlement(height, 0.0, g)
     return dict(
         interior_particles=int(np.count_nonzero(interior)),
         vertical_stress=dict(max_relative_error=float(sv_err.max()),
@@ -106,7 +108,7 @@ def plot_geostatic(fname, checks, png, height, material, g=9.81):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     soil = load_arrays(fname)["soil"]
-    rho, M = material.rho, material.M
+    rho = material.rho
     depth = height - soil.y0
     d = np.linspace(0, height, 100)
     fig, ax = plt.subplots(1, 2, figsize=(9, 4.5))
@@ -127,8 +129,10 @@ def plot_geostatic(fname, checks, png, height, material, g=9.81):
                     fontsize=9)
     y = np.linspace(0, height, 100)
     ax[1].plot(-soil.uy * 1e3, soil.y0, ".", ms=2, label="SPH")
-    ax[1].plot(rho * g * (height * y - y * y / 2) / M * 1e3, y, "k-", lw=1,
-               label=r"oedometer $\rho g (H z - z^2/2)/M$")
+    ax[1].plot([1e3 * material.oedometric_settlement(height, height - v, g)
+                for v in y], y, "k-", lw=1,
+               label="oedometer (%s)" % checks["lateral_ratio"].get(
+                   "reference_kind", "elastic"))
     ax[1].set_xlabel("settlement [mm]")
     ax[1].set_ylabel("height above base [m]")
     ax[1].legend(fontsize=8)

@@ -172,6 +172,49 @@ class DruckerPrager:
         return np.where(F > 0.0, cone, k)
 
     @property
+    def oedometric_yield_stress(self):
+        """``|sigma_v|`` at which oedometric loading from zero reaches the
+        cone (the elastic state ``sigma_h = nu/(1-nu) sigma_v`` meets
+        ``F = 0``); 0 when the elastic state lies outside the cone at any
+        depth (no cohesion), ``inf`` when it never reaches it."""
+        r, k = math.sqrt(2.0 / 3.0), self.k0_elastic
+        slope = r * (1.0 - k) - self.alpha_phi * (1.0 + 2.0 * k)
+        if slope <= 0.0:
+            return math.inf
+        return self.k_c / slope
+
+    @property
+    def oedometric_tangent(self):
+        """Constrained modulus ``d sigma_v / d eps_v`` of oedometric loading
+        on the cone: ``M - (2 G s + 3 K alpha_psi)(2 G s + 3 K alpha_phi) /
+        (2 G + 9 K alpha_phi alpha_psi)`` with ``s = -sqrt(2/3)`` the
+        vertical component of the unit deviator (the elastic-plastic
+        tangent of the non-associated cone; 32.9 MPa for Table 1 against
+        M = 35 MPa)."""
+        sh = -math.sqrt(2.0 / 3.0)
+        a = 2.0 * self.G * sh + 3.0 * self.K * self.alpha_psi
+        b = 2.0 * self.G * sh + 3.0 * self.K * self.alpha_phi
+        return self.M - a * b / (2.0 * self.G + 9.0 * self.K *
+                                 self.alpha_phi * self.alpha_psi)
+
+    def oedometric_settlement(self, height, z, g=9.81):
+        """Settlement of the level at depth ``z`` of a column of
+        ``height`` under its own weight, loaded oedometrically: the
+        vertical strain is ``sigma_v/M`` up to the yield stress and grows
+        with the tangent on the cone beyond it, integrated from ``z`` to
+        the base (``rho g (H^2 - z^2) / (2 M)`` while all of it is
+        elastic)."""
+        w, H, M = self.rho * g, height, self.M
+        sy = self.oedometric_yield_stress
+        d1 = min(H, max(z, sy / w))         # depth where the cone is met
+        elastic = w * (d1 ** 2 - z ** 2) / (2.0 * M)
+        if d1 >= H:
+            return elastic
+        Mt = self.oedometric_tangent
+        return elastic + (sy / M - sy / Mt) * (H - d1) + \
+            w * (H ** 2 - d1 ** 2) / (2.0 * Mt)
+
+    @property
     def k0_jaky(self):
         """Jaky's at-rest coefficient ``1 - sin(phi)``."""
         return 1.0 - math.sin(math.radians(self.phi))

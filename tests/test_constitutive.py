@@ -184,3 +184,28 @@ def test_jaumann_spin_turns_the_stress_with_the_body():
     assert out[1] == pytest.approx(exact[1, 1], abs=tol)     # -55 kPa
     assert out[3] == pytest.approx(exact[0, 1], abs=tol)     # +25 kPa
     assert abs(out[3] - 25e3) < 1e3 and abs(out[0] + 95e3) < 1e3
+
+
+@pytest.mark.parametrize("psi", [10.6, 0.0, 23.1])
+def test_oedometric_tangent_on_the_cone_is_the_algorithm_s(psi):
+    """The closed-form oedometric tangent of the cone
+    (``DruckerPrager.oedometric_tangent``, used for the yielding column's
+    settlement) equals the stress-point algorithm's response to a small
+    vertical strain from a state on the cone (sigma_h = K sigma_v); the
+    ratio stays on the cone; elastic soil (``c`` large) keeps M."""
+    mat = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=23.1, psi=psi, c=0)
+    sv = -4e4
+    k = float(mat.k0_oedometric(sv))
+    sig = np.array([k * sv, sv, k * sv, 0.0])
+    assert abs(F(mat, sig)) < 1e-9 * abs(sv)
+    de, dt = 1e-7, 1e-3
+    out, deps, _ = update(mat, sig, [0.0, 0.0, 0.0, -de / dt], dt)
+    assert deps > 0
+    assert (out[1] - sig[1]) / -de == pytest.approx(mat.oedometric_tangent,
+                                                   rel=1e-6)
+    assert out[0] / out[1] == pytest.approx(k, rel=1e-9)
+    assert mat.oedometric_tangent < mat.M
+    strong = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=23.1, psi=psi,
+                           c=1e6)
+    assert strong.oedometric_settlement(5.0, 0.0) == pytest.approx(
+        2000 * 9.81 * 25 / (2 * strong.M), rel=1e-12)

@@ -191,8 +191,9 @@ def test_cohesionless_column_rests_on_the_yield_cone(tmp_path):
     under its own weight and rests with sigma_xx = sigma_zz on the cone,
     K = (sqrt(2/3) - alpha_phi)/(sqrt(2/3) + 2 alpha_phi) = 0.540 (the
     oedometric return, plane strain keeping sigma_zz); measured 0.5401.
-    The check's reference is that ratio, not the elastic one (which made a
-    correct run report a 26 % error)."""
+    The check's references are that ratio and the settlement on the cone,
+    not the elastic ones (which made a correct run report errors of 26 %
+    and 9.4 %)."""
     out = tmp_path / "c0"
     r = run(["-d", str(out), "-q", "--cohesion", "0"])
     assert r.returncode == 0, r.stderr[-3000:]
@@ -205,3 +206,11 @@ def test_cohesionless_column_rests_on_the_yield_cone(tmp_path):
     assert lat["reference_kind"] == "yield cone"
     assert lat["measured"] == pytest.approx(k, rel=0.01)
     assert lat["szz_over_syy"] == pytest.approx(k, rel=0.01)
+    # the yielded column is softer: its settlement follows the cone's
+    # oedometric tangent (7.46 mm; measured 7.67, 2.7 %), not the elastic
+    # 7.01 mm
+    st = json.load(open(out / "summary.json"))["checks"]["settlement"]
+    assert st["reference"] == pytest.approx(
+        mat.oedometric_settlement(5.0, st["row_depth"]), rel=1e-12)
+    assert st["reference"] > 1.06 * 2000 * 9.81 * 25 / (2 * mat.M)
+    assert st["measured"] == pytest.approx(st["reference"], rel=0.05)
