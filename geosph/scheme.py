@@ -194,6 +194,12 @@ class SymplecticEuler(EulerIntegrator):
                 sync.exchange = exchange
         if self.skin <= 0.0 or check.stale(nnps.particles):
             pm.update()
+            # PySPH's migration leaves the owner id of some particles it
+            # moved unset (values like 637127456 in the output files): a
+            # rank's real particles are its own
+            rank = pm.comm.Get_rank()
+            for pa in nnps.particles:
+                pa.pid[:pa.get_number_of_particles(real=True)] = rank
             # cell order for the loops' cache (the ghosts stay behind)
             hmax = max(float(pa.h.max()) for pa in nnps.particles
                        if pa.get_number_of_particles())
