@@ -55,25 +55,37 @@ PRESETS = {
         # time_to_result_s: the same runs timed on the current code, alone
         # on the machine (wall_time_s is the study's, older code)
         "_time_source": "benchmarks/results/time_to_result.json",
+        # the study's angles came from a band fit y(x) that the centres'
+        # scatter flattened; the runs the presets stand on were rerun and
+        # measured with the fit x(y): the errors quoted are those
+        "_refit_source": "benchmarks/results/retaining_wall_refit.json",
+        "_refit_note": "re-measured 2026-12-13 with the band fit x(y), "
+                       "benchmarks/results/retaining_wall_refit.json",
         "fast": dict(
             options={"--dx": 0.1, "--wall-velocity": 0.1},
             start="settled", wall_time_s=76.6, time_to_result_s=58.5,
             particle_steps=8.60e7,
             angle_error_deg=0.94, Pn_error=0.0033,
-            angle_error_paper_deg=0.04, Pn_error_paper=0.0079),
+            angle_error_paper_deg=0.04, Pn_error_paper=0.0079,
+            refit=dict(angle_error_deg=0.6524, Pn_error=0.00328,
+                       angle_error_paper_deg=0.0206, Pn_error_paper=0.00589)),
         "balanced": dict(
             options={"--dx": 0.05, "--wall-velocity": 0.1,
                      "--k0-start": None},
             start="k0", wall_time_s=315.2, time_to_result_s=339.7,
             particle_steps=5.09e8,
             angle_error_deg=0.08, Pn_error=0.0048,
-            angle_error_paper_deg=1.06, Pn_error_paper=0.0161),
+            angle_error_paper_deg=1.06, Pn_error_paper=0.0161,
+            refit=dict(angle_error_deg=0.1011, Pn_error=0.00480,
+                       angle_error_paper_deg=0.7741, Pn_error_paper=0.01404)),
         "paper": dict(
             options={"--dx": 0.1, "--wall-velocity": 0.01},
             start="settled", wall_time_s=855.6, time_to_result_s=502.0,
             particle_steps=7.02e8,
             angle_error_deg=0.98, Pn_error=0.0111,
-            angle_error_paper_deg=0.0, Pn_error_paper=0.0),
+            angle_error_paper_deg=0.0, Pn_error_paper=0.0,
+            refit=dict(angle_error_deg=0.6730, Pn_error=0.00912,
+                       angle_error_paper_deg=0.0000, Pn_error_paper=0.00000)),
         "_errors": "band angle {angle_error_deg:.2f} deg and P_n "
                    "{Pn_error:.1%} from the finest run (dx 0.05, 0.01 m/s), "
                    "{angle_error_paper_deg:.2f} deg and {Pn_error_paper:.1%} "

@@ -60,6 +60,32 @@ def test_retaining_wall_presets_follow_the_study():
             t["paper"]["particle_steps"])
 
 
+def test_retaining_wall_errors_are_the_re_measured_ones():
+    """The band angles of the study were measured with the fit y(x), which
+    the centres' scatter flattened; its key runs were rerun and measured
+    with the fit x(y) (benchmarks/retaining_wall_refit.py).  Each preset
+    quotes those errors, and still keeps the share of the study's
+    tolerances it was chosen for (fast: 1 deg and 3 %, balanced: half)."""
+    t = fidelity.PRESETS["retaining_wall"]
+    with open(os.path.join(ROOT, t["_refit_source"])) as f:
+        refit = json.load(f)
+    assert refit["fit"] == "x(y)"
+    for level in fidelity.LEVELS:
+        e, r = t[level]["refit"], refit["presets"][level]
+        for k in ("angle_error_deg", "Pn_error", "angle_error_paper_deg",
+                  "Pn_error_paper"):
+            assert abs(e[k] - r[k]) < (0.005 if "angle" in k else 5e-5), k
+        run = refit["runs"][level]
+        o = t[level]["options"]
+        assert (run["dx"], run["wall_velocity"], run["start"]) == (
+            o["--dx"], o["--wall-velocity"], t[level]["start"])
+        if level != "paper":
+            assert r["inside_tolerance"], level
+        assert "re-measured" in fidelity.describe("retaining_wall", level)
+    assert refit["runs"]["reference"]["dx"] == 0.05 and \
+        refit["runs"]["reference"]["wall_velocity"] == 0.01
+
+
 def test_explicit_options_override_the_preset():
     argv = fidelity.expand_argv("retaining_wall",
                                 ["--fidelity", "balanced", "--dx=0.2"],
