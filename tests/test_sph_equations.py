@@ -562,7 +562,7 @@ def test_plastic_strain_of_a_pass_is_the_stress_point_return():
     evaluate(GeoScheme(["soil"], [], MAT, dx=0.1, gravity=(0, 0)), [soil],
              dt=dt)
     sig = sig0.copy()
-    trd = jaumann_elastic_trial(sig, A.ravel().copy(), dt, MAT.K, MAT.G)
+    jaumann_elastic_trial(sig, A.ravel().copy(), dt, MAT.K, MAT.G)
     assert MAT.yield_function(*sig) > 0               # the trial is outside
     deps = drucker_prager_return(sig, MAT.K, MAT.G, MAT.alpha_phi, MAT.k_c,
                                  MAT.alpha_psi)
