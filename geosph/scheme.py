@@ -194,9 +194,10 @@ class SymplecticEuler(EulerIntegrator):
                 sync.exchange = exchange
         if self.skin <= 0.0 or check.stale(nnps.particles):
             pm.update()
-            # PySPH's migration leaves the owner id of some particles it
-            # moved unset (values like 637127456 in the output files): a
-            # rank's real particles are its own
+            # a rank's real particles are its own: their owner id says so
+            # after every migration (output files were seen with owner ids
+            # like 637127456 on some particles; the cause is not found,
+            # and a serial run showed them too)
             rank = pm.comm.Get_rank()
             for pa in nnps.particles:
                 pa.pid[:pa.get_number_of_particles(real=True)] = rank
