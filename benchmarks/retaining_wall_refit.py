@@ -13,10 +13,12 @@ stand on -- the study's reference (dx 0.05, 0.01 m/s), the paper setting
 not rerun; ``--paper-run DIR`` takes an existing paper-setting run, e.g.
 the README's first command's ``output/retaining_wall``), measures each
 with the current analysis, and writes
-``benchmarks/results/retaining_wall_refit.json``: per run the study's
-angle, the re-measured one and ``P_n``, and each preset's errors against
-the re-measured reference and paper setting, with whether it keeps the
-study's tolerances (``fast``: 1 deg and 3 %, ``balanced``: half).
+``benchmarks/results/retaining_wall_refit.json``: per run the study's row
+(cost, onset; the wall time is this run's, on whatever else the machine
+was doing) with the study's angle, the re-measured one and ``P_n``, and
+each preset's errors against the re-measured reference and paper setting
+(the study's own ``_against``), with whether it keeps the study's
+tolerances (``fast``: 1 deg and 3 %, ``balanced``: half).
 
     python benchmarks/retaining_wall_refit.py [--out DIR] [--threads N]
         [--paper-run DIR]
@@ -74,28 +76,31 @@ def main(argv=None):
     for name, dx, v, start in RUNS:
         if name == "paper" and a.paper_run:
             d = os.path.abspath(a.paper_run)
+            with open(os.path.join(d, "summary.json")) as f:
+                s = json.load(f)
         else:
-            study.run_case(a.out, dx, v, start, a.threads)
+            s = study.run_case(a.out, dx, v, start, a.threads)
             d = os.path.join(a.out, study.case_name(dx, v, start))
         angle, pn = measured(d)
-        rows[name] = dict(dx=dx, wall_velocity=v, start=start, folder=d,
+        # the study's row of the run (cost, onset), with the angle and P_n
+        # measured now
+        rows[name] = dict(study.row(dx, v, start, s), folder=d,
                           band_angle_study=old_angle(dx, v, start),
                           band_angle=angle, Pn_final=pn)
         print("%-9s dx %-4g V %-4g %-7s angle %.2f (study %.2f) P_n %.2f "
               "kN/m" % (name, dx, v, start, angle,
                         rows[name]["band_angle_study"], pn / 1e3))
-    ref, paper = rows["reference"], rows["paper"]
+    # the errors as the study computes them (its own function), against
+    # the re-measured reference and paper setting
+    table = [rows[n] for n in ("reference", "paper", "fast", "balanced")]
+    study._against(table, 0.05, 0.01, "")
+    study._against(table, 0.1, 0.01, "_paper")
     tol = old["tolerance"]
     presets = {}
     for name in ("fast", "balanced", "paper"):
         r = rows[name]
-        e = dict(angle_error_deg=abs(r["band_angle"] - ref["band_angle"]),
-                 Pn_error=abs(r["Pn_final"] - ref["Pn_final"]) /
-                 ref["Pn_final"],
-                 angle_error_paper_deg=abs(r["band_angle"] -
-                                           paper["band_angle"]),
-                 Pn_error_paper=abs(r["Pn_final"] - paper["Pn_final"]) /
-                 paper["Pn_final"])
+        e = {k: r[k] for k in ("angle_error_deg", "Pn_error",
+                               "angle_error_paper_deg", "Pn_error_paper")}
         if SHARE[name] is not None:
             e["inside_tolerance"] = bool(
                 e["angle_error_deg"] <= SHARE[name] * tol["angle_deg"] and

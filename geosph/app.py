@@ -222,11 +222,7 @@ class GeoApplication(Application):
         p = self._params_json()
         if p is None or self.rank != 0:
             return
-        path = self.output_path("params.json")
-        tmp = path + ".tmp"
-        with open(tmp, "w") as f:
-            json.dump(p, f, indent=2)
-        os.replace(tmp, path)
+        write_json(self.output_path("params.json"), p)
 
     def _resume_dir_for(self, output_dir):
         """The folder ``--resume`` names to continue a run writing into
@@ -433,7 +429,7 @@ class GeoApplication(Application):
         s = self.solver
         if not self.options.restart_file:
             return False
-        at_end = s.tf - s.t <= 1e-9 * max(1.0, abs(s.tf))
+        at_end = reached_end(s)
         if not (at_end or s.count >= s.max_steps):
             return False
         if at_end:
@@ -830,8 +826,7 @@ class GeoApplication(Application):
         done = steps - getattr(self, "_start_count", 0)
         # a run cut short by --max-steps did not reach its end time: its
         # results are those of a partial loading
-        short = (steps >= solver.max_steps and solver.tf - solver.t >
-                 1e-9 * max(1.0, abs(solver.tf)))
+        short = steps >= solver.max_steps and not reached_end(solver)
         out = dict(status="stopped_at_max_steps" if short else "completed",
                    particles=counts, particles_total=total, steps=steps)
         if short:
@@ -862,11 +857,14 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
     def _get_help_string(self, action):
         text = action.help or ""
         if (action.default is None or "(default" in text or
-                isinstance(action, argparse._StoreFalseAction) or
-                action.option_strings[:1] and
-                action.option_strings[0].startswith("--no-")):
+                isinstance(action, argparse._StoreFalseAction)):
             return text
         return super()._get_help_string(action)
+
+
+def reached_end(solver):
+    """Whether ``solver`` stands at its final time (to round-off)."""
+    return solver.tf - solver.t <= 1e-9 * max(1.0, abs(solver.tf))
 
 
 def _wait_for_ranks(comm, timeout):
@@ -894,11 +892,8 @@ def write_bytes(path, data):
 
 def write_json(path, data):
     """``data`` as JSON at ``path``, written aside and moved in."""
-    tmp = path + ".tmp"
-    with open(tmp, "w") as f:
-        json.dump(_jsonable(data), f, indent=2, sort_keys=False)
-        f.write("\n")
-    os.replace(tmp, path)
+    write_bytes(path, (json.dumps(_jsonable(data), indent=2) + "\n")
+                .encode())
 
 
 def _jsonable(x):

@@ -162,14 +162,11 @@ class DruckerPrager:
         import numpy as np
         sv = np.abs(np.asarray(sigma_v, dtype=float))
         r = math.sqrt(2.0 / 3.0)
-        k = self.k0_elastic
-        # F at sigma_h = k sigma_v: ||s|| = r (1 - k) |sv|, I1 = -(1+2k)|sv|
-        F = r * (1.0 - k) * sv - self.alpha_phi * (1.0 + 2.0 * k) * sv - \
-            self.k_c
         with np.errstate(divide="ignore", invalid="ignore"):
             cone = (r * sv - self.alpha_phi * sv - self.k_c) / (
                 (r + 2.0 * self.alpha_phi) * sv)
-        return np.where(F > 0.0, cone, k)
+        return np.where(sv > self.oedometric_yield_stress, cone,
+                        self.k0_elastic)
 
     @property
     def oedometric_yield_stress(self):
