@@ -28,12 +28,13 @@ import sys
 
 from geosph import fault, fidelity, validate
 from geosph.app import UserError
-from geosph.geometry import (fault_basement, marker_layers, rectangle,
-                             soil_array, wall_array, wall_layers_needed)
+from geosph.geometry import (at_rest_stress, fault_basement, marker_layers,
+                             rectangle, soil_array, wall_array,
+                             wall_layers_needed)
 from geosph.materials import DruckerPrager
 from geosph.scheme import GeoScheme
-from geosph.stages import (StagedApplication, merge_summary,
-                           output_schedule, run_two_stage)
+from geosph.stages import (StagedApplication, add_start_options, k0_choice,
+                           merge_summary, output_schedule, run_two_stage)
 
 DESCRIPTION = ("blind fault through a weak layer (paper section 5): "
                "shear band from the fault tip, critical slip, surface "
@@ -83,11 +84,7 @@ def scene_options(parser):
     parser.add_argument("--fine-until", type=float, default=3.0,
                         dest="fine_until", help="slip [m] up to which "
                         "outputs are five times finer (default 3)")
-    parser.add_argument("--init-from", default=None, dest="init_from",
-                        help="folder (or file) of a saved geostatic state")
-    parser.add_argument("--k0-start", action="store_true", dest="k0_start",
-                        default=False, help="start from a K0 (Jaky) stress "
-                        "state instead of settling")
+    add_start_options(parser, "the sediment")
     fidelity.add_option(parser, "fault_propagation")
     parser.add_argument("--ke-ratio", type=float, default=1e-5,
                         dest="ke_ratio", help="settling ends when KE < "
@@ -137,7 +134,6 @@ class FaultPropagation(StagedApplication):
         if not 0.0 < o.dip < 90.0:
             raise UserError("--dip %g is invalid; valid: 0 < dip < 90 deg"
                             % o.dip)
-        validate.exclusive(o, "--init-from", "--k0-start")
         o.length = validate.particles_across("--length", o.length, o.dx,
                                              minimum=20) * o.dx
         o.height = validate.particles_across("--height", o.height, o.dx,
@@ -147,6 +143,7 @@ class FaultPropagation(StagedApplication):
         if self.stage == "load":
             self.check_slip(o)
         self.scheme.material = DruckerPrager(**material(o))
+        k0_choice(o, self.scheme.material, o.height, G)
         self.scheme.dx = o.dx
         validate.wall_speed("--slip-velocity", o.slip_velocity,
                             self.scheme.material)
@@ -217,9 +214,7 @@ class FaultPropagation(StagedApplication):
         x, y = rectangle(0.0, o.length, 0.0, o.height, o.dx)
         stress = None
         if o.k0_start:
-            k0 = mat.k0_jaky
-            sv = -mat.rho * G * (o.height - y)
-            stress = (k0 * sv, sv, k0 * sv, 0.0)
+            stress = at_rest_stress(mat, o.height - y, o.k0, G)
         pa = soil_array("soil", x, y, mat, o.dx, s.hdx, stress=stress)
         pa.add_property("layer", data=marker_layers(y, o.height, o.markers))
         return pa
@@ -259,7 +254,7 @@ class FaultPropagation(StagedApplication):
                     material=material(o), cfl=self.scheme.cfl,
                     kernel_correction=self.scheme.kernel_correction,
                     artificial_stress=self.scheme.uses_artificial_stress(),
-                    start="k0" if o.k0_start else "settled",
+                    start="k0" if o.k0_start else "settled", k0=o.k0,
                     fidelity=o.fidelity,
                     init_from=self.state_record())
 

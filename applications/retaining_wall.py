@@ -23,13 +23,13 @@ from geosph import fidelity
 from geosph import retaining as rw
 from geosph import validate
 from geosph.app import UserError
-from geosph.geometry import (PART_CODES, box_walls, friction_coefficient,
-                             rectangle, soil_array, wall_array,
-                             wall_layers_needed)
+from geosph.geometry import (PART_CODES, at_rest_stress, box_walls,
+                             friction_coefficient, rectangle, soil_array,
+                             wall_array, wall_layers_needed)
 from geosph.materials import DruckerPrager
 from geosph.scheme import GeoScheme
-from geosph.stages import (StagedApplication, merge_summary,
-                           output_schedule, run_two_stage)
+from geosph.stages import (StagedApplication, add_start_options, k0_choice,
+                           merge_summary, output_schedule, run_two_stage)
 
 DESCRIPTION = ("backfill behind a moving retaining wall (paper section 4): "
                "active/passive shear band, wall forces, band angle")
@@ -63,12 +63,7 @@ def scene_options(parser):
                         "passive)")
     parser.add_argument("--height", type=float, default=HEIGHT,
                         help="backfill height H [m] (default 5)")
-    parser.add_argument("--init-from", default=None, dest="init_from",
-                        help="folder (or file) of a saved geostatic state to "
-                        "start the loading from")
-    parser.add_argument("--k0-start", action="store_true", dest="k0_start",
-                        default=False, help="start loading from a K0 "
-                        "stress state (Jaky) instead of settling")
+    add_start_options(parser, "the backfill")
     parser.add_argument("--fine-until", type=float, default=0.0,
                         dest="fine_until", help="wall displacement [m] up "
                         "to which outputs are five times more frequent "
@@ -97,7 +92,6 @@ class RetainingWall(StagedApplication):
     # Material (Table 1) and geometry, checked before anything runs.
     def consume_user_options(self):
         o = self.options
-        validate.exclusive(o, "--init-from", "--k0-start")
         if o.final_time is not None:
             raise UserError("--tf conflicts with --wall-displacement and "
                             "--wall-velocity, which set the duration; give "
@@ -132,6 +126,7 @@ class RetainingWall(StagedApplication):
                             "longer --length or a smaller displacement"
                             % (o.wall_displacement, o.length))
         self.scheme.material = DruckerPrager(**TABLE1)
+        k0_choice(o, self.scheme.material, o.height, G)
         self.scheme.dx = o.dx
 
     def configure_scheme(self):
@@ -160,9 +155,7 @@ class RetainingWall(StagedApplication):
         x, y = rectangle(0.0, o.length, 0.0, o.height, o.dx)
         stress = None
         if o.k0_start:
-            k0 = mat.k0_jaky
-            sv = -mat.rho * G * (o.height - y)
-            stress = (k0 * sv, sv, k0 * sv, 0.0)
+            stress = at_rest_stress(mat, o.height - y, o.k0, G)
         soil = soil_array("soil", x, y, mat, o.dx, s.hdx, stress=stress)
         layers = wall_layers_needed(s.hdx)
         parts = box_walls(o.length, o.height, o.dx, layers,
@@ -240,7 +233,7 @@ class RetainingWall(StagedApplication):
                     wall_displacement=o.wall_displacement,
                     wall_friction=o.wall_friction, length=o.length,
                     height=o.height, material=TABLE1,
-                    start="k0" if o.k0_start else "settled",
+                    start="k0" if o.k0_start else "settled", k0=o.k0,
                     init_from=self.state_record(),
                     cfl=self.scheme.cfl, fidelity=o.fidelity,
                     kernel_correction=self.scheme.kernel_correction)

@@ -3,10 +3,10 @@
 A soil body ``--height`` high with a flat crest ``--crest`` long on the
 left and a slope face at ``--angle`` degrees to the horizontal on the
 right rests on a rough base that runs on past the toe; a free-slip wall
-holds it on the left.  It starts from an at-rest (Jaky K0) stress under
-its local overburden and gravity acts from t = 0, with no damping.  For a
-cohesionless soil the infinite-slope factor of safety is
-``tan(phi) / tan(angle)``: below 1 (the default 45 deg slope, phi = 20
+holds it on the left.  It starts from an at-rest stress under its local
+overburden (the material's own K0, or ``--k0``) and gravity acts from
+t = 0, with no damping.  For a cohesionless soil the infinite-slope
+factor of safety is ``tan(phi) / tan(angle)``: below 1 (the default 45 deg slope, phi = 20
 deg) the face slides and the crest moves on; with cohesion
 (``--cohesion 20e3``) the same slope stands with only an elastic
 adjustment.  This is the example of ``docs/write_your_own_scene.rst``.
@@ -26,8 +26,8 @@ import numpy as np
 
 from geosph import validate
 from geosph.app import GeoApplication, UserError
-from geosph.geometry import (box_walls, rectangle, soil_array,
-                             wall_array, wall_layers_needed)
+from geosph.geometry import (at_rest_stress, box_walls, rectangle,
+                             soil_array, wall_array, wall_layers_needed)
 from geosph.materials import DruckerPrager
 from geosph.scheme import GeoScheme
 
@@ -65,6 +65,10 @@ class SlopeSelfWeight(GeoApplication):
         add("--phi", type=float, default=20.0, help="friction angle [deg]")
         add("--psi", type=float, default=0.0, help="dilation angle [deg]")
         add("--cohesion", type=float, default=0.0, help="cohesion [Pa]")
+        add("--k0", default="material", help="at-rest ratio sigma_h/sigma_v "
+            "of the start: 'material' (the default: the material's own "
+            "at-rest ratio, on its cone where nu/(1-nu) lies outside), "
+            "'jaky' (1 - sin(phi)) or a number")
 
     def create_scheme(self):
         # the material is replaced by the one the options give
@@ -86,6 +90,8 @@ class SlopeSelfWeight(GeoApplication):
         self.scheme.material = DruckerPrager(E=o.E, nu=o.nu, rho=o.rho,
                                              phi=o.phi, psi=o.psi,
                                              c=o.cohesion)
+        o.k0 = validate.at_rest_ratio(o.k0, self.scheme.material, o.height,
+                                      G)
         self.scheme.dx = o.dx
 
     def configure_scheme(self):
@@ -102,10 +108,8 @@ class SlopeSelfWeight(GeoApplication):
         keep = y < surface
         x, y, surface = x[keep], y[keep], surface[keep]
         # at-rest stress under the local overburden
-        sv = -mat.rho * G * (surface - y)
-        k0 = mat.k0_jaky
         soil = soil_array("soil", x, y, mat, o.dx, s.hdx,
-                          stress=(k0 * sv, sv, k0 * sv, 0.0))
+                          stress=at_rest_stress(mat, surface - y, o.k0, G))
         layers = wall_layers_needed(s.hdx)
         parts = box_walls(toe + o.runout, o.height, o.dx, layers,
                           right=False, top_extra=0.5 * o.height)

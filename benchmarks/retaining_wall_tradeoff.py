@@ -2,8 +2,8 @@
 
 Runs the active case at ``dx`` in {0.2, 0.1, 0.05} m and wall speed in
 {0.01, 0.03, 0.1} m/s (each from its own settled state, plus K0 starts
-instead of settling at dx = 0.1 and, for the fastest loading, at dx =
-0.05), and reports for each: wall time, particle-steps, band angle at the
+with Jaky's K0 instead of settling at dx = 0.1 and, for the fastest
+loading, at dx = 0.05), and reports for each: wall time, particle-steps, band angle at the
 surface, localisation onset, ``P_n`` at 0.16 m, and the errors against the
 reference run (finest, slowest: dx = 0.05, 0.01 m/s) and against the
 paper's setting.  Resumable: a case whose ``summary.json`` exists is not
@@ -64,7 +64,10 @@ def run_case(out, dx, v, start, threads, share=False):
            "--mode", "active", "--dx", str(dx), "--wall-velocity", str(v),
            "-q", "-d", d, "--overwrite"]     # a case not done: start over
     if start == "k0":
-        cmd.append("--k0-start")
+        # the study's K0 starts were Jaky's (the default K0 then)
+        cmd += ["--k0-start", "--k0", "jaky"]
+    elif start.startswith("k0_"):       # k0_material: --k0 material
+        cmd += ["--k0-start", "--k0", start[3:]]
     settle = os.path.join(d, "geostatic", "settled_state.json")
     state = shared_state(out, dx, name) if share and start == "settled" \
         else None

@@ -69,15 +69,22 @@ PRESETS = {
             angle_error_paper_deg=0.04, Pn_error_paper=0.0079,
             refit=dict(angle_error_deg=0.6524, Pn_error=0.00328,
                        angle_error_paper_deg=0.0206, Pn_error_paper=0.00589)),
+        # the study's K0 start was Jaky's; the preset now starts from the
+        # default K0, the material's own (0.540 on the cone), rerun and
+        # measured by benchmarks/k0_start.py: its errors are quoted (the
+        # study's run, Jaky: 0.10 deg, 0.5 %; same particle-steps)
         "balanced": dict(
             options={"--dx": 0.05, "--wall-velocity": 0.1,
                      "--k0-start": None},
-            start="k0", wall_time_s=315.2, time_to_result_s=339.7,
-            particle_steps=5.09e8,
+            start="k0", k0="material", wall_time_s=315.2,
+            time_to_result_s=339.7, particle_steps=5.09e8,
             angle_error_deg=0.08, Pn_error=0.0048,
             angle_error_paper_deg=1.06, Pn_error_paper=0.0161,
-            refit=dict(angle_error_deg=0.1011, Pn_error=0.00480,
-                       angle_error_paper_deg=0.7741, Pn_error_paper=0.01404)),
+            refit_source="benchmarks/results/k0_start.json",
+            refit_note="K0 = the material's own, re-measured 2026-12-13, "
+                       "benchmarks/results/k0_start.json",
+            refit=dict(angle_error_deg=0.2511, Pn_error=0.00817,
+                       angle_error_paper_deg=0.4220, Pn_error_paper=0.01744)),
         "paper": dict(
             options={"--dx": 0.1, "--wall-velocity": 0.01},
             start="settled", wall_time_s=855.6, time_to_result_s=502.0,
@@ -168,12 +175,14 @@ def describe(scene, level):
     # the current analysis) replace the study's
     errors = table["_errors"].format(**dict(e, **e.get("refit", {})))
     if "refit" in e:
-        errors += " (%s)" % table["_refit_note"]
+        errors += " (%s)" % e.get("refit_note", table["_refit_note"])
     cost = "measured %.0f s wall time for %s%s, %s" % (
         sec, timed(scene, e["start"]),
         "" if where == table["_source"] else " (%s)" % where, errors)
-    return "fidelity %s: %s (%s start); %s (%s; measured for %s)" % (
-        level, opts, e["start"], cost, table["_source"], study)
+    start = "%s start" % e["start"] + (" with the %s K0" % e["k0"]
+                                       if "k0" in e else "")
+    return "fidelity %s: %s (%s); %s (%s; measured for %s)" % (
+        level, opts, start, cost, table["_source"], study)
 
 
 def timed(scene, start=None):

@@ -11,7 +11,8 @@ from pysph.base.utils import get_particle_array
 
 __all__ = ["rectangle", "box_walls", "fault_basement", "soil_array",
            "wall_array", "wall_layers_needed",
-           "friction_coefficient", "marker_layers", "PART_CODES"]
+           "friction_coefficient", "marker_layers", "PART_CODES",
+           "at_rest_stress"]
 
 
 def wall_layers_needed(hdx, radius_scale=2.0):
@@ -71,6 +72,24 @@ def soil_array(name, x, y, material, dx, hdx=1.5, stress=None):
     if stress is not None:
         pa.s00[:], pa.s11[:], pa.s22[:], pa.s01[:] = stress
     return pa
+
+
+def at_rest_stress(material, depth, k0="material", g=9.81):
+    """A K0 start (SPEC 3.11): ``sigma_v = -rho g depth`` and
+    ``sigma_xx = sigma_zz = K0 sigma_v``, no shear, as the tuple
+    ``(s00, s11, s22, s01)`` of :func:`soil_array`.  ``k0``:
+    ``"material"`` (the material's own at-rest ratio at each depth,
+    :meth:`~geosph.materials.DruckerPrager.k0_oedometric`), ``"jaky"``
+    (``1 - sin(phi)``) or a number (checked by
+    :func:`geosph.validate.at_rest_ratio`)."""
+    sv = -material.rho * g * np.asarray(depth, dtype=float)
+    if k0 == "jaky":
+        k = material.k0_jaky
+    elif k0 == "material":
+        k = material.k0_oedometric(sv)
+    else:
+        k = float(k0)
+    return k * sv, sv, k * sv, 0.0
 
 
 def fault_basement(length, dx, layers, x_tip, dip_deg, depth, side_height):

@@ -216,6 +216,22 @@ class DruckerPrager:
         """Jaky's at-rest coefficient ``1 - sin(phi)``."""
         return 1.0 - math.sin(math.radians(self.phi))
 
+    def lateral_ratio_range(self, sigma_v):
+        """The ratios ``K = sigma_h/sigma_v`` (``sigma_xx = sigma_zz``, no
+        shear) for which the state under vertical stress ``sigma_v`` (< 0)
+        lies on or inside the cone: ``(K_low, K_high)``, the active and the
+        passive limit; ``K_high`` is ``inf`` when the cone never closes on
+        that side (``sqrt(2/3) <= 2 alpha_phi``).  Cohesion widens the range
+        at shallow depth, so the deepest ``sigma_v`` gives the narrowest."""
+        sv = abs(float(sigma_v))
+        r, a = math.sqrt(2.0 / 3.0), self.alpha_phi
+        if sv == 0.0:
+            return 0.0, math.inf
+        low = max(0.0, (r * sv - a * sv - self.k_c) / ((r + 2.0 * a) * sv))
+        if r - 2.0 * a <= 0.0:
+            return low, math.inf
+        return low, (r * sv + a * sv + self.k_c) / ((r - 2.0 * a) * sv)
+
     @property
     def apex_I1(self):
         """First invariant at the apex of the cone, ``k_c/alpha_phi`` (inf if phi = 0)."""

@@ -40,7 +40,7 @@ from .materials import (DruckerPrager, arthur_angle, coulomb_angle,
 from .restart import one_per_step
 
 __all__ = ["MOBILE", "WallForce", "band_centres", "band_angle",
-           "limit_values", "analyse"]
+           "limit_values", "at_rest_force", "analyse"]
 
 #: ``part`` code of the mobile wall (the left wall of :func:`box_walls`)
 MOBILE = 1
@@ -206,6 +206,17 @@ def coulomb_k(phi, delta, active=True):
     return math.cos(p) ** 2 / (math.cos(d) * s * s)
 
 
+def at_rest_force(material, height, n=400):
+    """``P_n`` per metre of wall of the material's own at-rest state
+    (``k0_oedometric`` at each depth, the default K0 start): the integral
+    of ``K(z) rho g z`` over the height (``K rho g H^2 / 2`` where ``K``
+    does not vary, as without cohesion); midpoint rule, ``n`` slices."""
+    import numpy as np
+    z = (np.arange(n) + 0.5) * height / n
+    sv = material.rho * G * z
+    return float(np.sum(material.k0_oedometric(-sv) * sv) * height / n)
+
+
 def limit_values(material, height, mode, delta):
     """Limit-equilibrium forces per metre of wall and the band angles."""
     active = mode == "active"
@@ -221,6 +232,7 @@ def limit_values(material, height, mode, delta):
         coulomb_Pv=k_c * half * math.sin(math.radians(delta)),
         at_rest_jaky_Pn=material.k0_jaky * half,
         at_rest_elastic_Pn=material.k0_elastic * half,
+        at_rest_material_Pn=at_rest_force(material, height),
         coulomb_angle=coulomb_angle(phi, active),
         roscoe_angle=roscoe_angle(psi, active),
         arthur_angle=arthur_angle(phi, psi, active))
@@ -368,6 +380,9 @@ def plot_forces(rows, ref, mode, png):
                   label="Rankine")
     ax[0].axhline(ref["at_rest_jaky_Pn"] / 1e3, color="c", ls="-.",
                   label="at rest (Jaky)")
+    if "at_rest_material_Pn" in ref:
+        ax[0].axhline(ref["at_rest_material_Pn"] / 1e3, color="m", ls="-.",
+                      label="at rest (material)")
     ax[0].set_ylabel(r"$P_n$ [kN/m]")
     ax[1].plot(d, pv, "o-", ms=3, label="SPH")
     ax[1].axhline(ref["coulomb_Pv"] / 1e3 * (1 if mode == "active" else -1),

@@ -22,6 +22,7 @@ from .restart import latest_output
 from .settle import KineticEnergySettling, check_state, load_state, save_state
 
 __all__ = ["StagedApplication", "run_two_stage", "strip_options",
+           "add_start_options", "k0_choice",
            "state_file", "merge_summary", "saved_state_complete",
            "output_schedule"]
 
@@ -134,6 +135,46 @@ def _check_resume(resume, out, settle_dir, fname):
     _refuse("--resume %s: no output of a %s run there to continue "
             "(neither %s_<step> files nor a geostatic/ stage)"
             % (out, fname, fname))
+
+
+def add_start_options(parser, what="the soil"):
+    """The options that choose how a scene's loading starts: settled (the
+    default), ``--init-from DIR`` or ``--k0-start`` with ``--k0``."""
+    parser.add_argument("--init-from", default=None, dest="init_from",
+                        help="folder (or file) of a saved geostatic state to "
+                        "start the loading from")
+    parser.add_argument("--k0-start", action="store_true", dest="k0_start",
+                        default=False, help="start the loading from a K0 "
+                        "stress state of %s instead of settling it (see "
+                        "--k0)" % what)
+    parser.add_argument("--k0", default=None, dest="k0",
+                        help="lateral ratio sigma_h/sigma_v of --k0-start: "
+                        "'material' (the default: the ratio the material "
+                        "takes at rest, on its yield cone where the elastic "
+                        "nu/(1-nu) lies outside it, as the settling "
+                        "leaves it), 'jaky' (1 - sin(phi)) or a number")
+
+
+def k0_choice(options, material, depth, g=9.81):
+    """Checks ``--k0`` against ``--k0-start`` and the material down to
+    ``depth``; sets ``options.k0`` to ``"material"`` (the default),
+    ``"jaky"`` or the number (``None`` without ``--k0-start``).
+
+    The default is the material's own at-rest ratio because it is the
+    state the settling leaves (``benchmarks/k0_start.py``) and the one
+    the paper describes for Table 1's backfill: "at K0 condition all
+    points within the backfill yield from imposing the gravity load
+    alone" -- on the cone, where Jaky's 0.608 lies inside it."""
+    from .validate import UserError, at_rest_ratio, exclusive
+    exclusive(options, "--init-from", "--k0-start")
+    if not options.k0_start:
+        if options.k0 is not None:
+            raise UserError("--k0 %s sets the K0 start's ratio and needs "
+                            "--k0-start (the settling makes its own at-rest "
+                            "state)" % options.k0)
+        return
+    options.k0 = at_rest_ratio("material" if options.k0 is None else
+                               options.k0, material, depth, g)
 
 
 def _rank0():

@@ -26,7 +26,7 @@ __all__ = ["UserError", "MIN_ACROSS", "MAX_WALL_MACH", "MAX_CFL",
            "particles_across", "exclusive", "writable_dir", "wall_speed",
            "cfl_factor", "contact", "omp_schedule", "gpu_backend",
            "output_file", "fresh_output_dir", "output_volume",
-           "size_text"]
+           "size_text", "at_rest_ratio"]
 
 
 class UserError(ValueError):
@@ -235,6 +235,43 @@ def wall_speed(name, speed, material, allow_zero=False):
             "or a stiffer material" % (name, v, MAX_WALL_MACH, c,
                                        MAX_WALL_MACH * c))
     return v
+
+
+def at_rest_ratio(value, material, depth, g=9.81, name="--k0"):
+    """The lateral ratio of a K0 start: ``jaky`` (``1 - sin(phi)``),
+    ``material`` (the ratio this material takes at rest under oedometric
+    loading, :meth:`~geosph.materials.DruckerPrager.k0_oedometric`: what a
+    settling stage gives) or a number.  A state outside the yield cone
+    anywhere down to ``depth`` is refused: its first step would be a
+    plastic collapse onto the cone, not a start at rest.  Returns
+    ``"jaky"``, ``"material"`` or the number."""
+    text = str(value).strip().lower()
+    if text == "material":
+        return text
+    if text == "jaky":
+        k, what = material.k0_jaky, "Jaky's 1 - sin(phi) = %.4g" % \
+            material.k0_jaky
+    else:
+        try:
+            k = float(text)
+        except ValueError:
+            raise UserError("%s %r is invalid; valid: jaky, material or a "
+                            "ratio sigma_h/sigma_v > 0" % (name, value))
+        if not (math.isfinite(k) and k > 0):
+            raise UserError("%s %r is invalid; valid: jaky, material or a "
+                            "ratio sigma_h/sigma_v > 0" % (name, value))
+        what = "%g" % k
+    sv = -material.rho * g * depth
+    low, high = material.lateral_ratio_range(sv)
+    if not low * (1 - 1e-9) <= k <= high * (1 + 1e-9):
+        raise UserError(
+            "%s: K0 = %s puts the soil outside its yield cone at %g m "
+            "depth (phi = %g deg, c = %g Pa); valid there: %.4g <= K0 <= "
+            "%.4g, or '%s material' (the material's own at-rest ratio, "
+            "%.4g there)" % (name, what, depth, material.phi,
+                                   material.c, low, high, name,
+                                   float(material.k0_oedometric(sv))))
+    return text if text == "jaky" else k
 
 
 def cfl_factor(value):

@@ -209,3 +209,59 @@ def test_oedometric_tangent_on_the_cone_is_the_algorithm_s(psi):
                            c=1e6)
     assert strong.oedometric_settlement(5.0, 0.0) == pytest.approx(
         2000 * 9.81 * 25 / (2 * strong.M), rel=1e-12)
+
+
+@pytest.mark.parametrize("phi,c", [(23.1, 0.0), (30.0, 100e3), (10.0, 0.0)])
+def test_lateral_ratio_range_is_where_the_state_meets_the_cone(phi, c):
+    """The admissible K0 range of a K0 start: at each end the state
+    ``(K sv, sv, K sv, 0)`` lies on the cone (F = 0, evaluated by the
+    yield function, not by the closed form), 1 % inside it is elastic (F
+    < 0) and 1 % outside it is not (F > 0); for c = 0 the lower end is the
+    cone ratio k0_oedometric gives (0.5403 for Table 1)."""
+    mat = DruckerPrager(E=26e6, nu=0.3, rho=2000.0, phi=phi, psi=0.0, c=c)
+    sv = -2000.0 * 9.81 * 20.0
+    low, high = mat.lateral_ratio_range(sv)
+    scale = abs(sv)
+    for k, inward in ((low, 1.01), (high, 0.99)):
+        assert abs(mat.yield_function(k * sv, sv, k * sv, 0.0)) < 1e-9 * scale
+        kin, kout = k * inward, k / inward
+        assert mat.yield_function(kin * sv, sv, kin * sv, 0.0) < 0
+        assert mat.yield_function(kout * sv, sv, kout * sv, 0.0) > 0
+    if c == 0.0:
+        assert float(mat.k0_oedometric(sv)) == pytest.approx(low, rel=1e-12)
+        if phi == 23.1:
+            assert low == pytest.approx(0.5403, abs=1e-4)
+    else:
+        # cohesion widens the range nearer the surface
+        lo2, hi2 = mat.lateral_ratio_range(0.5 * sv)
+        assert lo2 < low and hi2 > high
+
+
+def test_at_rest_force_of_the_material_s_own_k0():
+    """The wall force of the default K0 start: K rho g H^2 / 2 with the
+    cone's K = 0.5403 for Table 1 (132.5 kN/m for H = 5 m); the elastic
+    nu/(1-nu) with a cohesion that keeps the whole height inside the cone;
+    between the two where the cone is met part-way down (the integral of
+    K(z) rho g z, checked against a fine sum of the closed-form K)."""
+    from geosph.retaining import at_rest_force
+    w, H = 2000.0 * 9.81, 5.0
+    dp = dict(E=26e6, nu=0.3, rho=2000.0, phi=23.1, psi=10.6)
+    sand = DruckerPrager(c=0.0, **dp)
+    assert at_rest_force(sand, H) == pytest.approx(0.5403 * w * H * H / 2,
+                                                   rel=1e-4)
+    stiff = DruckerPrager(c=1e6, **dp)
+    assert at_rest_force(stiff, H) == pytest.approx(
+        0.3 / 0.7 * w * H * H / 2, rel=1e-12)
+    # c = 5 kPa: elastic down to the depth where the elastic state meets
+    # the cone, the cone's ratio (r S - a S - k_c) / ((r + 2 a) S) below
+    mid = DruckerPrager(c=5e3, **dp)
+    r, a, kc = math.sqrt(2.0 / 3.0), mid.alpha_phi, mid.k_c
+    zy = kc / (r * (1 - 0.3 / 0.7) - a * (1 + 2 * 0.3 / 0.7)) / w
+    assert 0 < zy < H
+    z = np.linspace(1e-9, H, 20001)
+    S = w * z
+    k = np.where(z < zy, 0.3 / 0.7, (r * S - a * S - kc) / ((r + 2 * a) * S))
+    ref = np.trapezoid(k * S, z)
+    got = at_rest_force(mid, H)
+    assert got == pytest.approx(ref, rel=1e-4)
+    assert at_rest_force(stiff, H) < got < at_rest_force(sand, H)

@@ -105,6 +105,18 @@ def test_marker_layers_continuous_away_from_band(which, request):
 
 @pytest.mark.parametrize("which", ["extension", "contraction"])
 def test_surface_angle_between_roscoe_and_coulomb_bounds(which, request):
+    """The surface band angle lies within 10 deg of the Roscoe-Coulomb
+    bounds (contraction 30-45 deg, extension 45-60 deg for phi 30, psi 0).
+    The slack is what this resolution allows, not a choice: measured at
+    this CI setting (16 particle rows across the 40 m
+    layer, 2-3 m of slip) contraction gave 49.9 deg and extension 36.8
+    deg, and the fault study at dx 2 m with 12 m of slip
+    (benchmarks/results/fault_study.json) spread 20-37 deg in
+    contraction and 41-67 deg in extension over dips, cohesions and
+    dilations (at dx 1 m the 30-degree reverse fault's mean angle was
+    41.3 deg, inside its bounds: fault_tradeoff.json; finer CI settings
+    were not measured).  The test still fails for a band at the fault's
+    dip in contraction or a flat one."""
     s, _ = request.getfixturevalue(which)
     r = s["references"]
     lo = min(r["roscoe_angle"], r["coulomb_angle"]) - 10.0

@@ -60,28 +60,51 @@ def test_retaining_wall_presets_follow_the_study():
             t["paper"]["particle_steps"])
 
 
+def default_k0():
+    """The K0 a --k0-start takes when --k0 is not given."""
+    from argparse import Namespace
+    from geosph.materials import DruckerPrager
+    from geosph.stages import k0_choice
+    o = Namespace(k0_start=True, k0=None, init_from=None)
+    k0_choice(o, DruckerPrager(E=26e6, nu=0.3, rho=2000.0, phi=23.1,
+                               psi=10.6), 5.0)
+    return o.k0
+
+
 def test_retaining_wall_errors_are_the_re_measured_ones():
     """The band angles of the study were measured with the fit y(x), which
     the centres' scatter flattened; its key runs were rerun and measured
-    with the fit x(y) (benchmarks/retaining_wall_refit.py).  Each preset
-    quotes those errors, and still keeps the share of the study's
-    tolerances it was chosen for (fast: 1 deg and 3 %, balanced: half)."""
+    with the fit x(y) (benchmarks/retaining_wall_refit.py; the balanced
+    preset's K0 start, now the material's own K0, by
+    benchmarks/k0_start.py).  Each preset quotes those errors, and still
+    keeps the share of the study's tolerances it was chosen for (fast: 1
+    deg and 3 %, balanced: half)."""
     t = fidelity.PRESETS["retaining_wall"]
-    with open(os.path.join(ROOT, t["_refit_source"])) as f:
-        refit = json.load(f)
-    assert refit["fit"] == "x(y)"
     for level in fidelity.LEVELS:
+        source = t[level].get("refit_source", t["_refit_source"])
+        with open(os.path.join(ROOT, source)) as f:
+            refit = json.load(f)
+        assert refit["fit"] == "x(y)"
         e, r = t[level]["refit"], refit["presets"][level]
         for k in ("angle_error_deg", "Pn_error", "angle_error_paper_deg",
                   "Pn_error_paper"):
             assert abs(e[k] - r[k]) < (0.005 if "angle" in k else 5e-5), k
         run = refit["runs"][level]
         o = t[level]["options"]
+        # a K0 start's run names its K0 (k0_material) where it is not
+        # Jaky's, the study's
+        start = t[level]["start"] + ("_" + t[level]["k0"] if "k0" in
+                                     t[level] else "")
+        if t[level]["start"] == "k0":
+            # the preset gives no --k0: the run it quotes used the default
+            assert t[level]["k0"] == default_k0()
         assert (run["dx"], run["wall_velocity"], run["start"]) == (
-            o["--dx"], o["--wall-velocity"], t[level]["start"])
+            o["--dx"], o["--wall-velocity"], start)
         if level != "paper":
             assert r["inside_tolerance"], level
         assert "re-measured" in fidelity.describe("retaining_wall", level)
+    with open(os.path.join(ROOT, t["_refit_source"])) as f:
+        refit = json.load(f)
     assert refit["runs"]["reference"]["dx"] == 0.05 and \
         refit["runs"]["reference"]["wall_velocity"] == 0.01
 

@@ -100,6 +100,17 @@ WALL = [
     (["--dx", "1.2"], "--length = 10 m holds only 8 particles"),
     (["--init-from", "somewhere", "--k0-start"],
      "--init-from and --k0-start exclude each other"),
+    # Table 1 (phi 23.1, c 0): inside the cone for 0.5403 <= K0 <= 2.187
+    (["--k0-start", "--k0", "0.5"], "--k0: K0 = 0.5 puts the soil outside "
+     "its yield cone at 5 m depth (phi = 23.1 deg, c = 0 Pa); valid there: "
+     "0.5403 <= K0 <= 2.187, or '--k0 material' (the material's own "
+     "at-rest ratio, 0.5403 there)"),
+    (["--k0-start", "--k0", "3"], "valid there: 0.5403 <= K0 <= 2.187"),
+    (["--k0-start", "--k0", "elastic"], "--k0 'elastic' is invalid; valid: "
+     "jaky, material or a ratio sigma_h/sigma_v > 0"),
+    (["--k0-start", "--k0", "-1"], "--k0 '-1' is invalid"),
+    (["--k0", "material"], "--k0 material sets the K0 start's ratio and "
+     "needs --k0-start"),
     (["--tf", "2"], "--tf conflicts with --wall-displacement"),
     (["--pfreq", "5", "--outputs", "10"], "--pfreq and --outputs both set"),
     (["--mode", "passive", "--length", "1", "--wall-displacement", "0.6"],
@@ -132,6 +143,13 @@ FAULT = [
     (["--dilation", "40"], "--dilation 40 is invalid; valid: 0 <= psi <= "
      "phi = 30 deg"),
     (["--disable-output"], "use --pfreq or --output-every to write fewer"),
+    # Table 2 (phi 30) with 100 kPa cohesion: the range is narrowest at
+    # the base, 40 m down (706 kPa): there 0.3 lies outside, the elastic
+    # nu/(1-nu) = 0.4286 inside (so it is the material's own ratio)
+    (["--k0-start", "--k0", "0.3", "--cohesion-kpa", "100"], "--k0: K0 = 0.3 "
+     "puts the soil outside its yield cone at 40 m depth (phi = 30 deg, c "
+     "= 100000 Pa); valid there: 0.3336 <= K0 <= 3.327, or '--k0 "
+     "material' (the material's own at-rest ratio, 0.4286 there)"),
     # the 40 m layer, the tip at 75 m: 50 m of slip at 60 deg drops the
     # hanging wall 43 m, deeper than the layer; at 10 deg 80 m moves it
     # 79 m, more than 80 % of its width (extension as contraction)
@@ -529,3 +547,19 @@ def test_resume_with_the_default_folder_named_is_refused(
                     "folder and writes into it; -d %s names another one"
                     % (a, tmp_path / default), default)
     assert not os.path.exists(default) and os.listdir(a) == []
+
+
+@pytest.mark.parametrize("args,needle", [
+    # phi 40: Jaky's 1 - sin(40) = 0.357 lies below the cone's 0.3845 (a
+    # start beyond yield, not at rest): refused with what would do (the
+    # default, the material's own K0, is the cone's 0.3845 there)
+    (["--phi", "40", "--k0", "jaky"], "--k0: K0 = Jaky's 1 - sin(phi) = 0.3572 puts the "
+     "soil outside its yield cone at 2 m depth (phi = 40 deg, c = 0 Pa); "
+     "valid there: 0.3845 <= K0 <= 4.432, or '--k0 material'"),
+    (["--k0", "2.5"], "valid there: 0.5811 <= K0 <= 1.949"),
+    (["--k0", "none"], "--k0 'none' is invalid"),
+])
+def test_slope_bad_start(tmp_path, capsys, args, needle):
+    out = str(tmp_path / "out")
+    code, err = run_scene("slope_self_weight", ["-d", out] + args, capsys)
+    assert_one_line(code, err, needle, out)

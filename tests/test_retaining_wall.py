@@ -156,24 +156,33 @@ def test_band_angle_fit_is_not_flattened_by_scattered_centres(angle):
     assert angle - np.mean(old) > 0.3         # the bias the fit removes
 
 
-def test_k0_start_is_the_lithostatic_state_with_jaky_k0(tmp_path):
+@pytest.mark.parametrize("k0", ["jaky", "material", "0.7"])
+def test_k0_start_is_the_lithostatic_state(tmp_path, k0):
     """--k0-start (SPEC 3.11): sigma_v = -rho g depth at every particle,
-    sigma_xx = sigma_zz = K0 sigma_v with Jaky's K0 = 1 - sin(phi), no
-    shear, the soil at rest -- in the first output file, before any step
-    (a factor in gravity, a missing sigma_zz or another K0 shows)."""
+    sigma_xx = sigma_zz = K0 sigma_v, no shear, the soil at rest -- in the
+    first output file, before any step (a factor in gravity, a missing
+    sigma_zz or another K0 shows).  K0: by default the material's own, the
+    ratio on Table 1's cone, 0.5403 (the soil's elastic nu/(1-nu) = 0.43
+    lies outside it at every depth; a settled column rests at 0.5401,
+    test_geostatic_column); ``--k0 jaky`` 1 - sin(phi) = 0.6077; or the
+    number given.  params.json records the choice."""
     from pysph.solver.utils import get_files, load
     d = str(tmp_path / "k0")
+    extra = [] if k0 == "material" else ["--k0", k0]
     r = geosph("run", "retaining_wall", "--mode", "active", "--k0-start",
-               "--max-steps", "1", "-d", d, *COARSE)
+               "--max-steps", "1", "-d", d, *(COARSE + extra))
     assert r.returncode == 0, r.stderr[-3000:]
     soil = load(get_files(d)[0])["arrays"]["soil"]
     mat = DruckerPrager(E=26e6, nu=0.3, rho=2000.0, phi=23.1, psi=10.6, c=0)
     sv = -mat.rho * 9.81 * (5.0 - soil.y)
-    k0 = 1.0 - np.sin(np.radians(23.1))
-    assert k0 == pytest.approx(0.6077, abs=1e-4)
+    ratio = {"jaky": 1.0 - np.sin(np.radians(23.1)), "material": 0.54034,
+             "0.7": 0.7}[k0]
     np.testing.assert_allclose(soil.s11, sv, rtol=1e-12)
-    np.testing.assert_allclose(soil.s00, k0 * sv, rtol=1e-12)
-    np.testing.assert_allclose(soil.s22, k0 * sv, rtol=1e-12)
+    np.testing.assert_allclose(soil.s00, ratio * sv, rtol=1e-4)
+    np.testing.assert_allclose(soil.s22, soil.s00, rtol=1e-12)
     assert np.all(soil.s01 == 0) and np.all(soil.u == 0) and \
         np.all(soil.v == 0)
     assert sv.min() < -0.9 * mat.rho * 9.81 * 5.0    # the deepest particles
+    params = json.load(open(os.path.join(d, "params.json")))
+    assert params["start"] == "k0"
+    assert params["k0"] == (0.7 if k0 == "0.7" else k0)
