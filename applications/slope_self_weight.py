@@ -6,10 +6,10 @@ right rests on a rough base that runs on past the toe; a free-slip wall
 holds it on the left.  It starts from an at-rest stress under its local
 overburden (the material's own K0, or ``--k0``) and gravity acts from
 t = 0, with no damping.  For a cohesionless soil the infinite-slope
-factor of safety is ``tan(phi) / tan(angle)``: below 1 (the default 45 deg slope, phi = 20
-deg) the face slides and the crest moves on; with cohesion
-(``--cohesion 20e3``) the same slope stands with only an elastic
-adjustment.  This is the example of ``docs/write_your_own_scene.rst``.
+factor of safety is ``tan(phi) / tan(angle)``: below 1 (the default 45
+deg slope, phi = 20 deg) the face slides and the crest moves on; with
+cohesion (``--cohesion 20e3``) the same slope stands with only an
+elastic adjustment.  This is the example of ``docs/write_your_own_scene.rst``.
 
 Outputs: PySPH files, ``crest.csv`` (crest displacement against time),
 ``summary.json`` and ``slope.png`` (final state coloured by displacement).
@@ -65,10 +65,10 @@ class SlopeSelfWeight(GeoApplication):
         add("--phi", type=float, default=20.0, help="friction angle [deg]")
         add("--psi", type=float, default=0.0, help="dilation angle [deg]")
         add("--cohesion", type=float, default=0.0, help="cohesion [Pa]")
-        add("--k0", default="material", help="at-rest ratio sigma_h/sigma_v "
-            "of the start: 'material' (the default: the material's own "
-            "at-rest ratio, on its cone where nu/(1-nu) lies outside), "
-            "'jaky' (1 - sin(phi)) or a number")
+        add("--k0", default="material", help="at-rest ratio "
+            "sigma_h/sigma_v of the start: 'material' (the default: the "
+            "material's own at-rest ratio, on its cone where nu/(1-nu) "
+            "lies outside), 'jaky' (1 - sin(phi)) or a number")
 
     def create_scheme(self):
         # the material is replaced by the one the options give
@@ -140,7 +140,7 @@ class SlopeSelfWeight(GeoApplication):
     def run_params(self):
         o = self.options
         return dict(height=o.height, crest=o.crest, angle=o.angle,
-                    runout=o.runout, dx=o.dx, hdx=self.scheme.hdx,
+                    runout=o.runout, dx=o.dx, hdx=self.scheme.hdx, k0=o.k0,
                     material=self.scheme.material.as_dict(),
                     cfl=self.scheme.cfl,
                     kernel_correction=self.scheme.kernel_correction)

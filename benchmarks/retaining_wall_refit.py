@@ -8,9 +8,9 @@ the centres' scatter (``geosph.retaining.band_angle``).  Its output files
 were not kept.  This script reruns the four runs the fidelity presets
 stand on -- the study's reference (dx 0.05, 0.01 m/s), the paper setting
 (dx 0.1, 0.01 m/s) and the ``fast`` (dx 0.1, 0.1 m/s) and ``balanced``
-(dx 0.05, 0.1 m/s, K0 start, Jaky's K0: the preset starts from the
-material's own K0 since, measured by ``k0_start.py``) presets -- with
-the study's own commands
+(dx 0.05, 0.1 m/s, a K0 start with Jaky's K0; the preset has started
+from the material's own K0 since 2026-12-13, measured by
+``k0_start.py``) presets -- with the study's own commands
 (``retaining_wall_tradeoff.run_case``: resumable, a completed case is
 not rerun; ``--paper-run DIR`` takes an existing paper-setting run, e.g.
 the README's first command's ``output/retaining_wall``), measures each

@@ -7,16 +7,18 @@ study inside its tolerances; ``balanced``), each as a subprocess, and
 records for each the wall time of the whole command (settling included),
 of its settling stage, the steps and particle-steps, the band angle at the
 surface and ``P_n`` at 0.16 m, with their errors against the reference
-run of the trade-off study (``benchmarks/results/retaining_wall_tradeoff.json``:
-its finest, slowest run) and whether they are inside its tolerances.
+run of the trade-off study (its finest, slowest run, as re-measured with
+the band fit x(y) in ``benchmarks/results/retaining_wall_refit.json``)
+and whether they are inside its tolerances.
 
     python benchmarks/time_to_result.py [--cases fast,balanced,paper]
         [--starts preset,k0,reuse] [--threads N] [--out DIR] [--json PATH]
 
 ``--starts``: ``preset`` the preset's own start; ``k0`` a K0 stress state
-instead of settling; ``reuse`` the loading from the settled state of an
-earlier case of the same dx in this run (``--init-from``), i.e. the cost of
-one more loading once a backfill is settled.  Writes
+(the default K0, the material's own) instead of settling; ``reuse`` the
+loading from the settled state of an earlier case of the same dx in this
+run (``--init-from``), i.e. the cost of one more loading once a backfill
+is settled.  Each row records the K0 its run used (``k0``).  Writes
 ``benchmarks/results/time_to_result.json`` (the README and ``--fidelity``
 quote it: a call that does not time every preset at its own start must
 add ``--merge`` or write elsewhere with ``--json``); each row records the
@@ -38,7 +40,9 @@ sys.path.insert(0, ROOT)
 
 from geosph import fidelity  # noqa: E402
 
-STUDY = os.path.join(HERE, "results", "retaining_wall_tradeoff.json")
+#: the study's reference re-measured with the band fit x(y) (the study's
+#: own angles came from the fit y(x), flattened by the centres' scatter)
+REFIT = os.path.join(HERE, "results", "retaining_wall_refit.json")
 DEFAULT_JSON = os.path.join(HERE, "results", "time_to_result.json")
 #: the values of --starts
 STARTS = ("preset", "k0", "reuse")
@@ -93,6 +97,7 @@ def run_case(level, start, out, threads, states, timeout):
     m = s["metrics"]
     steps = s["steps"] + ((settle or {}).get("steps") or 0)
     row = dict(level=level, start=how, asked=start, dx=dx, wall_velocity=v,
+               k0=s.get("parameters", {}).get("k0"),
                threads=threads, command=" ".join(cmd), wall_time_s=wall,
                settling_wall_time_s=(settle or {}).get("wall_time_s"),
                loading_wall_time_s=s.get("wall_time_s"),
@@ -147,9 +152,9 @@ def main(argv=None):
                 "quote: add --merge (keep the other rows) or give --json "
                 "FILE" % os.path.relpath(DEFAULT_JSON, ROOT))
     a.out = os.path.abspath(a.out)
-    with open(STUDY) as f:
-        study = json.load(f)
-    ref, tol = study["reference"], study["tolerance"]
+    with open(REFIT) as f:
+        refit = json.load(f)
+    ref, tol = refit["runs"]["reference"], refit["tolerance"]
     rows, states = [], {}
     for start in starts:
         for level in cases:
@@ -184,7 +189,7 @@ def main(argv=None):
         machine=dict(platform=platform.platform(), cpu_count=os.cpu_count(),
                      python=platform.python_version()),
         note=a.note,
-        reference=dict(source=os.path.relpath(STUDY, ROOT),
+        reference=dict(source=os.path.relpath(REFIT, ROOT),
                        band_angle_deg=ref["band_angle"],
                        Pn_final=ref["Pn_final"],
                        wall_time_s=ref["wall_time_s"], tolerance=tol),

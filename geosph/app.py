@@ -205,6 +205,8 @@ class GeoApplication(Application):
             return
         with open(path) as f:
             then = json.load(f)
+        if then.get("start") == "k0" and "k0" not in then:
+            then["k0"] = "jaky"     # the only K0 before --k0 (2026-12-13)
         diff = ["%s %s then, %s now" % (k, json.dumps(then.get(k)),
                                         json.dumps(now.get(k)))
                 for k in sorted(set(then) | set(now))

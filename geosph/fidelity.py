@@ -63,7 +63,7 @@ PRESETS = {
                        "benchmarks/results/retaining_wall_refit.json",
         "fast": dict(
             options={"--dx": 0.1, "--wall-velocity": 0.1},
-            start="settled", wall_time_s=76.6, time_to_result_s=58.5,
+            start="settled", wall_time_s=76.6, time_to_result_s=72.2,
             particle_steps=8.60e7,
             angle_error_deg=0.94, Pn_error=0.0033,
             angle_error_paper_deg=0.04, Pn_error_paper=0.0079,
@@ -77,7 +77,7 @@ PRESETS = {
             options={"--dx": 0.05, "--wall-velocity": 0.1,
                      "--k0-start": None},
             start="k0", k0="material", wall_time_s=315.2,
-            time_to_result_s=339.7, particle_steps=5.09e8,
+            time_to_result_s=349.5, particle_steps=5.09e8,
             angle_error_deg=0.08, Pn_error=0.0048,
             angle_error_paper_deg=1.06, Pn_error_paper=0.0161,
             refit_source="benchmarks/results/k0_start.json",
@@ -87,7 +87,7 @@ PRESETS = {
                        angle_error_paper_deg=0.4220, Pn_error_paper=0.01744)),
         "paper": dict(
             options={"--dx": 0.1, "--wall-velocity": 0.01},
-            start="settled", wall_time_s=855.6, time_to_result_s=502.0,
+            start="settled", wall_time_s=855.6, time_to_result_s=519.3,
             particle_steps=7.02e8,
             angle_error_deg=0.98, Pn_error=0.0111,
             angle_error_paper_deg=0.0, Pn_error_paper=0.0,
@@ -262,6 +262,10 @@ def expand_argv(scene, argv, out=sys.stdout):
         added += [k] if v is None else [k, repr(v)]
     kept += [k for k in _STARTS if _given(argv, k) and k not in kept and
              k not in e["options"]]
+    # the K0 the preset's errors were measured with (it gives no --k0)
+    if "k0" in e and _given(argv, "--k0") and \
+            not _same(_value(argv, "--k0"), e["k0"]):
+        kept.append("--k0 %s" % _value(argv, "--k0"))
     kept += ["%s %s" % (k, _value(argv, k))
              for k, v in PRESETS[scene]["_study"].items()
              if _given(argv, k) and not _same(_value(argv, k), v)]

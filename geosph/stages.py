@@ -33,7 +33,8 @@ _SETTLE_DROPS = ("--tf", "--pfreq", "--max-steps", "-d", "--directory",
 
 
 def _known(argv):
-    p = argparse.ArgumentParser(add_help=False)
+    # options matched in full (``--k0`` is not ``--k0-start``)
+    p = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
     p.add_argument("-d", "--directory", dest="output_dir", default=None)
     p.add_argument("--init-from", dest="init_from", default=None)
     p.add_argument("--k0-start", dest="k0_start", action="store_true")

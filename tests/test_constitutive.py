@@ -261,7 +261,37 @@ def test_at_rest_force_of_the_material_s_own_k0():
     z = np.linspace(1e-9, H, 20001)
     S = w * z
     k = np.where(z < zy, 0.3 / 0.7, (r * S - a * S - kc) / ((r + 2 * a) * S))
-    ref = np.trapezoid(k * S, z)
+    trapezoid = getattr(np, "trapezoid", None) or np.trapz   # numpy < 2
+    ref = trapezoid(k * S, z)
     got = at_rest_force(mid, H)
     assert got == pytest.approx(ref, rel=1e-4)
     assert at_rest_force(stiff, H) < got < at_rest_force(sand, H)
+
+
+def test_at_rest_stress_follows_the_material_s_ratio_with_depth():
+    """``at_rest_stress(material, depth)``, the default K0 start: with
+    5 kPa of cohesion the elastic nu/(1-nu) down to the depth where that
+    state meets the cone, the cone's (r S - a S - k_c) / ((r + 2 a) S)
+    below it, particle by particle (a ratio taken at one depth, or from
+    the wrong sign of sigma_v, shows); sigma_v = -rho g depth; Jaky's and a
+    number as asked."""
+    from geosph.geometry import at_rest_stress
+    mat = DruckerPrager(E=26e6, nu=0.3, rho=2000.0, phi=23.1, psi=10.6,
+                        c=5e3)
+    w = 2000.0 * 9.81
+    depth = np.linspace(0.05, 5.0, 100)
+    s00, s11, s22, s01 = at_rest_stress(mat, depth)
+    S = w * depth
+    np.testing.assert_allclose(s11, -S, rtol=1e-12)
+    r, a, kc = math.sqrt(2.0 / 3.0), mat.alpha_phi, mat.k_c
+    zy = kc / (r * (1 - 0.3 / 0.7) - a * (1 + 2 * 0.3 / 0.7)) / w
+    k = np.where(depth < zy, 0.3 / 0.7, (r * S - a * S - kc) /
+                 ((r + 2 * a) * S))
+    assert (depth < zy).sum() > 5 and (depth > zy).sum() > 5
+    np.testing.assert_allclose(s00, -k * S, rtol=1e-12)
+    np.testing.assert_allclose(s22, s00, rtol=0)
+    assert s01 == 0.0
+    np.testing.assert_allclose(at_rest_stress(mat, depth, "jaky")[0],
+                               -mat.k0_jaky * S, rtol=1e-12)
+    np.testing.assert_allclose(at_rest_stress(mat, depth, 0.7)[0], -0.7 * S,
+                               rtol=1e-12)

@@ -92,11 +92,13 @@ def test_retaining_wall_errors_are_the_re_measured_ones():
         run = refit["runs"][level]
         o = t[level]["options"]
         # a K0 start's run names its K0 (k0_material) where it is not
-        # Jaky's, the study's
-        start = t[level]["start"] + ("_" + t[level]["k0"] if "k0" in
-                                     t[level] else "")
+        # Jaky's, the study's (named plain k0)
+        k0 = t[level].get("k0", "jaky")
+        start = t[level]["start"] + ("_" + k0 if t[level]["start"] == "k0"
+                                     and k0 != "jaky" else "")
         if t[level]["start"] == "k0":
             # the preset gives no --k0: the run it quotes used the default
+            assert "--k0" not in t[level]["options"]
             assert t[level]["k0"] == default_k0()
         assert (run["dx"], run["wall_velocity"], run["start"]) == (
             o["--dx"], o["--wall-velocity"], start)
@@ -122,6 +124,19 @@ def test_explicit_options_override_the_preset():
                                 out=None)
     assert "--k0-start" not in argv
     assert fidelity.expand_argv("retaining_wall", ["-q"], out=None) == ["-q"]
+
+
+def test_another_k0_is_named_as_not_from_the_preset():
+    """balanced's errors were measured from the material's own K0: a run
+    given another K0 is told the quoted errors are not its own; the K0
+    the preset used, given explicitly, is not."""
+    import io
+    for given, named in (("jaky", True), ("0.7", True), ("material", False)):
+        out = io.StringIO()
+        fidelity.expand_argv("retaining_wall", ["--fidelity", "balanced",
+                                                "--k0=%s" % given], out=out)
+        text = out.getvalue()
+        assert ("--k0 %s" % given in text) == named, text
 
 
 def test_unknown_level_or_scene_is_a_clear_error():

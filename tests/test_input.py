@@ -347,6 +347,18 @@ def test_resume_with_other_settings_is_refused(tmp_path, capsys):
     # nothing written beside the run's own files
     assert sorted(os.listdir(out)) == ["params.json",
                                        "retaining_wall_00200.hdf5"]
+    # another K0 is another run; a K0 start from before --k0 (2026-12-13)
+    # recorded none and started from Jaky's, the default then
+    code, err = run_scene("retaining_wall", ["--resume", str(out), "--k0",
+                                             "jaky"] + first, capsys)
+    assert code == 2 and 'k0 "material" then, "jaky" now' in err, err
+    old = dict(app._params_json())
+    del old["k0"]
+    with open(out / "params.json", "w") as f:
+        json.dump(old, f)
+    code, err = run_scene("retaining_wall", ["--resume", str(out)] + first,
+                          capsys)
+    assert code == 2 and 'k0 "jaky" then, "material" now' in err, err
 
 
 def _state_file(path, settled=True, meta=True):
@@ -552,10 +564,12 @@ def test_resume_with_the_default_folder_named_is_refused(
 @pytest.mark.parametrize("args,needle", [
     # phi 40: Jaky's 1 - sin(40) = 0.357 lies below the cone's 0.3845 (a
     # start beyond yield, not at rest): refused with what would do (the
-    # default, the material's own K0, is the cone's 0.3845 there)
-    (["--phi", "40", "--k0", "jaky"], "--k0: K0 = Jaky's 1 - sin(phi) = 0.3572 puts the "
-     "soil outside its yield cone at 2 m depth (phi = 40 deg, c = 0 Pa); "
-     "valid there: 0.3845 <= K0 <= 4.432, or '--k0 material'"),
+    # default, the material's own K0, is there the elastic nu/(1-nu) =
+    # 0.4286, which lies inside this wider cone)
+    (["--phi", "40", "--k0", "jaky"], "--k0: K0 = Jaky's 1 - sin(phi) = "
+     "0.3572 puts the soil outside its yield cone at 2 m depth (phi = 40 "
+     "deg, c = 0 Pa); valid there: 0.3845 <= K0 <= 4.432, or '--k0 "
+     "material' (the material's own at-rest ratio, 0.4286 there)"),
     (["--k0", "2.5"], "valid there: 0.5811 <= K0 <= 1.949"),
     (["--k0", "none"], "--k0 'none' is invalid"),
 ])

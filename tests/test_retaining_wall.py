@@ -168,7 +168,9 @@ def test_k0_start_is_the_lithostatic_state(tmp_path, k0):
     number given.  params.json records the choice."""
     from pysph.solver.utils import get_files, load
     d = str(tmp_path / "k0")
-    extra = [] if k0 == "material" else ["--k0", k0]
+    # the number in the --k0=VALUE form (the driver must not read it as an
+    # abbreviation of --k0-start)
+    extra = {"material": [], "jaky": ["--k0", "jaky"], "0.7": ["--k0=0.7"]}[k0]
     r = geosph("run", "retaining_wall", "--mode", "active", "--k0-start",
                "--max-steps", "1", "-d", d, *(COARSE + extra))
     assert r.returncode == 0, r.stderr[-3000:]
