@@ -122,9 +122,17 @@ def main(argv=None):
         help="where the study goes (default results/retaining_wall_tradeoff"
         ".json, which --fidelity and time_to_result.py read: only the whole "
         "study is written there)")
+    p.add_argument("--references-from", default=None, metavar="JSON",
+                   help="with --only: take the reference and the paper "
+                   "setting, not rerun, from the runs 'reference' and "
+                   "'paper' of this file (e.g. results/retaining_wall_refit"
+                   ".json, the band fit x(y)) for the errors")
     a = p.parse_args(argv)
     cases = [(dx, v, "settled") for dx in DXS for v in SPEEDS]
     cases += [(0.1, v, "k0") for v in SPEEDS] + [(0.05, 0.1, "k0")]
+    # the default K0 since 2026-12-13, the material's own, where it was run
+    cases += [(0.1, v, "k0_material") for v in SPEEDS[1:]] + [
+        (0.05, 0.1, "k0_material")]
     rdx, rv = _pair(p, "--reference", a.reference)
     if a.only:
         want = {_pair(p, "--only", c) for c in a.only}
@@ -146,6 +154,14 @@ def main(argv=None):
         print("case dx=%g V=%g %s ..." % (dx, v, start), flush=True)
         rows.append(row(dx, v, start, run_case(a.out, dx, v, start,
                                                a.threads, a.share_settling)))
+    if a.references_from:
+        with open(a.references_from) as f:
+            given = json.load(f)["runs"]
+        have = {(r["dx"], r["wall_velocity"], r["start"]) for r in rows}
+        for name in ("reference", "paper"):
+            r = dict(given[name], measured_in=a.references_from)
+            if (r["dx"], r["wall_velocity"], r["start"]) not in have:
+                rows.append(r)
     ref, best = _against(rows, rdx, rv, "")
     # the paper's own setting as a second reference: the --fidelity
     # presets (chosen against the first) state their errors against both
@@ -168,7 +184,10 @@ def main(argv=None):
     if os.path.dirname(a.json):
         os.makedirs(os.path.dirname(a.json), exist_ok=True)
     with open(a.json, "w") as f:
-        json.dump(dict(reference=ref, tolerance=dict(angle_deg=ANGLE_TOL,
+        json.dump(dict(fit="x(y)", k0_starts={"k0": "jaky",
+                                              "k0_material": "material"},
+                       references_from=a.references_from,
+                       reference=ref, tolerance=dict(angle_deg=ANGLE_TOL,
                                                      Pn=PN_TOL),
                        recommended=best, paper_setting=paper_ref,
                        recommended_against_paper_setting=paper_best,
@@ -223,7 +242,7 @@ def plot(rows, ref, png):
         if r["angle_error_deg"] is None:
             continue
         lab = "dx=%g V=%g%s" % (r["dx"], r["wall_velocity"],
-                                " K0" if r["start"] == "k0" else "")
+                                {"k0": " K0", "k0_material": " K0 mat."}.get(r["start"], ""))
         c = r["particle_steps"]
         ax[0].plot(c, r["angle_error_deg"], "o")
         ax[0].annotate(lab, (c, r["angle_error_deg"]), fontsize=7)

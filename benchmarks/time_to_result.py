@@ -63,6 +63,8 @@ def run_case(level, start, out, threads, states, timeout):
         how = e["start"]
     if how == "k0":
         cmd.append("--k0-start")
+        if start == "preset" and "--k0" in e["options"]:
+            cmd += ["--k0", e["options"]["--k0"]]    # the preset's K0
     elif how == "reuse":
         if dx not in states:
             return None

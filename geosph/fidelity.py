@@ -12,15 +12,16 @@ keys.  ``tests/test_fidelity.py`` checks every entry against the results
 file it names, so the numbers here cannot drift from the study.
 
 Rules used for the retaining wall (study:
-``benchmarks/retaining_wall_tradeoff.py``; its reference is its finest,
+``benchmarks/retaining_wall_tradeoff.py``, re-measured with the band fit
+x(y) in ``retaining_wall_tradeoff_xy.json``; its reference is its finest,
 slowest run, dx = 0.05 m at 0.01 m/s, and its tolerances are a band angle
 within 1 degree and ``P_n`` at 0.16 m within 3 % of it; cost is counted
 in particle-steps, settling included, because the study's wall times come
 from runs with different thread counts and machine loads):
 
 * ``paper``: the paper's setting (dx = 0.1 m, wall speed 0.01 m/s, damped
-  settling).  It is itself 0.98 degrees from the reference: at dx = 0.1
-  every loading rate gives a band 0.6-1.7 degrees flatter than dx = 0.05.
+  settling).  It is itself 0.67 degrees from the reference: at dx = 0.1
+  the band is 0.2-1.4 degrees flatter than at dx = 0.05.
 * ``fast``: the cheapest run inside the tolerances (the study's
   ``recommended``).
 * ``balanced``: the cheapest run inside half the tolerances.
@@ -41,7 +42,13 @@ LEVELS = ("fast", "balanced", "paper")
 #: preset adds (a value of ``None`` means a flag without value)
 PRESETS = {
     "retaining_wall": {
-        "_source": "benchmarks/results/retaining_wall_tradeoff.json",
+        # the study re-measured with the band fit x(y) (2026-12-13): every
+        # run cheaper than the presets it gave before, the presets' own
+        # runs and K0 starts from the material's own K0; the reference and
+        # the paper setting from retaining_wall_refit.json.  The study's
+        # first table (fit y(x), flattened by the centres' scatter) is
+        # benchmarks/results/retaining_wall_tradeoff.json.
+        "_source": "benchmarks/results/retaining_wall_tradeoff_xy.json",
         # the case the study ran (scene defaults); other values of these
         # make the measured cost and error not apply
         "_study": {"--mode": "active", "--wall-displacement": 0.16,
@@ -50,53 +57,35 @@ PRESETS = {
         # what the quoted seconds cover ({settling}: what the preset's
         # start adds)
         "_timed": "the whole command{settling}",
-        "_measured_on": "2-core Intel Xeon VM, 2 OpenMP threads (dx 0.05 "
-                        "settled cases serial beside other runs)",
-        # time_to_result_s: the same runs timed on the current code, alone
-        # on the machine (wall_time_s is the study's, older code)
+        "_measured_on": "2-core Intel Xeon VM, 2 OpenMP threads",
+        # time_to_result_s: the preset timed alone on the machine by
+        # benchmarks/time_to_result.py (wall_time_s is the study's run)
         "_time_source": "benchmarks/results/time_to_result.json",
-        # the study's angles came from a band fit y(x) that the centres'
-        # scatter flattened; the runs the presets stand on were rerun and
-        # measured with the fit x(y): the errors quoted are those
-        "_refit_source": "benchmarks/results/retaining_wall_refit.json",
-        "_refit_note": "re-measured 2026-12-13 with the band fit x(y), "
-                       "benchmarks/results/retaining_wall_refit.json",
         "fast": dict(
-            options={"--dx": 0.1, "--wall-velocity": 0.1},
-            start="settled", wall_time_s=76.6, time_to_result_s=72.2,
-            particle_steps=8.60e7,
-            angle_error_deg=0.94, Pn_error=0.0033,
-            angle_error_paper_deg=0.04, Pn_error_paper=0.0079,
-            refit=dict(angle_error_deg=0.6524, Pn_error=0.00328,
-                       angle_error_paper_deg=0.0206, Pn_error_paper=0.00589)),
-        # the study's K0 start was Jaky's; the preset now starts from the
-        # default K0, the material's own (0.540 on the cone), rerun and
-        # measured by benchmarks/k0_start.py: its errors are quoted (the
-        # study's run, Jaky: 0.10 deg, 0.5 %; same particle-steps)
+            options={"--dx": 0.2, "--wall-velocity": 0.03},
+            start="settled", wall_time_s=28.8, time_to_result_s=32.4,
+            particle_steps=3.37e7,
+            angle_error_deg=0.9447, Pn_error=0.02134,
+            angle_error_paper_deg=0.2716, Pn_error_paper=0.01234),
+        # Jaky's K0 (the study's K0 starts): from the material's own K0 the
+        # same run is 0.55 deg off, just outside half the tolerances
         "balanced": dict(
-            options={"--dx": 0.05, "--wall-velocity": 0.1,
-                     "--k0-start": None},
-            start="k0", k0="material", wall_time_s=315.2,
-            time_to_result_s=349.5, particle_steps=5.09e8,
-            angle_error_deg=0.08, Pn_error=0.0048,
-            angle_error_paper_deg=1.06, Pn_error_paper=0.0161,
-            refit_source="benchmarks/results/k0_start.json",
-            refit_note="K0 = the material's own, re-measured 2026-12-13, "
-                       "benchmarks/results/k0_start.json",
-            refit=dict(angle_error_deg=0.2511, Pn_error=0.00817,
-                       angle_error_paper_deg=0.4220, Pn_error_paper=0.01744)),
+            options={"--dx": 0.1, "--wall-velocity": 0.03,
+                     "--k0-start": None, "--k0": "jaky"},
+            start="k0", k0="jaky", wall_time_s=140.6,
+            time_to_result_s=151.2, particle_steps=2.22e8,
+            angle_error_deg=0.3156, Pn_error=0.01157,
+            angle_error_paper_deg=0.3575, Pn_error_paper=0.00247),
         "paper": dict(
             options={"--dx": 0.1, "--wall-velocity": 0.01},
-            start="settled", wall_time_s=855.6, time_to_result_s=519.3,
-            particle_steps=7.02e8,
-            angle_error_deg=0.98, Pn_error=0.0111,
-            angle_error_paper_deg=0.0, Pn_error_paper=0.0,
-            refit=dict(angle_error_deg=0.6730, Pn_error=0.00912,
-                       angle_error_paper_deg=0.0000, Pn_error_paper=0.00000)),
+            start="settled", wall_time_s=453.6, time_to_result_s=519.3,
+            particle_steps=6.66e8,
+            angle_error_deg=0.6730, Pn_error=0.00912,
+            angle_error_paper_deg=0.0, Pn_error_paper=0.0),
         "_errors": "band angle {angle_error_deg:.2f} deg and P_n "
                    "{Pn_error:.1%} from the finest run (dx 0.05, 0.01 m/s), "
                    "{angle_error_paper_deg:.2f} deg and {Pn_error_paper:.1%} "
-                   "from the paper setting",
+                   "from the paper setting (band fit x(y))",
     },
     # study: benchmarks/fault_study.py tradeoff (the 30-degree reverse
     # fault to 4 m of slip; tolerances: d_cr within max(0.25 m, 25 %), mean
@@ -160,7 +149,7 @@ def seconds(scene, level):
 def describe(scene, level):
     """One line saying what ``level`` chose and what it costs."""
     e = preset(scene, level)
-    opts = " ".join(k if v is None else "%s %g" % (k, v)
+    opts = " ".join(k if v is None else "%s %s" % (k, _text(v))
                     for k, v in e["options"].items())
     table = PRESETS[scene]
     sec, where = seconds(scene, level)
@@ -171,11 +160,7 @@ def describe(scene, level):
                 "measured (too long for this machine; the other presets "
                 "were, in %s, for %s)" % (level, opts, e["start"],
                                           table["_source"], study))
-    # errors re-measured since the study (its runs rerun and measured by
-    # the current analysis) replace the study's
-    errors = table["_errors"].format(**dict(e, **e.get("refit", {})))
-    if "refit" in e:
-        errors += " (%s)" % e.get("refit_note", table["_refit_note"])
+    errors = table["_errors"].format(**e)
     cost = "measured %.0f s wall time for %s%s, %s" % (
         sec, timed(scene, e["start"]),
         "" if where == table["_source"] else " (%s)" % where, errors)
@@ -205,6 +190,11 @@ def add_option(parser, scene):
                           for k, sec in ((k, seconds(scene, k)[0])
                                          for k in LEVELS)),
                 timed(scene)))
+
+
+def _text(v):
+    """An option's value as the command line gives it."""
+    return v if isinstance(v, str) else repr(v)
 
 
 def _given(argv, name):
@@ -256,16 +246,14 @@ def expand_argv(scene, argv, out=sys.stdout):
         if k in _STARTS and any(_given(argv, s) for s in _STARTS):
             kept.append(k)
             continue
+        if k == "--k0" and _given(argv, "--init-from"):
+            continue            # a saved state has no K0 ratio to set
         if _given(argv, k):
             kept.append(k)
             continue
-        added += [k] if v is None else [k, repr(v)]
+        added += [k] if v is None else [k, _text(v)]
     kept += [k for k in _STARTS if _given(argv, k) and k not in kept and
              k not in e["options"]]
-    # the K0 the preset's errors were measured with (it gives no --k0)
-    if "k0" in e and _given(argv, "--k0") and \
-            not _same(_value(argv, "--k0"), e["k0"]):
-        kept.append("--k0 %s" % _value(argv, "--k0"))
     kept += ["%s %s" % (k, _value(argv, k))
              for k, v in PRESETS[scene]["_study"].items()
              if _given(argv, k) and not _same(_value(argv, k), v)]

@@ -60,55 +60,30 @@ def test_retaining_wall_presets_follow_the_study():
             t["paper"]["particle_steps"])
 
 
-def default_k0():
-    """The K0 a --k0-start takes when --k0 is not given."""
-    from argparse import Namespace
-    from geosph.materials import DruckerPrager
-    from geosph.stages import k0_choice
-    o = Namespace(k0_start=True, k0=None, init_from=None)
-    k0_choice(o, DruckerPrager(E=26e6, nu=0.3, rho=2000.0, phi=23.1,
-                               psi=10.6), 5.0)
-    return o.k0
-
-
-def test_retaining_wall_errors_are_the_re_measured_ones():
-    """The band angles of the study were measured with the fit y(x), which
-    the centres' scatter flattened; its key runs were rerun and measured
-    with the fit x(y) (benchmarks/retaining_wall_refit.py; the balanced
-    preset's K0 start, now the material's own K0, by
-    benchmarks/k0_start.py).  Each preset quotes those errors, and still
-    keeps the share of the study's tolerances it was chosen for (fast: 1
-    deg and 3 %, balanced: half)."""
+def test_retaining_wall_study_is_the_re_measured_one():
+    """The presets stand on the study as re-measured with the band fit
+    x(y) (the first table's fit y(x) was flattened by the centres'
+    scatter): every run of the first table cheaper than the most expensive
+    preset was rerun and measured (so the rules choose among all of
+    them), the reference and paper setting come from their own rerun
+    (retaining_wall_refit.json), and each K0 row names its K0 -- the
+    balanced preset passes the one its run used."""
     t = fidelity.PRESETS["retaining_wall"]
+    d = _study("retaining_wall")
+    assert d["fit"] == "x(y)"
+    assert d["references_from"].endswith("retaining_wall_refit.json")
+    with open(os.path.join(ROOT, "benchmarks", "results",
+                           "retaining_wall_tradeoff.json")) as f:
+        first = json.load(f)
+    have = {(r["dx"], r["wall_velocity"], r["start"]) for r in d["runs"]}
+    dearest = max(t[k]["particle_steps"] for k in ("fast", "balanced"))
+    for r in first["runs"]:
+        if r["particle_steps"] <= dearest:
+            assert (r["dx"], r["wall_velocity"], r["start"]) in have, r
     for level in fidelity.LEVELS:
-        source = t[level].get("refit_source", t["_refit_source"])
-        with open(os.path.join(ROOT, source)) as f:
-            refit = json.load(f)
-        assert refit["fit"] == "x(y)"
-        e, r = t[level]["refit"], refit["presets"][level]
-        for k in ("angle_error_deg", "Pn_error", "angle_error_paper_deg",
-                  "Pn_error_paper"):
-            assert abs(e[k] - r[k]) < (0.005 if "angle" in k else 5e-5), k
-        run = refit["runs"][level]
-        o = t[level]["options"]
-        # a K0 start's run names its K0 (k0_material) where it is not
-        # Jaky's, the study's (named plain k0)
-        k0 = t[level].get("k0", "jaky")
-        start = t[level]["start"] + ("_" + k0 if t[level]["start"] == "k0"
-                                     and k0 != "jaky" else "")
-        if t[level]["start"] == "k0":
-            # the preset gives no --k0: the run it quotes used the default
-            assert "--k0" not in t[level]["options"]
-            assert t[level]["k0"] == default_k0()
-        assert (run["dx"], run["wall_velocity"], run["start"]) == (
-            o["--dx"], o["--wall-velocity"], start)
-        if level != "paper":
-            assert r["inside_tolerance"], level
-        assert "re-measured" in fidelity.describe("retaining_wall", level)
-    with open(os.path.join(ROOT, t["_refit_source"])) as f:
-        refit = json.load(f)
-    assert refit["runs"]["reference"]["dx"] == 0.05 and \
-        refit["runs"]["reference"]["wall_velocity"] == 0.01
+        e = t[level]
+        if e["start"] == "k0":
+            assert e["options"]["--k0"] == e["k0"] == d["k0_starts"]["k0"]
 
 
 def test_explicit_options_override_the_preset():
@@ -116,27 +91,27 @@ def test_explicit_options_override_the_preset():
                                 ["--fidelity", "balanced", "--dx=0.2"],
                                 out=None)
     assert "--dx=0.2" in argv and "--dx" not in argv
-    assert argv[argv.index("--wall-velocity") + 1] == "0.1"
-    assert "--k0-start" in argv
-    # a saved state replaces the preset's K0 start (they exclude each other)
+    assert argv[argv.index("--wall-velocity") + 1] == "0.03"
+    assert "--k0-start" in argv and argv[argv.index("--k0") + 1] == "jaky"
+    # a saved state replaces the preset's K0 start (they exclude each
+    # other) and its K0 ratio with it
     argv = fidelity.expand_argv("retaining_wall", ["--fidelity", "balanced",
                                                    "--init-from", "s"],
                                 out=None)
-    assert "--k0-start" not in argv
+    assert "--k0-start" not in argv and "--k0" not in argv
     assert fidelity.expand_argv("retaining_wall", ["-q"], out=None) == ["-q"]
 
 
 def test_another_k0_is_named_as_not_from_the_preset():
-    """balanced's errors were measured from the material's own K0: a run
-    given another K0 is told the quoted errors are not its own; the K0
-    the preset used, given explicitly, is not."""
+    """balanced's errors were measured from Jaky's K0, which the preset
+    passes: a run given its own --k0 is told the quoted errors are not
+    its own."""
     import io
-    for given, named in (("jaky", True), ("0.7", True), ("material", False)):
-        out = io.StringIO()
-        fidelity.expand_argv("retaining_wall", ["--fidelity", "balanced",
-                                                "--k0=%s" % given], out=out)
-        text = out.getvalue()
-        assert ("--k0 %s" % given in text) == named, text
+    out = io.StringIO()
+    argv = fidelity.expand_argv("retaining_wall", ["--fidelity", "balanced",
+                                                   "--k0=material"], out=out)
+    assert "given explicitly, not from the preset: --k0" in out.getvalue()
+    assert argv.count("--k0") == 0 and "--k0=material" in argv
 
 
 def test_unknown_level_or_scene_is_a_clear_error():
@@ -157,12 +132,12 @@ def test_fidelity_reaches_the_run(tmp_path):
                        capture_output=True, text=True, timeout=600,
                        cwd=ROOT, env=dict(os.environ, OMP_NUM_THREADS="1"))
     assert r.returncode == 0, r.stderr[-3000:]
-    assert "fidelity fast: --dx 0.1 --wall-velocity 0.1" in r.stdout
+    assert "fidelity fast: --dx 0.2 --wall-velocity 0.03" in r.stdout
     assert "given explicitly, not from the preset: --k0-start" in r.stdout
     with open(os.path.join(d, "params.json")) as f:
         p = json.load(f)
     assert (p["dx"], p["wall_velocity"], p["fidelity"], p["start"]) == (
-        0.1, 0.1, "fast", "k0")
+        0.2, 0.03, "fast", "k0")
 
 
 def test_retaining_wall_preset_times_are_the_time_to_result_runs():
