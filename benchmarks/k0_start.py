@@ -17,9 +17,10 @@ output, interior particles), the band angle, ``P_n`` and the onset, and
 compares them with the settled run at the same dx and with the study's
 reference (dx 0.05 m, 0.01 m/s, settled; re-measured in
 ``results/retaining_wall_refit.json``).  Writes
-``benchmarks/results/k0_start.json``, with the ``balanced`` preset's
-errors in the form of ``retaining_wall_refit.json`` (the preset quotes
-them).
+``benchmarks/results/k0_start.json``, with the errors of the dx 0.05 m
+run from the material's K0 (the ``balanced`` preset of session 14 until
+the study's re-measurement moved it) in the form of
+``retaining_wall_refit.json``.
 
     python benchmarks/k0_start.py [--out DIR] [--threads N]
 """
