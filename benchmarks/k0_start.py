@@ -11,7 +11,7 @@ these runs).  This script runs the active retaining wall with
 the study's commands (``retaining_wall_tradeoff.run_case``: resumable;
 its start ``k0`` is Jaky's K0, ``k0_material`` the material's)
 at the fast loading (0.1 m/s), at dx 0.1 m and 0.05 m: settled, Jaky
-and material (the ``balanced`` preset is dx 0.05 m from a K0 start),
+and material,
 reads for each run the lateral ratio its loading starts from (the first
 output, interior particles), the band angle, ``P_n`` and the onset, and
 compares them with the settled run at the same dx and with the study's
@@ -94,8 +94,8 @@ def main(argv=None):
                  r["band_angle"], r["Pn_final"] / 1e3, r["onset"],
                  r["angle_error_deg"], 100 * r["Pn_error"],
                  r["particle_steps"], r["wall_time_s"]))
-    # the balanced preset (dx 0.05, 0.1 m/s, a K0 start with the default
-    # K0, the material's own) in the form of retaining_wall_refit.json
+    # the dx 0.05 m run from the material's K0 (the balanced preset for
+    # part of session 14) in the form of retaining_wall_refit.json
     b = by[(0.05, "k0_material")]
     tol = refit["tolerance"]
     e = {k: b[k] for k in ("angle_error_deg", "Pn_error",

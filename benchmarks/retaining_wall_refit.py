@@ -6,11 +6,10 @@ its angles with a line fitted as y(x) to the band centres; each centre is
 the band's x in a slice of fixed height, so that fit was flattened by
 the centres' scatter (``geosph.retaining.band_angle``).  Its output files
 were not kept.  This script reruns the four runs the fidelity presets
-stand on -- the study's reference (dx 0.05, 0.01 m/s), the paper setting
-(dx 0.1, 0.01 m/s) and the ``fast`` (dx 0.1, 0.1 m/s) and ``balanced``
-(dx 0.05, 0.1 m/s, a K0 start with Jaky's K0; the preset has started
-from the material's own K0 since 2026-12-13, measured by
-``k0_start.py``) presets -- with the study's own commands
+stood on in session 13 -- the study's reference (dx 0.05, 0.01 m/s), the
+paper setting (dx 0.1, 0.01 m/s) and the then ``fast`` (dx 0.1, 0.1 m/s)
+and ``balanced`` (dx 0.05, 0.1 m/s, a K0 start with Jaky's K0) presets
+-- with the study's own commands
 (``retaining_wall_tradeoff.run_case``: resumable, a completed case is
 not rerun; ``--paper-run DIR`` takes an existing paper-setting run, e.g.
 the README's first command's ``output/retaining_wall``), measures each
@@ -20,7 +19,10 @@ with the current analysis, and writes
 was doing) with the study's angle, the re-measured one and ``P_n``, and
 each preset's errors against the re-measured reference and paper setting
 (the study's own ``_against``), with whether it keeps the study's
-tolerances (``fast``: 1 deg and 3 %, ``balanced``: half).
+tolerances (``fast``: 1 deg and 3 %, ``balanced``: half).  Since session
+14 the presets come from the re-measured study
+(``retaining_wall_tradeoff.py --references-from`` this file's
+reference and paper runs).
 
     python benchmarks/retaining_wall_refit.py [--out DIR] [--threads N]
         [--paper-run DIR]

@@ -12,10 +12,18 @@ table on stdout and ``retaining_wall_tradeoff.png`` (cost in
 particle-steps against error), and names the cheapest setting (fewest
 particle-steps, settling included: the wall times come from runs with
 different thread counts and machine loads) that keeps the band angle
-within 1 degree and ``P_n`` within 3 % of the reference.
+within 1 degree and ``P_n`` within 3 % of the reference.  K0 starts are
+Jaky's (start ``k0``, as in the first table) and, at three settings, the
+material's own (``k0_material``).  ``--only ... --references-from
+results/retaining_wall_refit.json`` re-measures part of the study and
+takes the reference and paper setting from that file (their loading
+only: the settling's particle-steps at their dx, a settled run less its
+K0 start here, are added); the presets come from such a re-measurement
+(``results/retaining_wall_tradeoff_xy.json``, ``geosph/fidelity.py``).
 
     python benchmarks/retaining_wall_tradeoff.py [--out DIR] [--only dx,V ...]
         [--reference dx,V] [--threads N] [--share-settling]
+        [--references-from JSON] [--json PATH]
 """
 import argparse
 import json
@@ -120,8 +128,8 @@ def main(argv=None):
     p.add_argument("--json", default=os.path.join(
         RESULTS, "retaining_wall_tradeoff.json"),
         help="where the study goes (default results/retaining_wall_tradeoff"
-        ".json, which --fidelity and time_to_result.py read: only the whole "
-        "study is written there)")
+        ".json, the first table, which the README and the tests of the "
+        "re-measurement read: only the whole study is written there)")
     p.add_argument("--references-from", default=None, metavar="JSON",
                    help="with --only: take the reference and the paper "
                    "setting, not rerun, from the runs 'reference' and "
@@ -147,8 +155,8 @@ def main(argv=None):
                 RESULTS, "retaining_wall_tradeoff.json")):
             p.error("--only runs part of the study; it would replace the "
                     "whole study in results/retaining_wall_tradeoff.json "
-                    "(read by --fidelity and time_to_result.py): give "
-                    "--json FILE for the part")
+                    "(the first table, which the README and tests read): "
+                    "give --json FILE for the part")
     rows = []
     for dx, v, start in cases:
         print("case dx=%g V=%g %s ..." % (dx, v, start), flush=True)
@@ -160,8 +168,25 @@ def main(argv=None):
         have = {(r["dx"], r["wall_velocity"], r["start"]) for r in rows}
         for name in ("reference", "paper"):
             r = dict(given[name], measured_in=a.references_from)
-            if (r["dx"], r["wall_velocity"], r["start"]) not in have:
-                rows.append(r)
+            if (r["dx"], r["wall_velocity"], r["start"]) in have:
+                continue
+            # those rows count the loading only: add the settling's
+            # particle-steps at their dx, measured here as a settled run
+            # less the K0 start of the same loading
+            settle = [s["particle_steps"] - k["particle_steps"]
+                      for s in rows for k in rows
+                      if s["start"] == "settled" and k["start"] == "k0"
+                      and s["dx"] == k["dx"] == r["dx"]
+                      and s["wall_velocity"] == k["wall_velocity"]]
+            if not settle:
+                p.error("--references-from: no settled and K0 pair at dx "
+                        "%g among the cases run, to add the settling's "
+                        "cost to its %s run (run one with --only)"
+                        % (r["dx"], name))
+            r["particle_steps_loading"] = r["particle_steps"]
+            r["particle_steps"] += settle[0]
+            r["wall_time_covers"] = "the loading only"
+            rows.append(r)
     ref, best = _against(rows, rdx, rv, "")
     # the paper's own setting as a second reference: the --fidelity
     # presets (chosen against the first) state their errors against both

@@ -213,11 +213,15 @@ class GeoApplication(Application):
                 # a setting an older run did not record is not compared
                 if k != "command" and k in then and then.get(k) != now.get(k)]
         if diff:
+            # the recorded command holds a preset's options written out:
+            # without --fidelity it names that run's settings even after
+            # the preset changed
+            command = strip_options(then.get("command", []), ("--fidelity",))
             raise UserError(
                 "--resume %s: this run's settings differ from the run it "
                 "would continue (%s); give that run's options: %s"
                 % (self.resume_dir(), "; ".join(diff),
-                   " ".join(then.get("command", [])) or "see params.json"))
+                   " ".join(command) or "see params.json"))
 
     def write_params(self):
         """``params.json`` of this run (rank 0, before the solve)."""

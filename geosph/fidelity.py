@@ -79,7 +79,7 @@ PRESETS = {
         "paper": dict(
             options={"--dx": 0.1, "--wall-velocity": 0.01},
             start="settled", wall_time_s=453.6, time_to_result_s=519.3,
-            particle_steps=6.66e8,
+            particle_steps=6.85e8,
             angle_error_deg=0.6730, Pn_error=0.00912,
             angle_error_paper_deg=0.0, Pn_error_paper=0.0),
         "_errors": "band angle {angle_error_deg:.2f} deg and P_n "
@@ -242,18 +242,21 @@ def expand_argv(scene, argv, out=sys.stdout):
         return argv
     e = preset(scene, level)
     added, kept = [], []
+    replaced = []
     for k, v in e["options"].items():
-        if k in _STARTS and any(_given(argv, s) for s in _STARTS):
-            kept.append(k)
-            continue
-        if k == "--k0" and _given(argv, "--init-from"):
-            continue            # a saved state has no K0 ratio to set
+        if k in _STARTS + ("--k0",) and _given(argv, "--init-from"):
+            replaced.append(k if v is None else "%s %s" % (k, _text(v)))
+            continue            # a saved state replaces the preset's start
         if _given(argv, k):
-            kept.append(k)
+            # the user's own value: named where it is not the preset's
+            if v is not None and not _same(_value(argv, k), v):
+                kept.append("%s %s" % (k, _value(argv, k)))
             continue
         added += [k] if v is None else [k, _text(v)]
-    kept += [k for k in _STARTS if _given(argv, k) and k not in kept and
-             k not in e["options"]]
+    if replaced:
+        kept.append("--init-from (in place of %s)" % " ".join(replaced))
+    kept += [k for k in _STARTS if _given(argv, k) and
+             k not in e["options"] and not replaced]
     kept += ["%s %s" % (k, _value(argv, k))
              for k, v in PRESETS[scene]["_study"].items()
              if _given(argv, k) and not _same(_value(argv, k), v)]

@@ -76,10 +76,18 @@ def test_retaining_wall_study_is_the_re_measured_one():
                            "retaining_wall_tradeoff.json")) as f:
         first = json.load(f)
     have = {(r["dx"], r["wall_velocity"], r["start"]) for r in d["runs"]}
-    dearest = max(t[k]["particle_steps"] for k in ("fast", "balanced"))
+    # every run of the first table up to the cost of the paper setting
+    # (a fixed bound, not the presets' own cost) was re-measured
+    bound = d["paper_setting"]["particle_steps"]
+    assert bound > 6e8
     for r in first["runs"]:
-        if r["particle_steps"] <= dearest:
+        if r["particle_steps"] < bound and r["start"] != "k0" or \
+                r["particle_steps"] < 0.5 * bound:
             assert (r["dx"], r["wall_velocity"], r["start"]) in have, r
+    # the rows taken from the refit count their settling like the others
+    for r in d["runs"]:
+        if "measured_in" in r:
+            assert r["particle_steps"] > r["particle_steps_loading"]
     for level in fidelity.LEVELS:
         e = t[level]
         if e["start"] == "k0":
@@ -110,8 +118,16 @@ def test_another_k0_is_named_as_not_from_the_preset():
     out = io.StringIO()
     argv = fidelity.expand_argv("retaining_wall", ["--fidelity", "balanced",
                                                    "--k0=material"], out=out)
-    assert "given explicitly, not from the preset: --k0" in out.getvalue()
+    assert "given explicitly, not from the preset: --k0 material" in \
+        out.getvalue()
     assert argv.count("--k0") == 0 and "--k0=material" in argv
+    # the preset's own values, given explicitly, are not named
+    for own in (["--k0", "jaky"], ["--k0=jaky", "--dx", "0.1", "--k0-start"]):
+        out = io.StringIO()
+        fidelity.expand_argv("retaining_wall", ["--fidelity", "balanced"] +
+                             own, out=out)
+        assert "given explicitly" not in out.getvalue(), (own,
+                                                          out.getvalue())
 
 
 def test_unknown_level_or_scene_is_a_clear_error():
@@ -154,7 +170,11 @@ def test_retaining_wall_preset_times_are_the_time_to_result_runs():
         assert (run["dx"], run["wall_velocity"]) == (
             e["options"]["--dx"], e["options"]["--wall-velocity"])
         assert run["start"] == e["start"]
+        assert run.get("k0") == e.get("k0")
         assert abs(e["time_to_result_s"] - run["wall_time_s"]) < 0.1
+        # the same run as the study's (settling included)
+        assert abs(run["particle_steps"] - e["particle_steps"]) < \
+            0.005 * e["particle_steps"], level
         # what the seconds cover: a settled start's include the settling
         # (the benchmark timed one), a K0 start has none
         covers = (", settling included" if run.get("settling_wall_time_s")

@@ -359,6 +359,16 @@ def test_resume_with_other_settings_is_refused(tmp_path, capsys):
     code, err = run_scene("retaining_wall", ["--resume", str(out)] + first,
                           capsys)
     assert code == 2 and 'k0 "jaky" then, "material" now' in err, err
+    # a run made with --fidelity recorded the preset's options written
+    # out: the options to give are those, without --fidelity (the preset
+    # may have changed since)
+    old["command"] = ["--fidelity", "balanced"] + first
+    with open(out / "params.json", "w") as f:
+        json.dump(old, f)
+    code, err = run_scene("retaining_wall", ["--resume", str(out)] + first,
+                          capsys)
+    assert code == 2 and err.rstrip().endswith(
+        "give that run's options: " + " ".join(first)), err
 
 
 def _state_file(path, settled=True, meta=True):
