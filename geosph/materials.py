@@ -161,12 +161,16 @@ class DruckerPrager:
         Works on arrays."""
         import numpy as np
         sv = np.abs(np.asarray(sigma_v, dtype=float))
-        r = math.sqrt(2.0 / 3.0)
         with np.errstate(divide="ignore", invalid="ignore"):
-            cone = (r * sv - self.alpha_phi * sv - self.k_c) / (
-                (r + 2.0 * self.alpha_phi) * sv)
+            cone = self._active_cone_ratio(sv)
         return np.where(sv > self.oedometric_yield_stress, cone,
                         self.k0_elastic)
+
+    def _active_cone_ratio(self, sv):
+        """``K`` of the state ``(K, 1, K) sigma_v`` on the cone's active
+        side, for ``sv = |sigma_v|`` (a number or an array)."""
+        r, a = math.sqrt(2.0 / 3.0), self.alpha_phi
+        return (r * sv - a * sv - self.k_c) / ((r + 2.0 * a) * sv)
 
     @property
     def oedometric_yield_stress(self):
@@ -227,7 +231,7 @@ class DruckerPrager:
         r, a = math.sqrt(2.0 / 3.0), self.alpha_phi
         if sv == 0.0:
             return 0.0, math.inf
-        low = max(0.0, (r * sv - a * sv - self.k_c) / ((r + 2.0 * a) * sv))
+        low = max(0.0, self._active_cone_ratio(sv))
         if r - 2.0 * a <= 0.0:
             return low, math.inf
         return low, (r * sv + a * sv + self.k_c) / ((r - 2.0 * a) * sv)

@@ -255,8 +255,7 @@ def at_rest_ratio(value, material, depth, g=9.81, name="--k0"):
         try:
             k = float(text)
         except ValueError:
-            raise UserError("%s %r is invalid; valid: jaky, material or a "
-                            "ratio sigma_h/sigma_v > 0" % (name, value))
+            k = math.nan
         if not (math.isfinite(k) and k > 0):
             raise UserError("%s %r is invalid; valid: jaky, material or a "
                             "ratio sigma_h/sigma_v > 0" % (name, value))
@@ -268,9 +267,9 @@ def at_rest_ratio(value, material, depth, g=9.81, name="--k0"):
             "%s: K0 = %s puts the soil outside its yield cone at %g m "
             "depth (phi = %g deg, c = %g Pa); valid there: %.4g <= K0 <= "
             "%.4g, or '%s material' (the material's own at-rest ratio, "
-            "%.4g there)" % (name, what, depth, material.phi,
-                                   material.c, low, high, name,
-                                   float(material.k0_oedometric(sv))))
+            "%.4g there)" % (name, what, depth, material.phi, material.c,
+                             low, high, name,
+                             float(material.k0_oedometric(sv))))
     return text if text == "jaky" else k
 
 
