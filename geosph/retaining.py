@@ -35,6 +35,8 @@ import os
 import numpy as np
 from pysph.solver.utils import get_files, load
 
+from .earth_pressure import (coulomb_k, passive_lower_bound,
+                             passive_upper_bound)
 from .materials import (DruckerPrager, arthur_angle, coulomb_angle,
                         rankine_ka, rankine_kp, roscoe_angle)
 from .restart import one_per_step
@@ -198,14 +200,6 @@ def _ordered(soil):
 
 
 # -- references --------------------------------------------------------------
-def coulomb_k(phi, delta, active=True):
-    """Coulomb's earth-pressure coefficient, vertical wall, level backfill."""
-    p, d = math.radians(phi), math.radians(delta)
-    r = math.sqrt(math.sin(p + d) * math.sin(p) / math.cos(d))
-    s = 1.0 + r if active else 1.0 - r
-    return math.cos(p) ** 2 / (math.cos(d) * s * s)
-
-
 def at_rest_force(material, height, n=400):
     """``P_n`` per metre of wall of the material's own at-rest state
     (``k0_oedometric`` at each depth, the default K0 start): the integral
@@ -225,7 +219,7 @@ def limit_values(material, height, mode, delta):
     phi, psi = material.phi, material.psi
     k_r = rankine_ka(phi) if active else rankine_kp(phi)
     k_c = coulomb_k(phi, delta, active)
-    return dict(
+    out = dict(
         delta_deg=delta,
         rankine_K=k_r, rankine_Pn=k_r * half,
         coulomb_K=k_c, coulomb_Pn=k_c * half * math.cos(math.radians(delta)),
@@ -236,6 +230,20 @@ def limit_values(material, height, mode, delta):
         coulomb_angle=coulomb_angle(phi, active),
         roscoe_angle=roscoe_angle(psi, active),
         arthur_angle=arthur_angle(phi, psi, active))
+    if not active and material.c == 0.0 and 0.0 <= delta <= phi:
+        # the passive force of the curved failure surface, bracketed by
+        # limit analysis (geosph.earth_pressure); the wall stands on a
+        # rigid base, so the mechanism stays above it.  Four blocks: 16
+        # lower the upper bound by 0.14 % for Table 1 and take about 25
+        # times as long
+        tan_d = math.tan(math.radians(delta))
+        for name, k in (("lower", passive_lower_bound(phi, delta)),
+                        ("upper", passive_upper_bound(phi, delta, n=4,
+                                                      depth_limit=0.0))):
+            out["%s_bound_Kn" % name] = k
+            out["%s_bound_Pn" % name] = k * half
+            out["%s_bound_Pv" % name] = k * half * tan_d
+    return out
 
 
 def reference_delta(material, wall_friction):
@@ -378,6 +386,11 @@ def plot_forces(rows, ref, mode, png):
                   label=r"Coulomb, $\delta$=%.1f$^\circ$" % ref["delta_deg"])
     ax[0].axhline(ref["rankine_Pn"] / 1e3, color="gray", ls=":",
                   label="Rankine")
+    bounds = "lower_bound_Pn" in ref
+    if bounds:
+        ax[0].axhspan(ref["lower_bound_Pn"] / 1e3, ref["upper_bound_Pn"] / 1e3,
+                      color="orange", alpha=0.3,
+                      label="limit analysis, lower to upper bound")
     ax[0].axhline(ref["at_rest_jaky_Pn"] / 1e3, color="c", ls="-.",
                   label="at rest (Jaky)")
     if "at_rest_material_Pn" in ref:
@@ -387,6 +400,10 @@ def plot_forces(rows, ref, mode, png):
     ax[1].plot(d, pv, "o-", ms=3, label="SPH")
     ax[1].axhline(ref["coulomb_Pv"] / 1e3 * (1 if mode == "active" else -1),
                   color="k", ls="--", label="Coulomb")
+    if bounds:
+        ax[1].axhspan(-ref["lower_bound_Pv"] / 1e3, -ref["upper_bound_Pv"] / 1e3,
+                      color="orange", alpha=0.3,
+                      label=r"limit analysis, full $\delta$")
     ax[1].set_ylabel(r"$P_v$ [kN/m] (positive: soil drags the wall down)")
     for a in ax:
         a.set_xlabel("wall displacement [m]")

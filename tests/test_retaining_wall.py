@@ -119,7 +119,8 @@ def test_passive_force_rises_above_at_rest(tmp_path):
     # towards the passive limit: above Rankine's (a smooth wall; the rough
     # wall mobilises friction), below Coulomb's plane wedge, which
     # overestimates the passive force (measured 795.7 kN/m against 561.9
-    # and 909.8 after 0.2 m); the soil pushes the rough wall up (P_v < 0)
+    # and 909.8 after 0.2 m, inside the limit-analysis bracket 772-831);
+    # the soil pushes the rough wall up (P_v < 0)
     # with a shear/normal ratio below the soil's tan(phi)
     s = json.load(open(os.path.join(d, "summary.json")))
     ref, m = s["references"], s["metrics"]

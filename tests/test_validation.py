@@ -51,9 +51,13 @@ def passive_wall(tmp_path_factory):
 def test_passive_retaining_wall_paper_resolution(passive_wall):
     """The limit force and the band reaching the surface as the paper
     describes (measured 2026-12-12: P_n 907.6 kN/m, Coulomb 909.8; the band
-    at the surface 31.1 deg, traced at 0.05 m)."""
+    at the surface 31.1 deg, traced at 0.05 m).  As in the paper ("the
+    normal passive force slightly overshoots the NAVFAC solution", the
+    wedge growing as the surface heaves) P_n at 0.8 m lies above the
+    small-deformation limit (the limit-analysis upper bound, 831 kN/m),
+    and below Coulomb's plane wedge, which overestimates it."""
     m, ref = passive_wall["metrics"], passive_wall["references"]
-    assert abs(m["Pn_final"] - ref["coulomb_Pn"]) < 0.05 * ref["coulomb_Pn"]
+    assert ref["upper_bound_Pn"] < m["Pn_final"] < 1.05 * ref["coulomb_Pn"]
     assert m["Pn_final"] > 3 * ref["at_rest_jaky_Pn"]
     assert m["fully_traced_displacement"] is not None
     assert 25.0 < m["band_angle_surface_deg"] < ref["roscoe_angle"]

@@ -1,0 +1,226 @@
+"""Earth-pressure coefficients of a vertical wall behind a level,
+cohesionless backfill: the limit states the retaining-wall scene is
+compared with.
+
+All coefficients here are of the force's *normal* component where the
+wall is rough (``P_n = K_n gamma H^2 / 2``), except :func:`coulomb_k`,
+which is Coulomb's coefficient of the whole resultant (``P_n = K
+cos(delta) gamma H^2 / 2``).
+
+Passive bounds
+    With wall friction Coulomb's plane wedge overestimates the passive
+    force; the paper compares with the NAVFAC DM7.02 chart (Caquot and
+    Kerisel's curved surface).  Two limit-analysis values for a soil with
+    associated flow bracket the exact passive force of such a soil:
+
+    * :func:`passive_lower_bound`: Lancellotta's closed form (R.
+      Lancellotta, "Analytical solution of passive earth pressure",
+      Geotechnique 52(8), 2002, 617-619), derived by the lower-bound
+      approach: a Rankine zone under the surface, a stress discontinuity
+      at the wall and a fan between them.  Exact without wall friction or
+      for a weightless soil; for a soil with weight the zones are joined
+      at equal depth, so it is an approximate (conservative) lower bound,
+      not a proven one.
+    * :func:`passive_upper_bound`: the kinematic theorem on ``n`` rigid
+      triangular blocks sharing the wall's top as a vertex (a discrete
+      version of the wedge-and-fan mechanism; multi-block mechanisms as in
+      A.-H. Soubra, Can. Geotech. J. 37(2), 2000, 463-478): each block
+      slides on the ground and on its neighbour with the velocity jump
+      inclined at ``phi`` to the slip line (dilating), and on the wall at
+      ``delta`` (the wall interface treated as associated too), so no
+      power is dissipated and the wall's power equals the power against
+      gravity; minimised over the blocks' corners.  One block is
+      Coulomb's wedge, so ``n = 1`` returns Coulomb's ``K cos(delta)``.
+
+    For ``delta = 0`` both equal Rankine's ``Kp``.  The NAVFAC chart value
+    is not read off here; Caquot and Kerisel's values are of the resultant
+    (multiply by ``cos(delta)`` to compare).  A soil with ``psi < phi`` is
+    weaker than the associated soil of the bounds; the bounds are
+    references, not limits of the simulation.
+"""
+import functools
+import math
+
+import numpy as np
+
+
+def coulomb_k(phi, delta, active=True):
+    """Coulomb's earth-pressure coefficient of the resultant (inclined at
+    ``delta`` to the wall's normal), vertical wall, level backfill;
+    angles in degrees."""
+    p, d = math.radians(phi), math.radians(delta)
+    r = math.sqrt(math.sin(p + d) * math.sin(p) / math.cos(d))
+    s = 1.0 + r if active else 1.0 - r
+    return math.cos(p) ** 2 / (math.cos(d) * s * s)
+
+
+def passive_lower_bound(phi, delta):
+    """Lancellotta's passive coefficient of the normal component, ``K_n``
+    (``sigma_n = K_n gamma z`` on the wall); angles in degrees,
+    ``0 <= delta <= phi``."""
+    _check_angles(phi, delta)
+    p, d = math.radians(phi), math.radians(delta)
+    two_theta = math.asin(math.sin(d) / math.sin(p)) + d
+    root = math.sqrt(max(math.sin(p) ** 2 - math.sin(d) ** 2, 0.0))
+    return (math.cos(d) / (1.0 - math.sin(p)) * (math.cos(d) + root)
+            * math.exp(two_theta * math.tan(p)))
+
+
+def _solve2(c1, c2, r):
+    """``(x, y)`` with ``x c1 + y c2 = r`` for 2-vectors, or None."""
+    det = c1[0] * c2[1] - c2[0] * c1[1]
+    if abs(det) < 1e-14:
+        return None
+    return ((r[0] * c2[1] - c2[0] * r[1]) / det,
+            (c1[0] * r[1] - r[0] * c1[1]) / det)
+
+
+def _corners(params, n, depth_limit):
+    """Block corners P_0 (the wall's foot) .. P_n (on the surface) of the
+    ``n``-block mechanism, wall top at (0, 1), and their directions
+    ``omega`` from the top (0 down the wall, 90 deg along the surface),
+    from unconstrained parameters: ``n`` shares of the 90-degree fan
+    (softmax) and ``n`` log-radii (the last is the surface point's
+    distance from the top).  None where a corner lies deeper than
+    ``depth_limit`` below the foot."""
+    shares = np.exp(params[:n] - params[:n].max())
+    omega = 0.5 * math.pi * np.concatenate(([0.0], np.cumsum(shares)
+                                            / shares.sum()))
+    radius = np.concatenate(([1.0], np.exp(params[n:])))
+    pts = np.column_stack((radius * np.sin(omega),
+                           1.0 - radius * np.cos(omega)))
+    pts[-1, 1] = 1.0
+    if depth_limit is not None and (pts[:, 1] < -depth_limit).any():
+        return None, omega
+    return pts, omega
+
+
+def _passive_power(params, n, phi, delta, depth_limit, velocities=None):
+    """Normal wall force per unit ``gamma H^2 / 2`` of one mechanism (wall
+    speed 1, no power dissipated: the wall's power is the power against
+    gravity), or ``inf`` where the mechanism is not admissible.  The
+    blocks' velocities are appended to ``velocities`` if it is a list."""
+    pts, omega = _corners(params, n, depth_limit)
+    if pts is None:
+        return math.inf
+    pts, omega = pts.tolist(), omega.tolist()
+    tphi = math.tan(phi)
+
+    def base(i):
+        # velocity direction of block i: up its base, at phi to it
+        (ax, ay), (bx, by) = pts[i - 1], pts[i]
+        a = math.atan2(by - ay, bx - ax) + phi
+        return (math.cos(a), math.sin(a))
+
+    # block 1 slides up the wall at delta (relative to the moving wall)
+    e = base(1)
+    sol = _solve2(e, (-math.sin(delta), -math.cos(delta)), (1.0, 0.0))
+    if sol is None or sol[0] <= 0.0 or sol[1] < 0.0:
+        return math.inf
+    v = (sol[0] * e[0], sol[0] * e[1])
+    power = 0.0
+    for i in range(1, n + 1):
+        if velocities is not None:
+            velocities.append(v)
+        (ax, ay), (bx, by) = pts[i - 1], pts[i]
+        # block i is the triangle (top, P_i-1, P_i), anticlockwise: omega
+        # grows from one corner to the next
+        power += 0.5 * (ax * (by - 1.0) - bx * (ay - 1.0)) * v[1]
+        if i == n:
+            break
+        # across the line from the top to P_i the jump is at phi to it
+        t = (math.sin(omega[i]), -math.cos(omega[i]))
+        nrm = (math.cos(omega[i]), math.sin(omega[i]))
+        e = base(i + 1)
+        speed = None
+        for sign in (1.0, -1.0):
+            sol = _solve2(e, (-(t[0] + sign * tphi * nrm[0]),
+                              -(t[1] + sign * tphi * nrm[1])), v)
+            if sol is not None and sol[0] > 0.0 and sol[1] * sign >= 0.0:
+                speed = sol[0]
+                break
+        if speed is None:
+            return math.inf
+        v = (speed * e[0], speed * e[1])
+    return 2.0 * power
+
+
+def _parameters(pts):
+    """Inverse of :func:`_corners` for corners P_1..P_n."""
+    vec = pts - np.array([0.0, 1.0])
+    omega = np.arctan2(vec[:, 0], -vec[:, 1])
+    shares = np.diff(np.concatenate(([0.0], omega)))
+    return np.concatenate((np.log(np.maximum(shares, 1e-9)),
+                           np.log(np.hypot(vec[:, 0], vec[:, 1]))))
+
+
+def _split(pts):
+    """Each block cut in two at the middle of its base: the same
+    mechanism (both halves keep the block's velocity) with twice the
+    blocks, the start of the next refinement."""
+    mid = 0.5 * (pts[:-1] + pts[1:])
+    out = np.empty((2 * len(pts) - 1, 2))
+    out[0::2], out[1::2] = pts, mid
+    return out
+
+
+def _check_angles(phi, delta):
+    if not 0.0 < phi < 90.0:
+        raise ValueError("phi must lie in (0, 90) degrees, got %r" % (phi,))
+    if not 0.0 <= delta <= phi:
+        raise ValueError("the wall friction angle delta must lie in "
+                         "[0, phi] = [0, %g] degrees, got %r" % (phi, delta))
+    if phi + delta >= 90.0:
+        raise ValueError("phi + delta = %g degrees: no passive wedge exists "
+                         "for phi + delta >= 90" % (phi + delta))
+
+
+@functools.lru_cache(maxsize=64)
+def passive_upper_bound(phi, delta, n=8, depth_limit=None):
+    """Kinematic upper bound of the passive ``K_n`` (normal component)
+    with ``n`` blocks (a power of two); angles in degrees.  The minimum
+    with ``n`` blocks starts from the one with ``n/2``, each block cut in
+    two, so the bound cannot rise with ``n``.  ``depth_limit``: how far
+    below the wall's foot (in wall heights) the mechanism may reach (``0``
+    for a wall standing on a rigid base, ``None`` for no limit)."""
+    return passive_mechanism(phi, delta, n, depth_limit)[0]
+
+
+def passive_mechanism(phi, delta, n=8, depth_limit=None):
+    """:func:`passive_upper_bound` and the best mechanism's parameters
+    (for :func:`_corners` and :func:`_passive_power`)."""
+    from scipy.optimize import minimize
+    _check_angles(phi, delta)
+    if n < 1 or n & (n - 1):
+        raise ValueError("n must be a power of two, got %r" % (n,))
+    p, d = math.radians(phi), math.radians(delta)
+    rho = _coulomb_passive_plane(p, d)
+    pts = np.array([[0.0, 0.0], [1.0 / math.tan(rho), 1.0]])
+    blocks = 1
+    x = _parameters(pts[1:])
+    value = _passive_power(x, 1, p, d, depth_limit)
+    while blocks < n:
+        pts, blocks = _split(pts), 2 * blocks
+        f = lambda y, m=blocks: _passive_power(y, m, p, d, depth_limit)
+        x = _parameters(pts[1:])
+        for _ in range(4):
+            res = minimize(f, x, method="Nelder-Mead",
+                           options=dict(maxiter=3000 * blocks,
+                                        maxfev=3000 * blocks, xatol=1e-10,
+                                        fatol=1e-13, adaptive=True))
+            if res.fun >= value - 1e-10:
+                break
+            x, value = res.x, res.fun
+        pts = _corners(x, blocks, None)[0]
+    return float(value), x
+
+
+def _coulomb_passive_plane(p, d):
+    """Inclination (radians from the horizontal) of Coulomb's critical
+    passive plane through the wall's foot."""
+    from scipy.optimize import minimize_scalar
+    k = lambda r: (math.sin(r + p) / (math.tan(r) * math.cos(r + p + d))
+                   if math.cos(r + p + d) > 0 else math.inf)
+    res = minimize_scalar(k, bounds=(1e-3, 0.5 * math.pi - p - d - 1e-6),
+                          method="bounded", options=dict(xatol=1e-12))
+    return res.x

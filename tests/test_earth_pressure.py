@@ -1,0 +1,150 @@
+"""Limit-analysis bounds of the passive earth pressure
+(geosph.earth_pressure): the limits they must reach, their order and the
+mechanism's power balance."""
+import math
+
+import numpy as np
+import pytest
+
+from geosph import earth_pressure as ep
+from geosph.materials import rankine_kp
+
+TABLE1 = (23.1, 0.79 * 23.1)      # the paper's backfill and rough wall
+
+
+def coulomb_n(phi, delta):
+    return ep.coulomb_k(phi, delta, active=False) * math.cos(
+        math.radians(delta))
+
+
+@pytest.mark.parametrize("phi", [20.0, 23.1, 35.0])
+def test_smooth_wall_bounds_are_rankine(phi):
+    """Without wall friction the plane at 45 - phi/2 is exact: both bounds
+    and Coulomb give Rankine's Kp."""
+    kp = rankine_kp(phi)
+    assert ep.passive_lower_bound(phi, 0.0) == pytest.approx(kp, rel=1e-12)
+    assert ep.passive_upper_bound(phi, 0.0, n=4) == pytest.approx(kp,
+                                                                  rel=1e-9)
+
+
+@pytest.mark.parametrize("phi,delta", [TABLE1, (30.0, 15.0), (30.0, 30.0)])
+def test_one_block_is_coulombs_wedge(phi, delta):
+    """The one-block mechanism is Coulomb's wedge: the same minimum."""
+    assert ep.passive_upper_bound(phi, delta, n=1) == pytest.approx(
+        coulomb_n(phi, delta), rel=1e-9)
+
+
+def test_split_wedge_has_coulombs_power():
+    """Coulomb's wedge cut into four blocks moving together is the same
+    mechanism: the power balance must give the same force (checks the
+    block areas and that zero jumps are admitted)."""
+    p, d = (math.radians(a) for a in TABLE1)
+    rho = ep._coulomb_passive_plane(p, d)
+    pts = np.array([[0.0, 0.0], [1.0 / math.tan(rho), 1.0]])
+    pts = ep._split(ep._split(pts))
+    power = ep._passive_power(ep._parameters(pts[1:]), 4, p, d, None)
+    assert power == pytest.approx(coulomb_n(*TABLE1), rel=1e-9)
+
+
+def _unit(v):
+    v = np.asarray(v, float)
+    return v / np.hypot(*v)
+
+
+def test_best_mechanism_is_kinematically_admissible():
+    """The best 8-block mechanism for a rough wall: every velocity jump
+    (base, interfaces, wall) is inclined at its friction angle and opens
+    (dilates) rather than interpenetrates; the jumps are not all zero, so
+    this checks the normality signs the limit relies on."""
+    phi, delta = 30.0, 30.0
+    tphi, td = math.tan(math.radians(phi)), math.tan(math.radians(delta))
+    value, x = ep.passive_mechanism(phi, delta, n=8)
+    pts = ep._corners(x, 8, None)[0]
+    vel = []
+    assert ep._passive_power(x, 8, math.radians(phi), math.radians(delta),
+                             None, velocities=vel) == pytest.approx(value)
+    vel = np.array(vel)
+    top = np.array([0.0, 1.0])
+    # on the ground: up the base, the normal part tan(phi) of the tangential
+    for i, v in enumerate(vel):
+        t = _unit(pts[i + 1] - pts[i])
+        nrm = np.array([-t[1], t[0]])           # into the block
+        assert v @ t > 0
+        assert v @ nrm == pytest.approx(tphi * (v @ t), rel=1e-9)
+    # between blocks: opening towards block i+1, at phi to the line
+    jumps = 0
+    for i in range(1, 8):
+        jump = vel[i] - vel[i - 1]
+        t = _unit(pts[i] - top)
+        centroid = (top + pts[i] + pts[i + 1]) / 3.0
+        nrm = np.array([-t[1], t[0]])
+        if (centroid - top) @ nrm < 0:
+            nrm = -nrm
+        assert jump @ nrm == pytest.approx(tphi * abs(jump @ t), abs=1e-9)
+        jumps += np.hypot(*jump) > 1e-3
+    assert jumps >= 3
+    # at the wall: the soil rises and leaves the wall at delta
+    rel = vel[0] - np.array([1.0, 0.0])
+    assert rel[1] > 0 and rel[0] == pytest.approx(td * rel[1], rel=1e-9)
+
+
+def test_inadmissible_mechanism_is_infinite():
+    """A wedge so steep that its block would have to push into the wall
+    (base at more than 90 - phi - delta) has no admissible velocity."""
+    p, d = math.radians(30.0), math.radians(20.0)
+    steep = ep._parameters(np.array([[0.05, 1.0]]))
+    assert ep._passive_power(steep, 1, p, d, None) == math.inf
+    # and a mechanism below a rigid base is refused where one is declared
+    deep = ep._parameters(np.array([[1.0, -0.1], [4.0, 1.0]]))
+    assert ep._passive_power(deep, 2, p, d, 0.0) == math.inf
+    assert ep._passive_power(deep, 2, p, d, None) < math.inf
+
+
+@pytest.mark.parametrize("phi,delta", [TABLE1, (30.0, 15.0), (30.0, 30.0)])
+def test_bounds_bracket_and_order(phi, delta):
+    """lower < upper (8 blocks) <= upper (4) <= upper (2) < Coulomb:
+    refining the mechanism cannot raise the bound, and with wall friction
+    the curved mechanism is strictly better than the plane."""
+    lo = ep.passive_lower_bound(phi, delta)
+    up = [ep.passive_upper_bound(phi, delta, n=n) for n in (2, 4, 8)]
+    assert lo < up[2] <= up[1] + 1e-12 <= up[0] + 2e-12
+    assert up[0] < coulomb_n(phi, delta) * (1 - 1e-3)
+
+
+def test_table1_bracket_is_tight():
+    """For the paper's backfill the two bounds lie within 8 % of each
+    other (the exact associated value lies between them as far as
+    Lancellotta's field is a lower bound), and four blocks are within
+    0.2 % of sixteen (the scene's reference uses four)."""
+    lo = ep.passive_lower_bound(*TABLE1)
+    up4 = ep.passive_upper_bound(*TABLE1, n=4)
+    up16 = ep.passive_upper_bound(*TABLE1, n=16)
+    assert up16 / lo < 1.08
+    assert up4 / up16 - 1.0 < 2e-3
+    # Coulomb's plane is above both: 9 % above the upper bound
+    assert coulomb_n(*TABLE1) / up16 > 1.08
+
+
+def test_rigid_base_leaves_table1_mechanism_unchanged():
+    """The scene's backfill stands on a rigid base: the best mechanism for
+    Table 1 does not reach below the wall's foot, so the limit changes
+    nothing."""
+    assert ep.passive_upper_bound(*TABLE1, n=4, depth_limit=0.0) == \
+        pytest.approx(ep.passive_upper_bound(*TABLE1, n=4), rel=1e-9)
+
+
+@pytest.mark.parametrize("phi,delta,msg", [
+    (23.1, 30.0, r"\[0, phi\] = \[0, 23.1\]"),
+    (23.1, -1.0, r"delta must lie in"),
+    (0.0, 0.0, r"phi must lie in \(0, 90\)"),
+    (50.0, 45.0, r"phi \+ delta = 95 degrees: no passive wedge")])
+def test_bad_angles_are_refused(phi, delta, msg):
+    with pytest.raises(ValueError, match=msg):
+        ep.passive_lower_bound(phi, delta)
+    with pytest.raises(ValueError, match=msg):
+        ep.passive_upper_bound(phi, delta)
+
+
+def test_blocks_must_be_a_power_of_two():
+    with pytest.raises(ValueError, match="power of two"):
+        ep.passive_upper_bound(30.0, 10.0, n=3)
