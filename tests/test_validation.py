@@ -50,12 +50,12 @@ def passive_wall(tmp_path_factory):
 
 def test_passive_retaining_wall_paper_resolution(passive_wall):
     """The limit force and the band reaching the surface as the paper
-    describes (measured 2026-12-12: P_n 907.6 kN/m, Coulomb 909.8; the band
-    at the surface 31.1 deg, traced at 0.05 m).  As in the paper ("the
+    describes (measured 2026-12-13: P_n 907.6 kN/m, Coulomb 909.8; the band
+    at the surface 31.8 deg, traced at 0.05 m).  As in the paper ("the
     normal passive force slightly overshoots the NAVFAC solution", the
     wedge growing as the surface heaves) P_n at 0.8 m lies above the
-    small-deformation limit (the limit-analysis upper bound, 831 kN/m),
-    and below Coulomb's plane wedge, which overestimates it."""
+    small-deformation limit (the limit-analysis upper bound, 831.3 kN/m,
+    reached at 0.3 m), and below 1.05 times Coulomb's plane wedge."""
     m, ref = passive_wall["metrics"], passive_wall["references"]
     assert ref["upper_bound_Pn"] < m["Pn_final"] < 1.05 * ref["coulomb_Pn"]
     assert m["Pn_final"] > 3 * ref["at_rest_jaky_Pn"]
@@ -63,8 +63,9 @@ def test_passive_retaining_wall_paper_resolution(passive_wall):
     assert 25.0 < m["band_angle_surface_deg"] < ref["roscoe_angle"]
 
 
-@pytest.mark.xfail(strict=True, reason="measured 31.1 deg at the paper's "
-                   "setting (28.3 at 5x speed); the paper reports 36.2")
+@pytest.mark.xfail(strict=True, reason="measured 31.8 deg at the paper's "
+                   "setting (fit x(y); 28.3 at 5x speed, fit y(x)); the "
+                   "paper reports 36.2")
 def test_passive_band_angle_near_the_paper(passive_wall):
     m = passive_wall["metrics"]
     assert abs(m["band_angle_surface_deg"] - 36.2) < 2.0
