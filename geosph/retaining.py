@@ -234,7 +234,7 @@ def limit_values(material, height, mode, delta):
         # the passive force of the curved failure surface, bracketed by
         # limit analysis (geosph.earth_pressure); the wall stands on a
         # rigid base, so the mechanism stays above it.  Four blocks: 16
-        # lower the upper bound by 0.14 % for Table 1 and take about 25
+        # lower the upper bound by 0.13 % for Table 1 and take about 20
         # times as long
         tan_d = math.tan(math.radians(delta))
         for name, k in (("lower", passive_lower_bound(phi, delta)),

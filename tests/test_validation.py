@@ -36,7 +36,7 @@ def test_active_retaining_wall_paper_resolution(tmp_path):
 @pytest.fixture(scope="module")
 def passive_wall(tmp_path_factory):
     """Passive wall at the paper's setting (0.01 m/s to 0.8 m, 608,000
-    steps of 10,670 particles: about 40 min on 2 quiet threads)."""
+    steps of 10,670 particles: 96 min on 2 threads, 2026-12-13)."""
     d = str(tmp_path_factory.mktemp("passive"))
     env = dict(os.environ, OMP_NUM_THREADS="2")
     r = subprocess.run([sys.executable, "-m", "geosph.cli", "run",
