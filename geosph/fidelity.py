@@ -68,7 +68,9 @@ PRESETS = {
             angle_error_deg=0.9447, Pn_error=0.02134,
             angle_error_paper_deg=0.2716, Pn_error_paper=0.01234),
         # Jaky's K0 (the study's K0 starts): from the material's own K0 the
-        # same run is 0.55 deg off, just outside half the tolerances
+        # same run is 0.55 deg off, just outside half the tolerances; with
+        # the wall speed moved 10 % either way both starts average 0.42-0.43
+        # deg off (results/k0_noise.json): the difference is scatter
         "balanced": dict(
             options={"--dx": 0.1, "--wall-velocity": 0.03,
                      "--k0-start": None, "--k0": "jaky"},
