@@ -11,7 +11,8 @@ Passive bounds
     With wall friction Coulomb's plane wedge overestimates the passive
     force; the paper compares with the NAVFAC DM7.02 chart (Caquot and
     Kerisel's curved surface).  Two limit-analysis values for a soil with
-    associated flow bracket the exact passive force of such a soil:
+    associated flow lie either side of the exact passive force of such a
+    soil (as far as the first is a lower bound):
 
     * :func:`passive_lower_bound`: Lancellotta's closed form (R.
       Lancellotta, "Analytical solution of passive earth pressure",
@@ -194,7 +195,7 @@ def passive_mechanism(phi, delta, n=8, depth_limit=None):
     if n < 1 or n & (n - 1):
         raise ValueError("n must be a power of two, got %r" % (n,))
     p, d = math.radians(phi), math.radians(delta)
-    rho = _coulomb_passive_plane(p, d)
+    rho = _coulomb_passive_plane(p, d, depth_limit)
     pts = np.array([[0.0, 0.0], [1.0 / math.tan(rho), 1.0]])
     blocks = 1
     x = _parameters(pts[1:])
@@ -215,12 +216,17 @@ def passive_mechanism(phi, delta, n=8, depth_limit=None):
     return float(value), x
 
 
-def _coulomb_passive_plane(p, d):
-    """Inclination (radians from the horizontal) of Coulomb's critical
-    passive plane through the wall's foot."""
+def _coulomb_passive_plane(p, d, depth_limit=None):
+    """Inclination (radians from the horizontal) of the best one-block
+    mechanism, Coulomb's critical passive plane through the wall's foot:
+    the one-block power minimised over where the plane meets the
+    surface."""
     from scipy.optimize import minimize_scalar
-    k = lambda r: (math.sin(r + p) / (math.tan(r) * math.cos(r + p + d))
-                   if math.cos(r + p + d) > 0 else math.inf)
-    res = minimize_scalar(k, bounds=(1e-3, 0.5 * math.pi - p - d - 1e-6),
-                          method="bounded", options=dict(xatol=1e-12))
-    return res.x
+    # beyond 90 - phi - delta the block cannot move (infinite power); start
+    # the search inside the admissible range
+    steep = math.log(math.tan(0.5 * math.pi - p - d) * 1.0001)
+    res = minimize_scalar(
+        lambda s: _passive_power(np.array([0.0, s]), 1, p, d, depth_limit),
+        bounds=(-steep, 12.0), method="bounded",
+        options=dict(xatol=1e-12))
+    return math.atan(math.exp(-res.x))

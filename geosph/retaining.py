@@ -230,7 +230,8 @@ def limit_values(material, height, mode, delta):
         coulomb_angle=coulomb_angle(phi, active),
         roscoe_angle=roscoe_angle(psi, active),
         arthur_angle=arthur_angle(phi, psi, active))
-    if not active and material.c == 0.0 and 0.0 <= delta <= phi:
+    if (not active and material.c == 0.0 and 0.0 <= delta <= phi
+            and phi + delta < 90.0):
         # the passive force of the curved failure surface, bracketed by
         # limit analysis (geosph.earth_pressure); the wall stands on a
         # rigid base, so the mechanism stays above it.  Four blocks: 16

@@ -148,3 +148,19 @@ def test_bad_angles_are_refused(phi, delta, msg):
 def test_blocks_must_be_a_power_of_two():
     with pytest.raises(ValueError, match="power of two"):
         ep.passive_upper_bound(30.0, 10.0, n=3)
+
+
+def test_scene_references_skip_bounds_without_a_passive_wedge():
+    """A rough wall behind phi = 55 (delta = 0.79 phi, phi + delta >= 90)
+    has no passive wedge: the scene's references leave the bounds out
+    instead of failing, and keep them for Table 1."""
+    from geosph.materials import DruckerPrager
+    from geosph.retaining import limit_values
+    steep = DruckerPrager(rho=2000, E=26e6, nu=0.3, phi=55, psi=10, c=0)
+    assert "upper_bound_Pn" not in limit_values(steep, 5.0, "passive",
+                                                0.79 * 55)
+    table1 = DruckerPrager(rho=2000, E=26e6, nu=0.3, phi=23.1, psi=10.6, c=0)
+    ref = limit_values(table1, 5.0, "passive", TABLE1[1])
+    half = 0.5 * 2000 * 9.81 * 25.0
+    assert ref["upper_bound_Pn"] == pytest.approx(
+        ep.passive_upper_bound(*TABLE1, n=4, depth_limit=0.0) * half)
