@@ -38,6 +38,16 @@ Passive bounds
     (multiply by ``cos(delta)`` to compare).  A soil with ``psi < phi`` is
     weaker than the associated soil of the bounds; the bounds are
     references, not limits of the simulation.
+
+Active bound
+    :func:`active_lower_bound`: the same block mechanisms with the blocks
+    descending and the wall moving away, maximised: the kinematic theorem
+    bounds the active force from *below*, and one block is Coulomb's
+    active wedge.  With wall friction the curved mechanism lies a little
+    above Coulomb's plane (1.1 % for the paper's backfill; the paper finds
+    NAVFAC's active value close to Coulomb's).  Rankine's stress field is
+    statically admissible at a rough wall too (it puts no shear on it), so
+    Rankine's ``Ka`` bounds the active force from above.
 """
 import functools
 import math
@@ -96,26 +106,42 @@ def _corners(params, n, depth_limit):
     return pts, omega
 
 
-def _passive_power(params, n, phi, delta, depth_limit, velocities=None):
-    """Normal wall force per unit ``gamma H^2 / 2`` of one mechanism (wall
-    speed 1, no power dissipated: the wall's power is the power against
-    gravity), or ``inf`` where the mechanism is not admissible.  The
-    blocks' velocities are appended to ``velocities`` if it is a list."""
+def _wall_power(params, n, phi, delta, depth_limit, active=False,
+                velocities=None):
+    """The objective the bounds optimise, for one mechanism: the normal
+    wall force per unit ``gamma H^2 / 2`` (wall speed 1, no power
+    dissipated: the wall's power equals the power of gravity), negated for
+    the active case (whose kinematic bound is a maximum), and ``inf`` where
+    the mechanism is not admissible.  The blocks' velocities are appended
+    to ``velocities`` if it is a list.
+
+    Passive: the wall moves into the soil (+x) and the blocks rise; the
+    jump on each base is inclined at ``phi`` to it, turned away from the
+    ground, and the soil slides up the wall leaving it at ``delta``.
+    Active: the wall moves away (-x) and the blocks descend, with the
+    jumps turned the other way along the lines, still opening."""
     pts, omega = _corners(params, n, depth_limit)
     if pts is None:
         return math.inf
     pts, omega = pts.tolist(), omega.tolist()
     tphi = math.tan(phi)
+    turn = math.pi - phi if active else phi
+    sd, cd = math.sin(delta), math.cos(delta)
 
     def base(i):
-        # velocity direction of block i: up its base, at phi to it
+        # velocity direction of block i: along its base (up for passive,
+        # down for active), at phi to it and away from the ground
         (ax, ay), (bx, by) = pts[i - 1], pts[i]
-        a = math.atan2(by - ay, bx - ax) + phi
+        a = math.atan2(by - ay, bx - ax) + turn
         return (math.cos(a), math.sin(a))
 
-    # block 1 slides up the wall at delta (relative to the moving wall)
+    # block 1 slides along the moving wall (up for passive, down for
+    # active) and leaves it at delta
     e = base(1)
-    sol = _solve2(e, (-math.sin(delta), -math.cos(delta)), (1.0, 0.0))
+    if active:
+        sol = _solve2(e, (-sd, cd), (-1.0, 0.0))
+    else:
+        sol = _solve2(e, (-sd, -cd), (1.0, 0.0))
     if sol is None or sol[0] <= 0.0 or sol[1] < 0.0:
         return math.inf
     v = (sol[0] * e[0], sol[0] * e[1])
@@ -129,7 +155,8 @@ def _passive_power(params, n, phi, delta, depth_limit, velocities=None):
         power += 0.5 * (ax * (by - 1.0) - bx * (ay - 1.0)) * v[1]
         if i == n:
             break
-        # across the line from the top to P_i the jump is at phi to it
+        # across the line from the top to P_i the jump is at phi to it,
+        # opening towards block i+1 (either way along the line)
         t = (math.sin(omega[i]), -math.cos(omega[i]))
         nrm = (math.cos(omega[i]), math.sin(omega[i]))
         e = base(i + 1)
@@ -143,6 +170,8 @@ def _passive_power(params, n, phi, delta, depth_limit, velocities=None):
         if speed is None:
             return math.inf
         v = (speed * e[0], speed * e[1])
+    # the normal force is the power of gravity, sum W_i v_y (passive) or
+    # sum W_i (-v_y) (active): either way the objective is 2 sum W_i v_y
     return 2.0 * power
 
 
@@ -165,13 +194,13 @@ def _split(pts):
     return out
 
 
-def _check_angles(phi, delta):
+def _check_angles(phi, delta, active=False):
     if not 0.0 < phi < 90.0:
         raise ValueError("phi must lie in (0, 90) degrees, got %r" % (phi,))
     if not 0.0 <= delta <= phi:
         raise ValueError("the wall friction angle delta must lie in "
                          "[0, phi] = [0, %g] degrees, got %r" % (phi, delta))
-    if phi + delta >= 90.0:
+    if not active and phi + delta >= 90.0:
         raise ValueError("phi + delta = %g degrees: no passive wedge exists "
                          "for phi + delta >= 90" % (phi + delta))
 
@@ -187,22 +216,41 @@ def passive_upper_bound(phi, delta, n=8, depth_limit=None):
     return passive_mechanism(phi, delta, n, depth_limit)[0]
 
 
+@functools.lru_cache(maxsize=64)
+def active_lower_bound(phi, delta, n=8, depth_limit=None):
+    """Kinematic lower bound of the active ``K_n`` (normal component) with
+    ``n`` blocks (a power of two): the same mechanisms as
+    :func:`passive_upper_bound` with the blocks descending, maximised (the
+    kinematic theorem bounds the active force from below).  One block is
+    Coulomb's active wedge; the bound cannot fall with ``n``."""
+    return active_mechanism(phi, delta, n, depth_limit)[0]
+
+
 def passive_mechanism(phi, delta, n=8, depth_limit=None):
     """:func:`passive_upper_bound` and the best mechanism's parameters
-    (for :func:`_corners` and :func:`_passive_power`)."""
+    (for :func:`_corners` and :func:`_wall_power`)."""
+    return _best_mechanism(phi, delta, n, depth_limit, active=False)
+
+
+def active_mechanism(phi, delta, n=8, depth_limit=None):
+    """:func:`active_lower_bound` and the best mechanism's parameters."""
+    return _best_mechanism(phi, delta, n, depth_limit, active=True)
+
+
+def _best_mechanism(phi, delta, n, depth_limit, active):
     from scipy.optimize import minimize
-    _check_angles(phi, delta)
+    _check_angles(phi, delta, active)
     if n < 1 or n & (n - 1):
         raise ValueError("n must be a power of two, got %r" % (n,))
     p, d = math.radians(phi), math.radians(delta)
-    rho = _coulomb_passive_plane(p, d, depth_limit)
+    rho = _coulomb_plane(p, d, depth_limit, active)
     pts = np.array([[0.0, 0.0], [1.0 / math.tan(rho), 1.0]])
     blocks = 1
     x = _parameters(pts[1:])
-    value = _passive_power(x, 1, p, d, depth_limit)
+    value = _wall_power(x, 1, p, d, depth_limit, active)
     while blocks < n:
         pts, blocks = _split(pts), 2 * blocks
-        f = lambda y, m=blocks: _passive_power(y, m, p, d, depth_limit)
+        f = lambda y, m=blocks: _wall_power(y, m, p, d, depth_limit, active)
         x = _parameters(pts[1:])
         for _ in range(4):
             res = minimize(f, x, method="Nelder-Mead",
@@ -213,20 +261,25 @@ def passive_mechanism(phi, delta, n=8, depth_limit=None):
                 break
             x, value = res.x, res.fun
         pts = _corners(x, blocks, None)[0]
-    return float(value), x
+    return float(-value if active else value), x
 
 
-def _coulomb_passive_plane(p, d, depth_limit=None):
+def _coulomb_plane(p, d, depth_limit=None, active=False):
     """Inclination (radians from the horizontal) of the best one-block
-    mechanism, Coulomb's critical passive plane through the wall's foot:
-    the one-block power minimised over where the plane meets the
+    mechanism, Coulomb's critical plane through the wall's foot: the
+    one-block objective minimised over where the plane meets the
     surface."""
     from scipy.optimize import minimize_scalar
-    # beyond 90 - phi - delta the block cannot move (infinite power); start
-    # the search inside the admissible range
-    steep = math.log(math.tan(0.5 * math.pi - p - d) * 1.0001)
+    # outside these the block cannot move (infinite objective): passive,
+    # a plane steeper than 90 - phi - delta; active, one flatter than phi.
+    # The search starts inside the admissible range
+    if active:
+        bounds = (-12.0, math.log(1.0 / math.tan(p) / 1.0001))
+    else:
+        steep = math.log(math.tan(0.5 * math.pi - p - d) * 1.0001)
+        bounds = (-steep, 12.0)
     res = minimize_scalar(
-        lambda s: _passive_power(np.array([0.0, s]), 1, p, d, depth_limit),
-        bounds=(-steep, 12.0), method="bounded",
-        options=dict(xatol=1e-12))
+        lambda s: _wall_power(np.array([0.0, s]), 1, p, d, depth_limit,
+                              active),
+        bounds=bounds, method="bounded", options=dict(xatol=1e-12))
     return math.atan(math.exp(-res.x))

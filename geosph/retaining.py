@@ -13,6 +13,15 @@ Wall force
     soil pushes the wall away from the backfill) and ``P_v`` (vertical,
     positive downwards: the soil dragging the wall down).
 
+Retained height
+    Behind a wall moving away the backfill subsides at the wall (13 cm at
+    0.16 m of movement at dx = 0.1), so ``P_n`` keeps falling at the limit
+    state: ``wall_force.csv`` records the height of soil against the wall
+    (:func:`retained_height`) and the summary the normal coefficient on it,
+    ``Kn_retained_final = P_n / (gamma H_r^2 / 2)``, with the wall friction
+    the force mobilises (``atan(P_v / P_n)``) and, for the active wall, the
+    kinematic bound at that friction (``kinematic_Kn_mobilised_delta``).
+
 Shear band (SPEC section 5)
     Band particles: ``eps_acc_p`` above half the 99th percentile of the
     field, away from the walls (3 dx).  In each horizontal slice (height dx)
@@ -35,14 +44,15 @@ import os
 import numpy as np
 from pysph.solver.utils import get_files, load
 
-from .earth_pressure import (coulomb_k, passive_lower_bound,
-                             passive_upper_bound)
+from .earth_pressure import (active_lower_bound, coulomb_k,
+                             passive_lower_bound, passive_upper_bound)
 from .materials import (DruckerPrager, arthur_angle, coulomb_angle,
                         rankine_ka, rankine_kp, roscoe_angle)
 from .restart import one_per_step
 
 __all__ = ["MOBILE", "WallForce", "band_centres", "band_angle",
-           "limit_values", "at_rest_force", "analyse"]
+           "limit_values", "at_rest_force", "retained_height",
+           "mobilised_delta", "analyse"]
 
 #: ``part`` code of the mobile wall (the left wall of :func:`box_walls`)
 MOBILE = 1
@@ -111,6 +121,20 @@ def force_row(force, data, velocity):
     t = float(data["solver_data"]["t"])
     fx, fy = force(data["arrays"])
     return (t, velocity * t, -fx, -fy, fx, fy)
+
+
+def retained_height(soil, wall_x, dx):
+    """Height of the soil against the mobile wall (face at ``wall_x``): the
+    highest soil particle within 2 dx of the face, plus dx/2.  Behind a wall
+    moving away the backfill subsides, behind one pushed in it heaves."""
+    near = soil.x < wall_x + 2.0 * dx
+    return float(soil.y[near].max() + 0.5 * dx) if near.any() else 0.0
+
+
+def mobilised_delta(pn, pv):
+    """Wall friction angle the force mobilises, ``atan(|P_v| / P_n)``, in
+    degrees (None without a normal force)."""
+    return math.degrees(math.atan2(abs(pv), pn)) if pn > 0.0 else None
 
 
 # -- band ------------------------------------------------------------------
@@ -230,6 +254,16 @@ def limit_values(material, height, mode, delta):
         coulomb_angle=coulomb_angle(phi, active),
         roscoe_angle=roscoe_angle(psi, active),
         arthur_angle=arthur_angle(phi, psi, active))
+    tan_d = math.tan(math.radians(delta))
+    if active and material.c == 0.0 and 0.0 <= delta <= phi:
+        # the curved active mechanism (geosph.earth_pressure): a kinematic
+        # lower bound of the associated soil's active force, at or above
+        # Coulomb's plane; Rankine's field, admissible at a rough wall, is
+        # a static upper bound.  Four blocks, on the rigid base: 16 raise
+        # it by 0.02 % for Table 1
+        k = active_lower_bound(phi, delta, n=4, depth_limit=0.0)
+        out.update(kinematic_Kn=k, kinematic_Pn=k * half,
+                   kinematic_Pv=k * half * tan_d)
     if (not active and material.c == 0.0 and 0.0 <= delta <= phi
             and phi + delta < 90.0):
         # the passive force of the curved failure surface, bracketed by
@@ -237,7 +271,6 @@ def limit_values(material, height, mode, delta):
         # rigid base, so the mechanism stays above it.  Four blocks: 16
         # lower the upper bound by 0.13 % for Table 1 and take about 20
         # times as long
-        tan_d = math.tan(math.radians(delta))
         for name, k in (("lower", passive_lower_bound(phi, delta)),
                         ("upper", passive_upper_bound(phi, delta, n=4,
                                                       depth_limit=0.0))):
@@ -280,11 +313,13 @@ def analyse(directory, params=None, figures=True):
     onset = full = None
     history = []
     prev = None
+    heights = []
     for f in files:
         data = load(f)
         r = force_row(force, data, V)
         rows.append(r)
         soil = data["arrays"]["soil"]
+        heights.append(retained_height(soil, sign * r[1], dx))
         order = _ordered(soil)
         eps = soil.eps_acc_p[order]
         if prev is None:
@@ -306,15 +341,28 @@ def analyse(directory, params=None, figures=True):
     with open(os.path.join(directory, "wall_force.csv"), "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["time_s", "wall_displacement_m", "Pn_N_per_m",
-                    "Pv_N_per_m", "Fx_N_per_m", "Fy_N_per_m"])
-        for r in rows:
-            w.writerow(["%.6g" % v for v in r])
+                    "Pv_N_per_m", "Fx_N_per_m", "Fy_N_per_m",
+                    "retained_height_m"])
+        for r, hr in zip(rows, heights):
+            w.writerow(["%.6g" % v for v in r + (hr,)])
     # the last file's soil is the final state
     wall_x = sign * rows[-1][1]
     pts, thr = band_centres(soil, wall_x, L, H, dx, h)
     angle, line = band_angle(pts, H)
     delta = reference_delta(mat, params.get("wall_friction"))
     ref = limit_values(mat, H, mode, delta)
+    # the force on the soil against the wall now: the active backfill
+    # subsides, so P_n falls with the retained height even at the limit
+    # state; its coefficient on that height, against the kinematic bound at
+    # the wall friction the force mobilises (the rough wall's adhesion is
+    # limited by the soil, not by the references' delta)
+    gam_half = 0.5 * mat.rho * G
+    kn_retained = rows[-1][2] / (gam_half * heights[-1] ** 2)
+    d_mob = mobilised_delta(rows[-1][2], rows[-1][3])
+    if ("kinematic_Kn" in ref and d_mob is not None and mat.c == 0.0):
+        ref["mobilised_delta_deg"] = round(min(d_mob, mat.phi), 2)
+        ref["kinematic_Kn_mobilised_delta"] = active_lower_bound(
+            mat.phi, ref["mobilised_delta_deg"], n=4, depth_limit=0.0)
     summary = dict(
         scene="retaining_wall", parameters=params,
         metrics=dict(
@@ -324,11 +372,15 @@ def analyse(directory, params=None, figures=True):
             band_threshold_eps=thr,
             final_wall_displacement=rows[-1][1],
             Pn_initial=rows[0][2], Pv_initial=rows[0][3],
-            Pn_final=rows[-1][2], Pv_final=rows[-1][3]),
+            Pn_final=rows[-1][2], Pv_final=rows[-1][3],
+            retained_height_final=heights[-1],
+            Kn_retained_final=kn_retained,
+            delta_mobilised_final_deg=d_mob),
         references=ref, band_history=history)
     if figures:
         plot_fields(files, rows, H, L, os.path.join(directory, "fields.png"))
-        plot_forces(rows, ref, mode, os.path.join(directory, "wall_force.png"))
+        plot_forces(rows, ref, mode, os.path.join(directory, "wall_force.png"),
+                    heights=heights, height=H)
         plot_band(soil, pts, line, angle, ref, H, L,
                   os.path.join(directory, "band.png"))
     return summary
@@ -374,15 +426,26 @@ def plot_fields(files, rows, H, L, png, fractions=(0.0625, 0.25, 0.5, 1.0)):
     plt.close(fig)
 
 
-def plot_forces(rows, ref, mode, png):
+def plot_forces(rows, ref, mode, png, heights=None, height=None):
     """``P_n`` and ``P_v`` against wall displacement with the limit lines
-    (Figures 3-4)."""
+    (Figures 3-4); with the retained ``heights`` and the backfill's
+    ``height`` (active wall) also ``P_n`` scaled to the full height."""
     plt = _plt()
     d = np.array([r[1] for r in rows])
     pn = np.array([r[2] for r in rows]) / 1e3
     pv = np.array([r[3] for r in rows]) / 1e3
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
     ax[0].plot(d, pn, "o-", ms=3, label="SPH")
+    if heights is not None and mode == "active":
+        ax[0].plot(d, pn * (height / np.asarray(heights)) ** 2, "s-", ms=2,
+                   color="tab:green", label=r"SPH on retained height, "
+                   r"$P_n (H/H_r)^2$")
+    if "kinematic_Kn_mobilised_delta" in ref:
+        k = ref["kinematic_Kn_mobilised_delta"]
+        ax[0].axhline(k * ref["kinematic_Pn"] / ref["kinematic_Kn"] / 1e3,
+                      color="orange", ls=":",
+                      label=r"curved mechanism, mobilised $\delta$=%.1f$^\circ$"
+                      % ref["mobilised_delta_deg"])
     ax[0].axhline(ref["coulomb_Pn"] / 1e3, color="k", ls="--",
                   label=r"Coulomb, $\delta$=%.1f$^\circ$" % ref["delta_deg"])
     ax[0].axhline(ref["rankine_Pn"] / 1e3, color="gray", ls=":",
@@ -392,6 +455,10 @@ def plot_forces(rows, ref, mode, png):
         ax[0].axhspan(ref["lower_bound_Pn"] / 1e3, ref["upper_bound_Pn"] / 1e3,
                       color="orange", alpha=0.3,
                       label="limit analysis, lower to upper bound")
+    if "kinematic_Pn" in ref:
+        ax[0].axhline(ref["kinematic_Pn"] / 1e3, color="orange", ls="-",
+                      label=r"curved mechanism, $\delta$=%.1f$^\circ$ "
+                      "(kinematic lower bound)" % ref["delta_deg"])
     ax[0].axhline(ref["at_rest_jaky_Pn"] / 1e3, color="c", ls="-.",
                   label="at rest (Jaky)")
     if "at_rest_material_Pn" in ref:
@@ -401,6 +468,9 @@ def plot_forces(rows, ref, mode, png):
     ax[1].plot(d, pv, "o-", ms=3, label="SPH")
     ax[1].axhline(ref["coulomb_Pv"] / 1e3 * (1 if mode == "active" else -1),
                   color="k", ls="--", label="Coulomb")
+    if "kinematic_Pv" in ref:
+        ax[1].axhline(ref["kinematic_Pv"] / 1e3, color="orange", ls="-",
+                      label=r"curved mechanism, full $\delta$")
     if bounds:
         ax[1].axhspan(-ref["lower_bound_Pv"] / 1e3, -ref["upper_bound_Pv"] / 1e3,
                       color="orange", alpha=0.3,

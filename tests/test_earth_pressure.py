@@ -1,19 +1,19 @@
-"""Limit-analysis bounds of the passive earth pressure
+"""Limit-analysis bounds of the passive and active earth pressure
 (geosph.earth_pressure): the limits they must reach, their order and the
-mechanism's power balance."""
+mechanisms' power balance and admissibility."""
 import math
 
 import numpy as np
 import pytest
 
 from geosph import earth_pressure as ep
-from geosph.materials import rankine_kp
+from geosph.materials import rankine_ka, rankine_kp
 
 TABLE1 = (23.1, 0.79 * 23.1)      # the paper's backfill and rough wall
 
 
-def coulomb_n(phi, delta):
-    return ep.coulomb_k(phi, delta, active=False) * math.cos(
+def coulomb_n(phi, delta, active=False):
+    return ep.coulomb_k(phi, delta, active=active) * math.cos(
         math.radians(delta))
 
 
@@ -39,10 +39,10 @@ def test_split_wedge_has_coulombs_power():
     mechanism: the power balance must give the same force (checks the
     block areas and that zero jumps are admitted)."""
     p, d = (math.radians(a) for a in TABLE1)
-    rho = ep._coulomb_passive_plane(p, d)
+    rho = ep._coulomb_plane(p, d)
     pts = np.array([[0.0, 0.0], [1.0 / math.tan(rho), 1.0]])
     pts = ep._split(ep._split(pts))
-    power = ep._passive_power(ep._parameters(pts[1:]), 4, p, d, None)
+    power = ep._wall_power(ep._parameters(pts[1:]), 4, p, d, None)
     assert power == pytest.approx(coulomb_n(*TABLE1), rel=1e-9)
 
 
@@ -51,26 +51,38 @@ def _unit(v):
     return v / np.hypot(*v)
 
 
-def test_best_mechanism_is_kinematically_admissible():
+@pytest.mark.parametrize("active", [False, True])
+def test_best_mechanism_is_kinematically_admissible(active):
     """The best 8-block mechanism for a rough wall: every velocity jump
     (base, interfaces, wall) is inclined at its friction angle and opens
     (dilates) rather than interpenetrates; the jumps are not all zero, so
-    this checks the normality signs the limit relies on."""
+    this checks the normality signs the limit relies on.  Passive blocks
+    rise, active ones descend; the wall's normal force is the power of
+    gravity on the blocks (wall speed 1)."""
     phi, delta = 30.0, 30.0
     tphi, td = math.tan(math.radians(phi)), math.tan(math.radians(delta))
-    value, x = ep.passive_mechanism(phi, delta, n=8)
+    find = ep.active_mechanism if active else ep.passive_mechanism
+    value, x = find(phi, delta, n=8)
     pts = ep._corners(x, 8, None)[0]
     vel = []
-    assert ep._passive_power(x, 8, math.radians(phi), math.radians(delta),
-                             None, velocities=vel) == pytest.approx(value)
+    objective = ep._wall_power(x, 8, math.radians(phi), math.radians(delta),
+                               None, active=active, velocities=vel)
+    assert objective == pytest.approx(-value if active else value)
     vel = np.array(vel)
     top = np.array([0.0, 1.0])
-    # on the ground: up the base, the normal part tan(phi) of the tangential
+    # the power of gravity, from the triangles' areas
+    def area(a, b):
+        return 0.5 * abs(a[0] * b[1] - a[1] * b[0])
+    areas = [area(pts[i] - top, pts[i + 1] - top) for i in range(8)]
+    up = sum(a * v[1] for a, v in zip(areas, vel))
+    assert 2.0 * (-up if active else up) == pytest.approx(value, rel=1e-12)
+    # on the ground: along the base (up passive, down active), the normal
+    # part tan(phi) of the tangential one, away from the ground
     for i, v in enumerate(vel):
         t = _unit(pts[i + 1] - pts[i])
         nrm = np.array([-t[1], t[0]])           # into the block
-        assert v @ t > 0
-        assert v @ nrm == pytest.approx(tphi * (v @ t), rel=1e-9)
+        assert (v @ t < 0) if active else (v @ t > 0)
+        assert v @ nrm == pytest.approx(tphi * abs(v @ t), rel=1e-9)
     # between blocks: opening towards block i+1, at phi to the line
     jumps = 0
     for i in range(1, 8):
@@ -83,9 +95,11 @@ def test_best_mechanism_is_kinematically_admissible():
         assert jump @ nrm == pytest.approx(tphi * abs(jump @ t), abs=1e-9)
         jumps += np.hypot(*jump) > 1e-3
     assert jumps >= 3
-    # at the wall: the soil rises and leaves the wall at delta
-    rel = vel[0] - np.array([1.0, 0.0])
-    assert rel[1] > 0 and rel[0] == pytest.approx(td * rel[1], rel=1e-9)
+    # at the wall (moving at speed 1 into the soil, or away from it): the
+    # soil rises (passive) or sinks (active) along it and leaves it at delta
+    rel = vel[0] - np.array([-1.0 if active else 1.0, 0.0])
+    assert (rel[1] < 0) if active else (rel[1] > 0)
+    assert rel[0] == pytest.approx(td * abs(rel[1]), rel=1e-9)
 
 
 def test_inadmissible_mechanism_is_infinite():
@@ -93,11 +107,11 @@ def test_inadmissible_mechanism_is_infinite():
     (base at more than 90 - phi - delta) has no admissible velocity."""
     p, d = math.radians(30.0), math.radians(20.0)
     steep = ep._parameters(np.array([[0.05, 1.0]]))
-    assert ep._passive_power(steep, 1, p, d, None) == math.inf
+    assert ep._wall_power(steep, 1, p, d, None) == math.inf
     # and a mechanism below a rigid base is refused where one is declared
     deep = ep._parameters(np.array([[1.0, -0.1], [4.0, 1.0]]))
-    assert ep._passive_power(deep, 2, p, d, 0.0) == math.inf
-    assert ep._passive_power(deep, 2, p, d, None) < math.inf
+    assert ep._wall_power(deep, 2, p, d, 0.0) == math.inf
+    assert ep._wall_power(deep, 2, p, d, None) < math.inf
 
 
 @pytest.mark.parametrize("phi,delta", [TABLE1, (30.0, 15.0), (30.0, 30.0)])
@@ -164,3 +178,72 @@ def test_scene_references_skip_bounds_without_a_passive_wedge():
     half = 0.5 * 2000 * 9.81 * 25.0
     assert ref["upper_bound_Pn"] == pytest.approx(
         ep.passive_upper_bound(*TABLE1, n=4, depth_limit=0.0) * half)
+
+
+# -- active ------------------------------------------------------------------
+@pytest.mark.parametrize("phi", [20.0, 23.1, 35.0])
+def test_smooth_wall_active_bound_is_rankine(phi):
+    """Without wall friction Rankine's field is exact: the kinematic bound
+    with any number of blocks gives Ka."""
+    for n in (1, 4):
+        assert ep.active_lower_bound(phi, 0.0, n=n) == pytest.approx(
+            rankine_ka(phi), rel=1e-9)
+
+
+@pytest.mark.parametrize("phi,delta", [TABLE1, (30.0, 15.0), (30.0, 30.0)])
+def test_active_one_block_is_coulombs_wedge(phi, delta):
+    assert ep.active_lower_bound(phi, delta, n=1) == pytest.approx(
+        coulomb_n(phi, delta, active=True), rel=1e-9)
+
+
+@pytest.mark.parametrize("phi,delta", [TABLE1, (30.0, 30.0)])
+def test_active_bounds_order(phi, delta):
+    """Coulomb < lower (2 blocks) <= lower (4) <= lower (8) < Rankine:
+    refining cannot lower the kinematic bound, wall friction makes the
+    curved mechanism strictly better than the plane, and Rankine's stress
+    field -- admissible at a rough wall, which may carry no shear -- is a
+    static bound above it."""
+    lo = [ep.active_lower_bound(phi, delta, n=n) for n in (2, 4, 8)]
+    assert coulomb_n(phi, delta, active=True) * (1 + 1e-3) < lo[0]
+    assert lo[0] <= lo[1] + 1e-12 <= lo[2] + 2e-12
+    assert lo[2] < rankine_ka(phi)
+
+
+def test_table1_active_bound_near_coulomb():
+    """For the paper's backfill the curved mechanism lies 1.1 % above
+    Coulomb's plane (the paper: NAVFAC's active value is close to
+    Coulomb's), and four blocks are within 0.05 % of sixteen."""
+    up4 = ep.active_lower_bound(*TABLE1, n=4)
+    up16 = ep.active_lower_bound(*TABLE1, n=16)
+    c = coulomb_n(*TABLE1, active=True)
+    assert 1.005 < up16 / c < 1.02
+    assert 0.0 <= up16 / up4 - 1.0 < 5e-4
+
+
+def test_active_angles():
+    """The active wedge exists for phi + delta >= 90 too; delta outside
+    [0, phi] is refused as for the passive one."""
+    assert ep.active_lower_bound(50.0, 45.0, n=1) == pytest.approx(
+        coulomb_n(50.0, 45.0, active=True), rel=1e-9)
+    with pytest.raises(ValueError, match=r"\[0, phi\] = \[0, 23.1\]"):
+        ep.active_lower_bound(23.1, 30.0)
+
+
+def test_scene_references_carry_the_active_bound():
+    """The active wall's references carry the curved mechanism (four
+    blocks on the rigid base), between Coulomb's plane and Rankine's
+    field; a cohesive backfill gets none (c = 0 mechanisms only)."""
+    from geosph.materials import DruckerPrager
+    from geosph.retaining import limit_values
+    table1 = DruckerPrager(rho=2000, E=26e6, nu=0.3, phi=23.1, psi=10.6, c=0)
+    ref = limit_values(table1, 5.0, "active", TABLE1[1])
+    half = 0.5 * 2000 * 9.81 * 25.0
+    assert ref["kinematic_Pn"] == pytest.approx(
+        ep.active_lower_bound(*TABLE1, n=4, depth_limit=0.0) * half)
+    assert ref["coulomb_Pn"] < ref["kinematic_Pn"] < ref["rankine_Pn"]
+    assert ref["kinematic_Pv"] == pytest.approx(
+        ref["kinematic_Pn"] * math.tan(math.radians(TABLE1[1])))
+    cohesive = DruckerPrager(rho=2000, E=26e6, nu=0.3, phi=23.1, psi=10.6,
+                             c=10e3)
+    assert "kinematic_Pn" not in limit_values(cohesive, 5.0, "active",
+                                              TABLE1[1])

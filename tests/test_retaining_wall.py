@@ -51,6 +51,31 @@ def test_active_band_reaches_surface_at_arthur_angle(active):
         assert os.path.getsize(os.path.join(d, f)) > 10000
 
 
+def test_active_force_on_retained_height_meets_kinematic_bound(active):
+    """At 0.16 m the backfill has subsided at the wall, and P_n on the
+    height of soil still against it, P_n / (gamma H_r^2 / 2), lies just
+    above the curved mechanism's kinematic lower bound at the wall
+    friction the force mobilises (no soil with this friction angle can
+    hold itself with less); the rough wall mobilises nearly phi, more than
+    the references' 0.79 phi.  At this coarse setting (20 particles over
+    H) the force sits 1.9 % below the bound (measured 2026-12-13; at dx =
+    0.1 it is 0.4 % above): 4 % is allowed, about the 2.6 % P_n moves
+    between dx 0.2 and 0.05 in the trade-off study, with a margin."""
+    d, s = active
+    m, ref = s["metrics"], s["references"]
+    kn, bound = m["Kn_retained_final"], ref["kinematic_Kn_mobilised_delta"]
+    print("Kn on H_r %.4f, bound %.4f, H_r %.3f m, delta %.2f deg" % (
+        kn, bound, m["retained_height_final"],
+        m["delta_mobilised_final_deg"]))
+    assert 0.96 * bound < kn < 1.04 * bound
+    assert 0.79 * 23.1 < m["delta_mobilised_final_deg"] <= 23.1 + 0.5
+    assert 0.95 * 5.0 < m["retained_height_final"] < 5.0
+    disp, pn, pv = forces(d)
+    hr = np.genfromtxt(os.path.join(d, "wall_force.csv"), delimiter=",",
+                       names=True)["retained_height_m"]
+    assert hr[0] == pytest.approx(5.0, abs=0.05) and hr[-1] < hr[0]
+
+
 def test_summary_records_the_run_time_step(active):
     """summary.json's dt is the run's CFL step a h / c (eq. 44), not the
     solver's last step, shortened to land on the final time: the steps

@@ -31,6 +31,10 @@ def test_active_retaining_wall_paper_resolution(tmp_path):
         abs(m["band_angle_surface_deg"] - ref["coulomb_angle"])
     assert m["localisation_onset_displacement"] <= 0.02
     assert abs(m["Pn_final"] - ref["coulomb_Pn"]) < 0.15 * ref["coulomb_Pn"]
+    # on the soil still against the wall (it subsides 13 cm) P_n is at the
+    # kinematic bound of the friction it mobilises: 0.4 % above, measured
+    assert 0.99 < m["Kn_retained_final"] / \
+        ref["kinematic_Kn_mobilised_delta"] < 1.02
 
 
 @pytest.fixture(scope="module")
