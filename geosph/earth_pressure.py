@@ -44,8 +44,10 @@ Active bound
     descending and the wall moving away, maximised: the kinematic theorem
     bounds the active force from *below*, and one block is Coulomb's
     active wedge.  With wall friction the curved mechanism lies a little
-    above Coulomb's plane (1.1 % for the paper's backfill; the paper finds
-    NAVFAC's active value close to Coulomb's).  Rankine's stress field is
+    above Coulomb's plane (1.1 % for the paper's backfill).  The wall
+    enters only through the inclination of its resultant, so the bound at
+    the friction angle a wall force mobilises, ``atan(P_v / P_n)``, holds
+    for that force whatever the wall's contact law.  Rankine's stress field is
     statically admissible at a rough wall too (it puts no shear on it), so
     Rankine's ``Ka`` bounds the active force from above.
 """
@@ -156,7 +158,9 @@ def _wall_power(params, n, phi, delta, depth_limit, active=False,
         if i == n:
             break
         # across the line from the top to P_i the jump is at phi to it,
-        # opening towards block i+1 (either way along the line)
+        # opening towards block i+1, either way along the line: the first
+        # admissible branch is taken (where both are, either gives a valid
+        # bound; the optimiser sees one of them)
         t = (math.sin(omega[i]), -math.cos(omega[i]))
         nrm = (math.cos(omega[i]), math.sin(omega[i]))
         e = base(i + 1)
@@ -222,7 +226,8 @@ def active_lower_bound(phi, delta, n=8, depth_limit=None):
     ``n`` blocks (a power of two): the same mechanisms as
     :func:`passive_upper_bound` with the blocks descending, maximised (the
     kinematic theorem bounds the active force from below).  One block is
-    Coulomb's active wedge; the bound cannot fall with ``n``."""
+    Coulomb's active wedge; the bound cannot fall with ``n``.  Angles in
+    degrees; ``depth_limit`` as for :func:`passive_upper_bound`."""
     return active_mechanism(phi, delta, n, depth_limit)[0]
 
 

@@ -244,7 +244,7 @@ def limit_values(material, height, mode, delta):
     k_r = rankine_ka(phi) if active else rankine_kp(phi)
     k_c = coulomb_k(phi, delta, active)
     out = dict(
-        delta_deg=delta,
+        delta_deg=delta, half_gamma_H2=half,
         rankine_K=k_r, rankine_Pn=k_r * half,
         coulomb_K=k_c, coulomb_Pn=k_c * half * math.cos(math.radians(delta)),
         coulomb_Pv=k_c * half * math.sin(math.radians(delta)),
@@ -353,16 +353,18 @@ def analyse(directory, params=None, figures=True):
     ref = limit_values(mat, H, mode, delta)
     # the force on the soil against the wall now: the active backfill
     # subsides, so P_n falls with the retained height even at the limit
-    # state; its coefficient on that height, against the kinematic bound at
-    # the wall friction the force mobilises (the rough wall's adhesion is
-    # limited by the soil, not by the references' delta)
-    gam_half = 0.5 * mat.rho * G
-    kn_retained = rows[-1][2] / (gam_half * heights[-1] ** 2)
+    # state (the paper: the wedge's height decreases); its coefficient on
+    # that height, against the kinematic bound at the inclination of the
+    # wall's resultant (the bound needs only that; the no-slip wall
+    # mobilises more than the references' delta)
+    kn_retained = (rows[-1][2] / (0.5 * mat.rho * G * heights[-1] ** 2)
+                   if heights[-1] > 0.0 else None)
     d_mob = mobilised_delta(rows[-1][2], rows[-1][3])
-    if ("kinematic_Kn" in ref and d_mob is not None and mat.c == 0.0):
-        ref["mobilised_delta_deg"] = round(min(d_mob, mat.phi), 2)
+    if "kinematic_Kn" in ref and d_mob is not None:
+        # at most phi (the mechanism's range), to 0.01 deg
+        ref["kinematic_delta_deg"] = round(min(d_mob, mat.phi), 2)
         ref["kinematic_Kn_mobilised_delta"] = active_lower_bound(
-            mat.phi, ref["mobilised_delta_deg"], n=4, depth_limit=0.0)
+            mat.phi, ref["kinematic_delta_deg"], n=4, depth_limit=0.0)
     summary = dict(
         scene="retaining_wall", parameters=params,
         metrics=dict(
@@ -436,16 +438,15 @@ def plot_forces(rows, ref, mode, png, heights=None, height=None):
     pv = np.array([r[3] for r in rows]) / 1e3
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
     ax[0].plot(d, pn, "o-", ms=3, label="SPH")
-    if heights is not None and mode == "active":
+    if heights is not None and mode == "active" and min(heights) > 0.0:
         ax[0].plot(d, pn * (height / np.asarray(heights)) ** 2, "s-", ms=2,
                    color="tab:green", label=r"SPH on retained height, "
                    r"$P_n (H/H_r)^2$")
     if "kinematic_Kn_mobilised_delta" in ref:
-        k = ref["kinematic_Kn_mobilised_delta"]
-        ax[0].axhline(k * ref["kinematic_Pn"] / ref["kinematic_Kn"] / 1e3,
-                      color="orange", ls=":",
+        ax[0].axhline(ref["kinematic_Kn_mobilised_delta"] * ref["half_gamma_H2"]
+                      / 1e3, color="orange", ls=":",
                       label=r"curved mechanism, mobilised $\delta$=%.1f$^\circ$"
-                      % ref["mobilised_delta_deg"])
+                      % ref["kinematic_delta_deg"])
     ax[0].axhline(ref["coulomb_Pn"] / 1e3, color="k", ls="--",
                   label=r"Coulomb, $\delta$=%.1f$^\circ$" % ref["delta_deg"])
     ax[0].axhline(ref["rankine_Pn"] / 1e3, color="gray", ls=":",
@@ -470,7 +471,8 @@ def plot_forces(rows, ref, mode, png, heights=None, height=None):
                   color="k", ls="--", label="Coulomb")
     if "kinematic_Pv" in ref:
         ax[1].axhline(ref["kinematic_Pv"] / 1e3, color="orange", ls="-",
-                      label=r"curved mechanism, full $\delta$")
+                      label=r"curved mechanism, $\delta$=%.1f$^\circ$"
+                      % ref["delta_deg"])
     if bounds:
         ax[1].axhspan(-ref["lower_bound_Pv"] / 1e3, -ref["upper_bound_Pv"] / 1e3,
                       color="orange", alpha=0.3,

@@ -34,16 +34,19 @@ def test_one_block_is_coulombs_wedge(phi, delta):
         coulomb_n(phi, delta), rel=1e-9)
 
 
-def test_split_wedge_has_coulombs_power():
+@pytest.mark.parametrize("active", [False, True], ids=["passive", "active"])
+def test_split_wedge_has_coulombs_power(active):
     """Coulomb's wedge cut into four blocks moving together is the same
     mechanism: the power balance must give the same force (checks the
     block areas and that zero jumps are admitted)."""
     p, d = (math.radians(a) for a in TABLE1)
-    rho = ep._coulomb_plane(p, d)
+    rho = ep._coulomb_plane(p, d, active=active)
     pts = np.array([[0.0, 0.0], [1.0 / math.tan(rho), 1.0]])
     pts = ep._split(ep._split(pts))
-    power = ep._wall_power(ep._parameters(pts[1:]), 4, p, d, None)
-    assert power == pytest.approx(coulomb_n(*TABLE1), rel=1e-9)
+    power = ep._wall_power(ep._parameters(pts[1:]), 4, p, d, None,
+                           active=active)
+    assert (-power if active else power) == pytest.approx(
+        coulomb_n(*TABLE1, active=active), rel=1e-9)
 
 
 def _unit(v):
@@ -51,7 +54,7 @@ def _unit(v):
     return v / np.hypot(*v)
 
 
-@pytest.mark.parametrize("active", [False, True])
+@pytest.mark.parametrize("active", [False, True], ids=["passive", "active"])
 def test_best_mechanism_is_kinematically_admissible(active):
     """The best 8-block mechanism for a rough wall: every velocity jump
     (base, interfaces, wall) is inclined at its friction angle and opens
@@ -199,10 +202,11 @@ def test_active_one_block_is_coulombs_wedge(phi, delta):
 @pytest.mark.parametrize("phi,delta", [TABLE1, (30.0, 30.0)])
 def test_active_bounds_order(phi, delta):
     """Coulomb < lower (2 blocks) <= lower (4) <= lower (8) < Rankine:
-    refining cannot lower the kinematic bound, wall friction makes the
-    curved mechanism strictly better than the plane, and Rankine's stress
-    field -- admissible at a rough wall, which may carry no shear -- is a
-    static bound above it."""
+    wall friction makes the curved mechanism strictly better than the
+    plane, and Rankine's stress field -- admissible at a rough wall, which
+    may carry no shear -- is a static bound above it.  (That refining
+    cannot lower the bound is built in: each refinement starts from the
+    last mechanism split.)"""
     lo = [ep.active_lower_bound(phi, delta, n=n) for n in (2, 4, 8)]
     assert coulomb_n(phi, delta, active=True) * (1 + 1e-3) < lo[0]
     assert lo[0] <= lo[1] + 1e-12 <= lo[2] + 2e-12
@@ -211,13 +215,12 @@ def test_active_bounds_order(phi, delta):
 
 def test_table1_active_bound_near_coulomb():
     """For the paper's backfill the curved mechanism lies 1.1 % above
-    Coulomb's plane (the paper: NAVFAC's active value is close to
-    Coulomb's), and four blocks are within 0.05 % of sixteen."""
-    up4 = ep.active_lower_bound(*TABLE1, n=4)
-    up16 = ep.active_lower_bound(*TABLE1, n=16)
+    Coulomb's plane, and four blocks are within 0.05 % of sixteen."""
+    lo4 = ep.active_lower_bound(*TABLE1, n=4)
+    lo16 = ep.active_lower_bound(*TABLE1, n=16)
     c = coulomb_n(*TABLE1, active=True)
-    assert 1.005 < up16 / c < 1.02
-    assert 0.0 <= up16 / up4 - 1.0 < 5e-4
+    assert 1.009 < lo16 / c < 1.012          # 1.0108 measured
+    assert 0.0 <= lo16 / lo4 - 1.0 < 5e-4
 
 
 def test_active_angles():

@@ -52,15 +52,19 @@ def test_active_band_reaches_surface_at_arthur_angle(active):
 
 
 def test_active_force_on_retained_height_meets_kinematic_bound(active):
-    """At 0.16 m the backfill has subsided at the wall, and P_n on the
-    height of soil still against it, P_n / (gamma H_r^2 / 2), lies just
-    above the curved mechanism's kinematic lower bound at the wall
-    friction the force mobilises (no soil with this friction angle can
-    hold itself with less); the rough wall mobilises nearly phi, more than
-    the references' 0.79 phi.  At this coarse setting (20 particles over
-    H) the force sits 1.9 % below the bound (measured 2026-12-13; at dx =
-    0.1 it is 0.4 % above): 4 % is allowed, about the 2.6 % P_n moves
-    between dx 0.2 and 0.05 in the trade-off study, with a margin."""
+    """A consistency check of the force with limit analysis: at 0.16 m
+    the backfill has subsided at the wall, and P_n on the height of soil
+    still against it, P_n / (gamma H_r^2 / 2), is at the curved
+    mechanism's kinematic lower bound at the wall friction the force
+    mobilises (a level, quasi-static backfill of that height and friction
+    angle cannot hold itself with less); the no-slip wall mobilises
+    nearly phi, more than the references' 0.79 phi.  At this coarse
+    setting (20 particles over H) the force sits 1.9 % below the bound
+    (measured 2026-12-13; at dx = 0.1 it is 0.4 % above, and H_r, read to
+    about dx/4, carries about 1 % on its own there): 4 % is allowed, about
+    the 2.6 % P_n moves between dx 0.2 and 0.05 in the trade-off study,
+    with a margin.  The bound would be 3 % higher at the references'
+    delta, and the force on the full height 5 % lower."""
     d, s = active
     m, ref = s["metrics"], s["references"]
     kn, bound = m["Kn_retained_final"], ref["kinematic_Kn_mobilised_delta"]
@@ -70,7 +74,6 @@ def test_active_force_on_retained_height_meets_kinematic_bound(active):
     assert 0.96 * bound < kn < 1.04 * bound
     assert 0.79 * 23.1 < m["delta_mobilised_final_deg"] <= 23.1 + 0.5
     assert 0.95 * 5.0 < m["retained_height_final"] < 5.0
-    disp, pn, pv = forces(d)
     hr = np.genfromtxt(os.path.join(d, "wall_force.csv"), delimiter=",",
                        names=True)["retained_height_m"]
     assert hr[0] == pytest.approx(5.0, abs=0.05) and hr[-1] < hr[0]
