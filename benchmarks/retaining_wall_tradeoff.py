@@ -21,7 +21,8 @@ only: the settling's particle-steps at their dx, a settled run less its
 K0 start here, are added); the presets come from such a re-measurement
 (``results/retaining_wall_tradeoff_xy.json``, ``geosph/fidelity.py``).
 
-    python benchmarks/retaining_wall_tradeoff.py [--out DIR] [--only dx,V ...]
+    python benchmarks/retaining_wall_tradeoff.py [--out DIR]
+        [--only dx,V[,start] ...]
         [--reference dx,V] [--threads N] [--share-settling]
         [--references-from JSON] [--json PATH]
 """
@@ -119,7 +120,8 @@ def main(argv=None):
     p.add_argument("--out", default=os.path.join(HERE, "runs",
                                                  "retaining_wall_tradeoff"))
     p.add_argument("--only", nargs="*", default=None,
-                   help="cases as dx,V (default: all nine and the K0 starts)")
+                   help="cases as dx,V (every start run there) or dx,V,start "
+                   "(default: all nine and the K0 starts)")
     p.add_argument("--reference", default="0.05,0.01")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--share-settling", action="store_true",
@@ -143,14 +145,17 @@ def main(argv=None):
         (0.05, 0.1, "k0_material")]
     rdx, rv = _pair(p, "--reference", a.reference)
     if a.only:
-        want = {_pair(p, "--only", c) for c in a.only}
-        unknown = want - {(c[0], c[1]) for c in cases}
+        want = [_only(p, c) for c in a.only]
+        unknown = [w for w in want if not any(_matches(c, w) for c in cases)]
         if unknown:
-            p.error("--only %s: not a case of the study (dx in %s, V in %s)"
-                    % (" ".join("%g,%g" % u for u in sorted(unknown)),
+            p.error("--only %s: not a case of the study (dx in %s, V in %s, "
+                    "start in settled, k0, k0_material where run)"
+                    % (" ".join(",".join("%g" % x if isinstance(x, float)
+                                         else x for x in u if x is not None)
+                                for u in unknown),
                        ",".join("%g" % d for d in DXS),
                        ",".join("%g" % v for v in SPEEDS)))
-        cases = [c for c in cases if (c[0], c[1]) in want]
+        cases = [c for c in cases if any(_matches(c, w) for w in want)]
         if os.path.abspath(a.json) == os.path.abspath(os.path.join(
                 RESULTS, "retaining_wall_tradeoff.json")):
             p.error("--only runs part of the study; it would replace the "
@@ -218,6 +223,17 @@ def main(argv=None):
                        recommended_against_paper_setting=paper_best,
                        runs=rows), f, indent=2)
     plot(rows, ref, os.path.splitext(a.json)[0] + ".png")
+
+
+def _only(parser, text):
+    """``"dx,V"`` (every start) or ``"dx,V,start"`` of ``--only``."""
+    parts = text.split(",")
+    start = parts.pop() if len(parts) == 3 else None
+    return _pair(parser, "--only", ",".join(parts)) + (start,)
+
+
+def _matches(case, want):
+    return (case[0], case[1]) == want[:2] and want[2] in (None, case[2])
 
 
 def _pair(parser, name, text):

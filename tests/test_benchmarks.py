@@ -131,6 +131,9 @@ def test_lockstep_refuses_bad_arguments(exe):
     ("retaining_wall_tradeoff", ["--only", "0.1,0.01"], "it would replace "
      "the whole study"),
     ("retaining_wall_tradeoff", ["--only", "0.1"], "give a case as dx,V"),
+    # a start the study never ran at that setting
+    ("retaining_wall_tradeoff", ["--only", "0.2,0.01,k0", "--json", "x.json"],
+     "--only 0.2,0.01,k0: not a case of the study"),
     ("fault_study", ["tradeoff", "--jobs", "0"], "--jobs and --threads must "
      "be at least 1"),
 ])
