@@ -47,9 +47,11 @@ SLIP = {"extension": 12.0, "contraction": 12.0}
 #: trade-off case, settings and reference
 TRADE_CASE = dict(regime="contraction", dip=30, group="cohesionless",
                   slip=4.0)
-TRADE_REFERENCE = (1.0, 0.1)
-TRADE_SETTINGS = [(1.0, 0.1), (1.0, 0.2), (2.0, 0.1), (2.0, 0.2),
-                  (2.0, 0.5)]
+#: the reference is the paper's setting (dx 1 m, 0.01 m/s: 282,000 steps of
+#: 6,500 particles per 4 m of slip), the finest and slowest run
+TRADE_REFERENCE = (1.0, 0.01)
+TRADE_SETTINGS = [(1.0, 0.01), (1.0, 0.1), (1.0, 0.2), (2.0, 0.1),
+                  (2.0, 0.2), (2.0, 0.5)]
 #: a setting is acceptable when d_cr is within max(0.25 m, 25 %) of the
 #: reference, the mean surface angle over the slips after rupture within
 #: 5 degrees, and the final surface profile within 1 % of H (RMS)
@@ -206,9 +208,8 @@ def tradeoff(jobs, threads=None):
     out = dict(case=c, reference=dict(dx=TRADE_REFERENCE[0],
                                       velocity=TRADE_REFERENCE[1]),
                tolerance=TOLERANCE, settings=rows, fastest_within=best,
-               note="the paper's setting (dx 1 m, V 0.01 m/s: 280,000 steps "
-                    "of 6,500 particles per 4 m of slip) was not run; the "
-                    "reference is dx 1 m at 10x the paper's slip velocity")
+               note="the reference is the paper's setting (dx 1 m, "
+                    "0.01 m/s)")
     os.makedirs(RESULTS, exist_ok=True)
     with open(os.path.join(RESULTS, "fault_tradeoff.json"), "w") as f:
         json.dump(out, f, indent=2)

@@ -92,8 +92,9 @@ PRESETS = {
     # study: benchmarks/fault_study.py tradeoff (the 30-degree reverse
     # fault to 4 m of slip; tolerances: d_cr within max(0.25 m, 25 %), mean
     # surface angle within 5 deg, final profile within 1 % of H); the
-    # reference is dx = 1 m at 0.1 m/s, ten times the paper's slip
-    # velocity, which was not run (about 10x the reference's cost)
+    # reference is the paper's setting, dx = 1 m at 0.01 m/s (2026-12-13).
+    # fast: the fastest setting inside the tolerances; balanced: the
+    # fastest at the paper's resolution inside them
     "fault_propagation": {
         "_source": "benchmarks/results/fault_tradeoff.json",
         "_study": {"--regime": "contraction", "--dip": 30.0,
@@ -101,24 +102,26 @@ PRESETS = {
         # the scene's own values of study options it does not default to
         # (a run that keeps them is not the case the study measured)
         "_defaults": {"--slip": 12.0},
-        "_timed": "the loading only, 4 m of slip from a saved settled state",
-        "_measured_on": "2-core VM shared with other jobs, serial",
+        "_timed": "the loading only (2 OpenMP threads), 4 m of slip from a "
+                  "saved settled state",
+        "_measured_on": "2-core VM, 2 OpenMP threads",
         "fast": dict(
             options={"--dx": 2.0, "--slip-velocity": 0.5},
-            start="settled", wall_time_s=10.6, d_cr_error_m=0.1,
-            theta_error_deg=-0.69, profile_rms_over_H=0.0029),
+            start="settled", wall_time_s=6.6, d_cr_error_m=0.0,
+            theta_error_deg=-2.73, profile_rms_over_H=0.0028),
         "balanced": dict(
             options={"--dx": 1.0, "--slip-velocity": 0.1},
-            start="settled", wall_time_s=346.1, d_cr_error_m=0.0,
-            theta_error_deg=0.0, profile_rms_over_H=0.0),
+            start="settled", wall_time_s=153.0, d_cr_error_m=-0.1,
+            theta_error_deg=-2.03, profile_rms_over_H=0.0002),
+        # beside light work (pytest runs of other modules) part of the time
         "paper": dict(
             options={"--dx": 1.0, "--slip-velocity": 0.01},
-            start="settled", wall_time_s=None, d_cr_error_m=None,
-            theta_error_deg=None, profile_rms_over_H=None),
+            start="settled", wall_time_s=1702.7, d_cr_error_m=0.0,
+            theta_error_deg=0.0, profile_rms_over_H=0.0),
         "_errors": "d_cr {d_cr_error_m:+.2f} m, surface angle "
                    "{theta_error_deg:+.2f} deg, profile "
-                   "{profile_rms_over_H:.2%} of H from dx 1 m at 0.1 m/s "
-                   "(4 m of slip)",
+                   "{profile_rms_over_H:.2%} of H from the paper setting "
+                   "(dx 1 m, 0.01 m/s, 4 m of slip)",
     },
 }
 

@@ -186,27 +186,31 @@ def test_retaining_wall_preset_times_are_the_time_to_result_runs():
             fidelity.describe("retaining_wall", level)
 
 
-def test_fault_presets_follow_the_study():
+def test_fault_presets_follow_the_study(monkeypatch):
     """fast = the fastest setting inside the study's tolerance, balanced =
-    its reference (the only dx = 1 m run inside), with cost and errors."""
+    the fastest at the reference's resolution inside it, paper = the
+    reference (the paper's setting), each with its cost and errors."""
     d = _study("fault_propagation")
     t = fidelity.PRESETS["fault_propagation"]
-    best = d["fastest_within"]
-    f = t["fast"]
-    assert (f["options"]["--dx"], f["options"]["--slip-velocity"]) == (
-        best["dx"], best["velocity"])
-    assert abs(f["wall_time_s"] - best["wall_time_s"]) < 0.1
-    assert abs(f["theta_error_deg"] - best["theta_error"]) < 0.005
-    assert abs(f["d_cr_error_m"] - best["d_cr_error"]) < 1e-6
-    assert abs(f["profile_rms_over_H"] - best["profile_rms_over_H"]) < 5e-5
     inside = [r for r in d["settings"] if r.get("within") and
               r["dx"] == d["reference"]["dx"]]
-    b = min(inside, key=lambda r: r["wall_time_s"])
-    assert (t["balanced"]["options"]["--dx"],
-            t["balanced"]["options"]["--slip-velocity"]) == (b["dx"],
-                                                            b["velocity"])
-    assert t["paper"]["options"]["--slip-velocity"] == 0.01
+    reference = [r for r in d["settings"]
+                 if (r["dx"], r["velocity"]) == (d["reference"]["dx"],
+                                                 d["reference"]["velocity"])]
+    picks = (("fast", d["fastest_within"]),
+             ("balanced", min(inside, key=lambda r: r["wall_time_s"])),
+             ("paper", reference[0]))
+    for level, r in picks:
+        e = t[level]
+        assert (e["options"]["--dx"], e["options"]["--slip-velocity"]) == (
+            r["dx"], r["velocity"])
+        assert abs(e["wall_time_s"] - r["wall_time_s"]) < 0.1
+        assert abs(e["theta_error_deg"] - r["theta_error"]) < 0.005
+        assert abs(e["d_cr_error_m"] - r["d_cr_error"]) < 1e-6
+        assert abs(e["profile_rms_over_H"] - r["profile_rms_over_H"]) < 5e-5
+    assert (d["reference"]["dx"], d["reference"]["velocity"]) == (1.0, 0.01)
     # a preset without a measurement says so instead of inventing a cost
+    monkeypatch.setitem(t, "paper", dict(t["paper"], wall_time_s=None))
     paper = fidelity.describe("fault_propagation", "paper")
     assert "not measured" in paper and "measured for" not in paper
     # what the seconds cover follows the preset's start (balanced starts
@@ -215,7 +219,8 @@ def test_fault_presets_follow_the_study():
         "retaining_wall", "balanced")
     assert "settling included" in fidelity.describe("retaining_wall",
                                                     "fast")
-    assert "d_cr +0.10 m" in fidelity.describe("fault_propagation", "fast")
+    assert "d_cr +0.00 m, surface angle -2.73 deg" in fidelity.describe(
+        "fault_propagation", "fast")
     # the case the costs were measured for is the study's, and is said
     c, study = d["case"], t["_study"]
     assert (study["--regime"], study["--dip"], study["--slip"]) == (
@@ -250,8 +255,8 @@ def test_fault_preset_says_what_its_time_covers_and_the_default_slip():
     out = io.StringIO()
     fidelity.expand_argv("fault_propagation", ["--fidelity", "fast"], out)
     said = out.getvalue()
-    assert "wall time for the loading only, 4 m of slip from a saved " \
-        "settled state" in said
+    assert "wall time for the loading only (2 OpenMP threads), 4 m of slip " \
+        "from a saved settled state" in said
     assert "left at the scene's default, unlike the study: --slip 12 (the " \
         "study ran 4)" in said
     out = io.StringIO()
