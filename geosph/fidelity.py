@@ -44,8 +44,9 @@ PRESETS = {
     "retaining_wall": {
         # the study re-measured with the band fit x(y) (2026-12-13): every
         # run cheaper than the presets it gave before, the presets' own
-        # runs and K0 starts from the material's own K0; the reference and
-        # the paper setting from retaining_wall_refit.json.  The study's
+        # runs and K0 starts from the material's own K0 (and, session 16,
+        # its two dearer rows); the reference and the paper setting from
+        # retaining_wall_refit.json.  The study's
         # first table (fit y(x), flattened by the centres' scatter) is
         # benchmarks/results/retaining_wall_tradeoff.json.
         "_source": "benchmarks/results/retaining_wall_tradeoff_xy.json",
@@ -166,8 +167,8 @@ def describe(scene, level):
                 "were, in %s, for %s)" % (level, opts, e["start"],
                                           table["_source"], study))
     errors = table["_errors"].format(**e)
-    cost = "measured %.0f s wall time for %s%s, %s" % (
-        sec, timed(scene, e["start"]),
+    cost = "measured %s s wall time for %s%s, %s" % (
+        "%.1f" % sec if sec < 10 else "%.0f" % sec, timed(scene, e["start"]),
         "" if where == table["_source"] else " (%s)" % where, errors)
     start = "%s start" % e["start"] + (" with the %s K0" % e["k0"]
                                        if "k0" in e else "")

@@ -114,7 +114,8 @@ def test_surface_angle_between_roscoe_and_coulomb_bounds(which, request):
     (benchmarks/results/fault_study.json) spread 20-37 deg in
     contraction and 41-67 deg in extension over dips, cohesions and
     dilations (at dx 1 m the 30-degree reverse fault's mean angle was
-    41.3 deg, inside its bounds: fault_tradeoff.json; finer CI settings
+    36.2-43.3 deg at 0.2-0.01 m/s, inside its bounds:
+    fault_tradeoff.json; finer CI settings
     were not measured).  The test still fails for a band at the fault's
     dip in contraction or a flat one."""
     s, _ = request.getfixturevalue(which)

@@ -77,7 +77,8 @@ def test_passive_band_angle_near_the_paper(passive_wall):
 
 # -- fault propagation (paper section 5) ------------------------------------
 # Paper resolution (dx = 1 m, 6,000 soil particles) at 10x the paper's slip
-# velocity (0.1 m/s; the reference of benchmarks/fault_study.py tradeoff),
+# velocity (0.1 m/s; the balanced preset, 0.1 m of d_cr and 2.0 deg from
+# the paper's setting in benchmarks/fault_study.py tradeoff),
 # one settled layer shared by the three runs.  Paper: d_cr = 1.0 m for the
 # 30-degree reverse fault; surface angle near Roscoe at first, then near
 # Arthur (U = 15-60 % H); 60-degree faults at 12 m of slip: surface drop
