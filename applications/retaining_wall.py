@@ -254,9 +254,16 @@ def analyse(directory):
     and figures again from the output files, ``summary.json`` updated."""
     summary = merge_summary(directory, rw.analyse(directory))
     m = summary["metrics"]
+    ref = summary["references"]
     print("band angle at the surface: %s deg (Arthur %.2f); P_n final %.4g "
-          "N/m" % (m["band_angle_surface_deg"],
-                   summary["references"]["arthur_angle"], m["Pn_final"]))
+          "N/m" % (m["band_angle_surface_deg"], ref["arthur_angle"],
+                   m["Pn_final"]))
+    if "kinematic_Kn_mobilised_delta" in ref:
+        print("K_n on the retained height %.3f m: %.4f (curved mechanism at "
+              "the mobilised delta %.1f deg: %.4f)" % (
+                  m["retained_height_final"], m["Kn_retained_final"],
+                  ref["kinematic_delta_deg"],
+                  ref["kinematic_Kn_mobilised_delta"]))
     return summary
 
 

@@ -123,6 +123,9 @@ def test_analyse_recomputes_from_files(active):
     s2 = json.load(open(os.path.join(d, "summary.json")))
     assert s2["metrics"] == s["metrics"]
     assert "band angle at the surface" in r.stdout
+    assert "K_n on the retained height %.3f m: %.4f" % (
+        s["metrics"]["retained_height_final"],
+        s["metrics"]["Kn_retained_final"]) in r.stdout
 
 
 def test_state_from_another_geometry_is_refused(active, tmp_path):
