@@ -264,6 +264,10 @@ def analyse(directory):
                   m["retained_height_final"], m["Kn_retained_final"],
                   ref["kinematic_delta_deg"],
                   ref["kinematic_Kn_mobilised_delta"]))
+    if "kinematic_Kn_flow_friction" in ref:
+        print("  (%.4f at the cone's plane-strain flow friction %.2f deg)"
+              % (ref["kinematic_Kn_flow_friction"],
+                 ref["plane_strain_friction_deg"]))
     return summary
 
 

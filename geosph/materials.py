@@ -146,6 +146,24 @@ class DruckerPrager:
         return dt
 
     @property
+    def plane_strain_friction(self):
+        """Friction angle (degrees) the cone mobilises in plane-strain
+        plastic flow: with ``a = alpha_phi / sqrt(2)`` and ``b = alpha_psi
+        / sqrt(2)``, ``sin(phi_ps) = 3 a sqrt(1 - 3 b^2) / (1 - 3 a b)``.
+        Steady flow with ``d eps_zz = 0`` fixes ``sigma_zz`` where the
+        plastic potential's ``zz`` derivative vanishes; the in-plane
+        Mohr-Coulomb angle of the yield cone at that ``sigma_zz`` is
+        ``phi_ps``.  It equals ``phi`` for associated flow (the match
+        above) and lies below it for ``psi < phi`` (Table 1: 22.93 deg,
+        22.50 with ``psi = 0``), where ``phi`` stays the largest in-plane
+        angle the cone allows at any ``sigma_zz``.  Cohesion moves the
+        intercept, not the angle."""
+        a = self.alpha_phi / math.sqrt(2.0)
+        b = self.alpha_psi / math.sqrt(2.0)
+        return math.degrees(math.asin(3.0 * a * math.sqrt(1.0 - 3.0 * b * b)
+                                      / (1.0 - 3.0 * a * b)))
+
+    @property
     def k0_elastic(self):
         """Elastic at-rest coefficient ``nu/(1 - nu)``."""
         return self.nu / (1.0 - self.nu)

@@ -365,6 +365,13 @@ def analyse(directory, params=None, figures=True):
         ref["kinematic_delta_deg"] = round(min(d_mob, mat.phi), 2)
         ref["kinematic_Kn_mobilised_delta"] = active_lower_bound(
             mat.phi, ref["kinematic_delta_deg"], n=4, depth_limit=0.0)
+        # the same at the friction the cone mobilises in plane-strain flow
+        # (below phi for psi < phi), where the mobilised delta allows it
+        phi_ps = round(mat.plane_strain_friction, 2)
+        if ref["kinematic_delta_deg"] <= phi_ps:
+            ref["plane_strain_friction_deg"] = phi_ps
+            ref["kinematic_Kn_flow_friction"] = active_lower_bound(
+                phi_ps, ref["kinematic_delta_deg"], n=4, depth_limit=0.0)
     summary = dict(
         scene="retaining_wall", parameters=params,
         metrics=dict(

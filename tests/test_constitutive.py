@@ -21,6 +21,24 @@ def F(mat, sig):
     return mat.yield_function(sig[0], sig[1], sig[2], sig[3])
 
 
+def flow_rate(a, target):
+    """``b`` of the plane-strain rate ``diag(a, b, 0)`` (b of the other
+    sign) with the dilatancy ``tr d / ||dev d|| = target``, by bisection."""
+    def ratio(b):
+        tr = a + b
+        m = tr / 3
+        return tr / math.sqrt((a - m) ** 2 + (b - m) ** 2 + m ** 2) - target
+    lo, hi = (-3.0 * a, 0.0) if a > 0 else (0.0, -3.0 * a)
+    below = ratio(lo) < 0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if (ratio(mid) < 0) == below:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
 def test_elastic_trial_is_hooke_plane_strain():
     mat = DruckerPrager(E=1e7, nu=0.25, rho=2000, phi=30, psi=0, c=1e9)
     e = 1e-4
@@ -43,21 +61,7 @@ def test_plane_strain_active_limit_is_rankine(phi):
     # total strain rate with d_zz = 0 that is a pure plastic flow:
     # tr(d) / ||dev d|| = 3 alpha (associated flow, n : 1 = 0)
     a = 1.0
-    target = 3 * mat.alpha_phi
-
-    def ratio(b):
-        tr = a + b
-        m = tr / 3
-        dev = math.sqrt((a - m) ** 2 + (b - m) ** 2 + m ** 2)
-        return tr / dev - target
-    lo, hi = -1.0, 0.0   # ratio(-1) < 0 < ratio(0)
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if ratio(mid) < 0:
-            lo = mid
-        else:
-            hi = mid
-    b = 0.5 * (lo + hi)
+    b = flow_rate(a, 3 * mat.alpha_phi)
     sv = -100e3
     k0 = mat.k0_elastic
     sig = np.array([k0 * sv, sv, k0 * sv, 0.0])
@@ -71,6 +75,38 @@ def test_plane_strain_active_limit_is_rankine(phi):
     assert np.allclose(sig, before, rtol=1e-9, atol=1e-6)
     assert s3 / s1 == pytest.approx(rankine_ka(phi), rel=1e-6)
     assert abs(F(mat, sig)) < 1e-8 * abs(sv)
+
+
+@pytest.mark.parametrize("phi,psi", [(23.1, 10.6), (23.1, 0.0),
+                                     (30.0, 0.0), (40.0, 20.0)])
+@pytest.mark.parametrize("side", [1.0, -1.0], ids=["active", "passive"])
+def test_plane_strain_flow_mobilises_the_plane_strain_friction(phi, psi,
+                                                               side):
+    """Non-associated flow, c = 0: strain at the plastic potential's
+    dilatancy (tr d / ||dev d|| = 3 alpha_psi, d_zz = 0) until the stress
+    is stationary; the in-plane principal stresses then mobilise
+    ``plane_strain_friction`` (below phi: 22.93 deg for Table 1), in
+    extension and in compression alike.  The closed form and the stress
+    point algorithm are independent: a wrong sigma_zz in either fails."""
+    mat = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=phi, psi=psi, c=0)
+    a = side
+    b = flow_rate(a, 3 * mat.alpha_psi)
+    sv = -100e3
+    sig = np.array([mat.k0_elastic * sv, sv, mat.k0_elastic * sv, 0.0])
+    for _ in range(40000):
+        sig, _, _ = update(mat, sig, [a * 1e-5, 0, 0, b * 1e-5], 1.0)
+    s1, s3 = min(sig[0], sig[1]), max(sig[0], sig[1])
+    mobilised = math.degrees(math.asin((s3 - s1) / -(s1 + s3)))
+    assert mobilised == pytest.approx(mat.plane_strain_friction, abs=1e-4)
+    if psi < phi:
+        assert mat.plane_strain_friction < phi - 0.1
+    assert abs(F(mat, sig)) < 1e-8 * abs(sv)
+
+
+def test_associated_plane_strain_friction_is_phi():
+    for phi in (10.0, 23.1, 45.0):
+        mat = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=phi, psi=phi, c=0)
+        assert mat.plane_strain_friction == pytest.approx(phi, abs=1e-12)
 
 
 def test_any_update_ends_inside_yield_surface():
