@@ -114,10 +114,11 @@ PRESETS = {
             options={"--dx": 1.0, "--slip-velocity": 0.1},
             start="settled", wall_time_s=153.0, d_cr_error_m=-0.1,
             theta_error_deg=-2.03, profile_rms_over_H=0.0002),
-        # beside light work (pytest runs of other modules) part of the time
+        # timed with nothing else running (a first run beside test runs:
+        # 1,703 s, the same results)
         "paper": dict(
             options={"--dx": 1.0, "--slip-velocity": 0.01},
-            start="settled", wall_time_s=1702.7, d_cr_error_m=0.0,
+            start="settled", wall_time_s=1321.3, d_cr_error_m=0.0,
             theta_error_deg=0.0, profile_rms_over_H=0.0),
         "_errors": "d_cr {d_cr_error_m:+.2f} m, surface angle "
                    "{theta_error_deg:+.2f} deg, profile "
