@@ -235,6 +235,13 @@ def at_rest_force(material, height, n=400):
     return float(np.sum(material.k0_oedometric(-sv) * sv) * height / n)
 
 
+def curved_active_kn(phi, delta):
+    """The curved active mechanism's ``K_n`` (geosph.earth_pressure), as
+    the scene's references use it: four blocks on the wall's rigid base
+    (16 raise it by 0.02 % for Table 1)."""
+    return active_lower_bound(phi, delta, n=4, depth_limit=0.0)
+
+
 def limit_values(material, height, mode, delta):
     """Limit-equilibrium forces per metre of wall and the band angles."""
     active = mode == "active"
@@ -259,9 +266,8 @@ def limit_values(material, height, mode, delta):
         # the curved active mechanism (geosph.earth_pressure): a kinematic
         # lower bound of the associated soil's active force, at or above
         # Coulomb's plane; Rankine's field, admissible at a rough wall, is
-        # a static upper bound.  Four blocks, on the rigid base: 16 raise
-        # it by 0.02 % for Table 1
-        k = active_lower_bound(phi, delta, n=4, depth_limit=0.0)
+        # a static upper bound
+        k = curved_active_kn(phi, delta)
         out.update(kinematic_Kn=k, kinematic_Pn=k * half,
                    kinematic_Pv=k * half * tan_d)
     if (not active and material.c == 0.0 and 0.0 <= delta <= phi
@@ -357,21 +363,22 @@ def analyse(directory, params=None, figures=True):
     # that height, against the kinematic bound at the inclination of the
     # wall's resultant (the bound needs only that; the no-slip wall
     # mobilises more than the references' delta)
-    kn_retained = (rows[-1][2] / (0.5 * mat.rho * G * heights[-1] ** 2)
+    kn_retained = (rows[-1][2] / (ref["half_gamma_H2"]
+                                  * (heights[-1] / H) ** 2)
                    if heights[-1] > 0.0 else None)
     d_mob = mobilised_delta(rows[-1][2], rows[-1][3])
     if "kinematic_Kn" in ref and d_mob is not None:
         # at most phi (the mechanism's range), to 0.01 deg
         ref["kinematic_delta_deg"] = round(min(d_mob, mat.phi), 2)
-        ref["kinematic_Kn_mobilised_delta"] = active_lower_bound(
-            mat.phi, ref["kinematic_delta_deg"], n=4, depth_limit=0.0)
+        ref["kinematic_Kn_mobilised_delta"] = curved_active_kn(
+            mat.phi, ref["kinematic_delta_deg"])
         # the same at the friction the cone mobilises in plane-strain flow
         # (below phi for psi < phi), where the mobilised delta allows it
         phi_ps = round(mat.plane_strain_friction, 2)
         if ref["kinematic_delta_deg"] <= phi_ps:
             ref["plane_strain_friction_deg"] = phi_ps
-            ref["kinematic_Kn_flow_friction"] = active_lower_bound(
-                phi_ps, ref["kinematic_delta_deg"], n=4, depth_limit=0.0)
+            ref["kinematic_Kn_flow_friction"] = curved_active_kn(
+                phi_ps, ref["kinematic_delta_deg"])
     summary = dict(
         scene="retaining_wall", parameters=params,
         metrics=dict(
