@@ -36,8 +36,19 @@ Passive bounds
     For ``delta = 0`` both equal Rankine's ``Kp``.  The NAVFAC chart value
     is not read off here; Caquot and Kerisel's values are of the resultant
     (multiply by ``cos(delta)`` to compare).  A soil with ``psi < phi`` is
-    weaker than the associated soil of the bounds; the bounds are
-    references, not limits of the simulation.
+    weaker than the associated soil of the bounds: by Radenkovic's first
+    theorem (see H.-X. Li, Math. Mech. Solids 18(5), 2012, 524-542) its
+    limit load is at most the associated soil's, so the kinematic bounds
+    here bound it too (the passive one from above, the active one from
+    below); the stress fields (Lancellotta's, Rankine's) are references
+    for it only.
+
+Deformed backfill
+    :func:`passive_upper_bound_on` takes the mechanisms under a
+    :class:`Surface` that is not level -- a heaved backfill, measured --
+    and :func:`mechanism_force` prices a mechanism with point weights (a
+    simulation's particles) instead of a uniform unit weight.  One block
+    under a plane sloped surface is Coulomb's sloped wedge.
 
 Active bound
     :func:`active_lower_bound`: the same block mechanisms with the blocks
@@ -109,7 +120,7 @@ def _corners(params, n, depth_limit):
 
 
 def _wall_power(params, n, phi, delta, depth_limit, active=False,
-                velocities=None):
+                velocities=None, surface=None):
     """The objective the bounds optimise, for one mechanism: the normal
     wall force per unit ``gamma H^2 / 2`` (wall speed 1, no power
     dissipated: the wall's power equals the power of gravity), negated for
@@ -121,10 +132,21 @@ def _wall_power(params, n, phi, delta, depth_limit, active=False,
     jump on each base is inclined at ``phi`` to it, turned away from the
     ground, and the soil slides up the wall leaving it at ``delta``.
     Active: the wall moves away (-x) and the blocks descend, with the
-    jumps turned the other way along the lines, still opening."""
+    jumps turned the other way along the lines, still opening.
+
+    ``surface``: a :class:`Surface` instead of the level one; the last
+    corner lies on it, every block inside the soil, and the last block
+    takes the soil between the line from the top to its corner and the
+    surface."""
     pts, omega = _corners(params, n, depth_limit)
     if pts is None:
         return math.inf
+    cap = 0.0
+    if surface is not None:
+        pts[-1, 1] = surface.height(pts[-1, 0])
+        if not surface.holds(pts):
+            return math.inf
+        cap = surface.cap(pts[-1])
     pts, omega = pts.tolist(), omega.tolist()
     tphi = math.tan(phi)
     turn = math.pi - phi if active else phi
@@ -156,6 +178,7 @@ def _wall_power(params, n, phi, delta, depth_limit, active=False,
         # grows from one corner to the next
         power += 0.5 * (ax * (by - 1.0) - bx * (ay - 1.0)) * v[1]
         if i == n:
+            power += cap * v[1]
             break
         # across the line from the top to P_i the jump is at phi to it,
         # opening towards block i+1, either way along the line: the first
@@ -179,13 +202,141 @@ def _wall_power(params, n, phi, delta, depth_limit, active=False,
     return 2.0 * power
 
 
+class Surface:
+    """A backfill surface that is not level, for the passive bound of a
+    deformed backfill: heights ``y`` at distances ``x`` from the wall,
+    both in units of the height of soil against the wall (so ``x[0] = 0``
+    and ``y[0] = 1``: the mechanisms' top corner is where the surface
+    meets the wall), piecewise linear between the points and level beyond
+    the last.  The base of the wall is at ``y = 0``.
+
+    ``lines_in_air``: the lines from the top corner between blocks may
+    pass above the surface (a measured surface that drops steeply at the
+    wall, where such a line leaves the soil and re-enters it); the areas
+    of :func:`passive_upper_bound_on` then count the air under those lines
+    as soil, so price such mechanisms with point weights
+    (:func:`mechanism_force`), which carry no weight in the air."""
+
+    def __init__(self, x, y, lines_in_air=False):
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        if x.ndim != 1 or x.shape != y.shape or len(x) < 2:
+            raise ValueError("a surface needs matching 1-D x and y arrays "
+                             "of at least two points")
+        if x[0] != 0.0 or abs(y[0] - 1.0) > 1e-12:
+            raise ValueError("the surface must start at the wall's top "
+                             "corner, (x, y) = (0, 1); got (%g, %g)"
+                             % (x[0], y[0]))
+        if (np.diff(x) <= 0.0).any() or (y <= 0.0).any():
+            raise ValueError("the surface's x must increase and its heights "
+                             "lie above the base (y > 0)")
+        self.x, self.y = x, y
+        self.lines_in_air = lines_in_air
+        # the integral of the height from the wall to each point
+        self._area = np.concatenate(
+            ([0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(x))))
+
+    def height(self, x):
+        return float(np.interp(x, self.x, self.y))
+
+    def area_to(self, x):
+        """Area under the surface from the wall to ``x``."""
+        k = int(np.searchsorted(self.x, x)) - 1
+        if k < 0:
+            return 0.0
+        k = min(k, len(self.x) - 1)
+        return float(self._area[k] + 0.5 * (self.y[k] + self.height(x))
+                     * (x - self.x[k]))
+
+    def cap(self, corner):
+        """Area between the surface and the straight line from the top
+        corner (0, 1) to ``corner`` on the surface (negative where the
+        surface dips under that line)."""
+        x, y = corner
+        return self.area_to(x) - 0.5 * (1.0 + y) * x
+
+    def holds(self, pts):
+        """Whether the blocks with corners ``pts`` (foot .. the corner on
+        the surface) lie in the soil: the inner corners under the surface,
+        and the lines from the top corner to them and the blocks' bases
+        nowhere above it."""
+        inner = pts[1:-1]
+        if len(inner) and ((inner[:, 0] <= 0.0).any() or (
+                inner[:, 1] >= np.interp(inner[:, 0], self.x, self.y)).any()):
+            return False
+        if self.lines_in_air:
+            a, b = pts[:-1], pts[1:]
+        else:
+            top = np.broadcast_to([0.0, 1.0], inner.shape)
+            a = np.vstack((top, pts[:-1]))
+            b = np.vstack((inner, pts[1:]))
+        lo = np.minimum(a[:, 0], b[:, 0])[:, None]
+        hi = np.maximum(a[:, 0], b[:, 0])[:, None]
+        xs = self.x[None, :]
+        inside = (xs > lo) & (xs < hi)
+        if not inside.any():
+            return True
+        dxab = np.where(b[:, 0] != a[:, 0], b[:, 0] - a[:, 0], 1.0)[:, None]
+        line = a[:, 1:2] + (b[:, 1:2] - a[:, 1:2]) * (xs - a[:, 0:1]) / dxab
+        return not (inside & (line > self.y[None, :] + 1e-12)).any()
+
+
+def passive_upper_bound_on(surface, phi, delta, n=4, depth_limit=0.0):
+    """Kinematic upper bound of the passive ``K_n`` behind a wall whose
+    backfill surface is ``surface`` (a :class:`Surface`): the mechanisms of
+    :func:`passive_upper_bound` with their top corner where the surface
+    meets the wall, the last corner on the surface, each block's weight
+    the soil above its base.  ``K_n`` is per ``gamma H_w^2 / 2`` with
+    ``H_w`` the height of soil against the wall (the surface's unit).
+    Returns ``K_n`` and the mechanism's parameters (for
+    :func:`mechanism_force`).  The soil's unit weight is taken uniform;
+    :func:`mechanism_force` prices the same mechanism with any weights."""
+    return _best_mechanism(phi, delta, n, depth_limit, False, surface)
+
+
+def mechanism_force(params, n, phi, delta, surface, x, y, weight):
+    """The normal wall force of one passive mechanism (parameters from
+    :func:`passive_upper_bound_on`) with the soil's weight given as
+    point weights ``weight`` at ``(x, y)`` (in the surface's unit; e.g.
+    the particles of a simulation, weights in N/m): the sum over the
+    blocks of their weight times their rise per unit wall movement.
+    Points outside every block carry no weight.  Returns the force (in
+    the weights' unit) and the weight of each block."""
+    p, d = math.radians(phi), math.radians(delta)
+    velocities = []
+    if _wall_power(params, n, p, d, None, velocities=velocities,
+                   surface=surface) == math.inf:
+        raise ValueError("the mechanism is not admissible under this "
+                         "surface")
+    pts, omega = _corners(params, n, None)
+    pts[-1, 1] = surface.height(pts[-1, 0])
+    x, y, weight = (np.asarray(a, float) for a in (x, y, weight))
+    # blocks are the fans between the lines from the top corner, each cut
+    # off by its base; the last one reaches up to the surface
+    angle = np.arctan2(x, 1.0 - y)
+    block = np.searchsorted(omega[1:-1], angle, side="right")
+    a, b = pts[block], pts[block + 1]
+    # on the top corner's side of the base (the bases run anticlockwise
+    # about it)
+    cross = ((b[:, 0] - a[:, 0]) * (y - a[:, 1])
+             - (b[:, 1] - a[:, 1]) * (x - a[:, 0]))
+    inside = (cross >= 0.0) & (x >= 0.0) & (x <= pts[-1, 0])
+    w = np.bincount(block[inside], weights=weight[inside], minlength=n)
+    rise = np.array([v[1] for v in velocities])
+    return float(np.dot(w, rise)), w
+
+
 def _parameters(pts):
     """Inverse of :func:`_corners` for corners P_1..P_n."""
     vec = pts - np.array([0.0, 1.0])
     omega = np.arctan2(vec[:, 0], -vec[:, 1])
+    radius = np.hypot(vec[:, 0], vec[:, 1])
+    # the last corner is placed by its distance from the wall alone (on a
+    # level surface that is its distance from the top; on a curved one
+    # :class:`Surface` sets its height)
+    omega[-1], radius[-1] = 0.5 * math.pi, vec[-1, 0]
     shares = np.diff(np.concatenate(([0.0], omega)))
     return np.concatenate((np.log(np.maximum(shares, 1e-9)),
-                           np.log(np.hypot(vec[:, 0], vec[:, 1]))))
+                           np.log(radius)))
 
 
 def _split(pts):
@@ -242,20 +393,25 @@ def active_mechanism(phi, delta, n=8, depth_limit=None):
     return _best_mechanism(phi, delta, n, depth_limit, active=True)
 
 
-def _best_mechanism(phi, delta, n, depth_limit, active):
+def _best_mechanism(phi, delta, n, depth_limit, active, surface=None):
     from scipy.optimize import minimize
     _check_angles(phi, delta, active)
     if n < 1 or n & (n - 1):
         raise ValueError("n must be a power of two, got %r" % (n,))
     p, d = math.radians(phi), math.radians(delta)
-    rho = _coulomb_plane(p, d, depth_limit, active)
+    rho = _coulomb_plane(p, d, depth_limit, active, surface)
     pts = np.array([[0.0, 0.0], [1.0 / math.tan(rho), 1.0]])
     blocks = 1
     x = _parameters(pts[1:])
-    value = _wall_power(x, 1, p, d, depth_limit, active)
+    value = _wall_power(x, 1, p, d, depth_limit, active, surface=surface)
+    if value == math.inf:
+        raise ValueError("no one-block mechanism fits under this surface")
     while blocks < n:
         pts, blocks = _split(pts), 2 * blocks
-        f = lambda y, m=blocks: _wall_power(y, m, p, d, depth_limit, active)
+        if surface is not None:
+            pts[-1, 1] = surface.height(pts[-1, 0])
+        f = lambda y, m=blocks: _wall_power(y, m, p, d, depth_limit, active,
+                                            surface=surface)
         x = _parameters(pts[1:])
         for _ in range(4):
             res = minimize(f, x, method="Nelder-Mead",
@@ -266,10 +422,12 @@ def _best_mechanism(phi, delta, n, depth_limit, active):
                 break
             x, value = res.x, res.fun
         pts = _corners(x, blocks, None)[0]
+        if surface is not None:
+            pts[-1, 1] = surface.height(pts[-1, 0])
     return float(-value if active else value), x
 
 
-def _coulomb_plane(p, d, depth_limit=None, active=False):
+def _coulomb_plane(p, d, depth_limit=None, active=False, surface=None):
     """Inclination (radians from the horizontal) of the best one-block
     mechanism, Coulomb's critical plane through the wall's foot: the
     one-block objective minimised over where the plane meets the
@@ -285,6 +443,6 @@ def _coulomb_plane(p, d, depth_limit=None, active=False):
         bounds = (-steep, 12.0)
     res = minimize_scalar(
         lambda s: _wall_power(np.array([0.0, s]), 1, p, d, depth_limit,
-                              active),
+                              active, surface=surface),
         bounds=bounds, method="bounded", options=dict(xatol=1e-12))
     return math.atan(math.exp(-res.x))

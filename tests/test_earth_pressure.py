@@ -250,3 +250,74 @@ def test_scene_references_carry_the_active_bound():
                              c=10e3)
     assert "kinematic_Pn" not in limit_values(cohesive, 5.0, "active",
                                               TABLE1[1])
+
+
+# -- passive bound under a surface that is not level ---------------------------
+def coulomb_sloped_n(phi, delta, beta):
+    """Coulomb's passive K_n, vertical wall, backfill rising at ``beta``
+    (degrees; negative: falling away from the wall)."""
+    p, d, b = (math.radians(a) for a in (phi, delta, beta))
+    r = math.sqrt(math.sin(p + d) * math.sin(p + b)
+                  / (math.cos(d) * math.cos(b)))
+    return math.cos(p) ** 2 / (1.0 - r) ** 2
+
+
+def test_level_surface_is_the_level_bound():
+    """A level Surface reproduces the level mechanism to the digit."""
+    level = ep.Surface([0.0, 10.0], [1.0, 1.0])
+    k, _ = ep.passive_upper_bound_on(level, *TABLE1, n=4)
+    assert k == pytest.approx(ep.passive_upper_bound(*TABLE1, n=4,
+                                                     depth_limit=0.0),
+                              rel=1e-12)
+
+
+@pytest.mark.parametrize("beta", [-10.0, -5.0, 5.0, 10.0])
+def test_one_block_on_a_slope_is_coulombs_wedge(beta):
+    """On a plane backfill inclined at beta the one-block mechanism is
+    Coulomb's sloped wedge (the cap between the block's top line and the
+    surface counted, positive and negative); more blocks lower it."""
+    s = ep.Surface([0.0, 5.0], [1.0, 1.0 + 5.0 * math.tan(math.radians(beta))])
+    k1, _ = ep.passive_upper_bound_on(s, *TABLE1, n=1)
+    assert k1 == pytest.approx(coulomb_sloped_n(*TABLE1, beta), rel=1e-9)
+    k4, _ = ep.passive_upper_bound_on(s, *TABLE1, n=4)
+    assert k4 < k1
+
+
+def test_point_weights_price_the_mechanism():
+    """The force of a mechanism priced with point weights -- a fine grid
+    of cells of unit weight filling the soil under a bulged surface -- is
+    the force from the blocks' areas (K_n gamma H^2 / 2 with gamma = 1, H
+    = 1); the grid's cells cut by the blocks' edges leave 1e-5 of it."""
+    s = ep.Surface([0.0, 2.0, 4.0, 10.0], [1.0, 0.97, 0.95, 0.9])
+    k, x = ep.passive_upper_bound_on(s, *TABLE1, n=4)
+    g = 0.005
+    X, Y = np.meshgrid(np.arange(g / 2, 10, g), np.arange(g / 2, 1, g))
+    X, Y = X.ravel(), Y.ravel()
+    soil = Y < np.interp(X, s.x, s.y)
+    f, w = ep.mechanism_force(x, 4, *TABLE1, s, X[soil], Y[soil],
+                              np.full(soil.sum(), g * g))
+    assert f == pytest.approx(0.5 * k, rel=2e-5)
+    assert len(w) == 4 and (w > 0).all()
+    # a mechanism that does not fit is refused
+    with pytest.raises(ValueError, match="not admissible"):
+        ep.mechanism_force(x, 4, *TABLE1,
+                           ep.Surface([0.0, 0.2, 10.0], [1.0, 0.05, 0.05]),
+                           X, Y, np.ones_like(X))
+
+
+def test_surface_admissibility():
+    """Corners above the surface and lines from the top corner through the
+    air are refused (the latter only where not allowed); a surface must
+    start at the top corner and rise above the base."""
+    drop = [0.0, 0.05, 5.0], [1.0, 0.9, 0.88]
+    strict, lenient = ep.Surface(*drop), ep.Surface(*drop, lines_in_air=True)
+    # corners: foot, one inner corner, the corner on the surface
+    shallow = np.array([[0.0, 0.0], [3.0, 0.8], [4.0, 0.885]])
+    assert not strict.holds(shallow)        # the line (0, 1)-(3, 0.8) leaves
+    assert lenient.holds(shallow)           # ... which lines_in_air allows
+    above = np.array([[0.0, 0.0], [3.0, 0.95], [4.0, 0.885]])
+    assert not lenient.holds(above)         # an inner corner in the air
+    with pytest.raises(ValueError, match=r"\(x, y\) = \(0, 1\)"):
+        ep.Surface([0.0, 1.0], [0.9, 0.9])
+    with pytest.raises(ValueError, match="x must increase"):
+        ep.Surface([0.0, 1.0, 0.5], [1.0, 0.9, 0.9])

@@ -159,6 +159,21 @@ def test_passive_force_rises_above_at_rest(tmp_path):
     assert pv[-1] < 0 and -pv[-1] / pn[-1] < np.tan(np.radians(23.1))
     # a band localises within the first two outputs (0.02 m each)
     assert m["localisation_onset_displacement"] <= 0.0401
+    # the heaved backfill's upper bound (associated soil, the wall friction
+    # the force mobilises) rises above the level one with the heave; the
+    # soil, whose flow is not associated, cannot exceed it (Radenkovic's
+    # first theorem) and lies under it by about the width of the level
+    # bracket (lower/upper 0.929): measured 0.938 at 0.2 m here, 0.934-0.943
+    # from 0.1 to 0.8 m at the paper's setting
+    heave = s["heaved_bound"]
+    # at the first output (every 0.02 m) at or past each eighth of 0.2 m
+    assert [round(b["wall_displacement"], 3) for b in heave] == [
+        0.04, 0.06, 0.08, 0.1, 0.14, 0.16, 0.18, 0.2]
+    last = heave[-1]
+    assert last["heaved_height"] > 5.0 + 0.5 * 0.25
+    assert last["bound_Pn"] > ref["upper_bound_Pn"]
+    assert 0.90 < m["Pn_over_heaved_bound_final"] < 1.0
+    assert all(b["Pn"] < b["bound_Pn"] for b in heave)
 
 
 @pytest.mark.parametrize("angle", [53.1, 36.2])
@@ -220,3 +235,33 @@ def test_k0_start_is_the_lithostatic_state(tmp_path, k0):
     params = json.load(open(os.path.join(d, "params.json")))
     assert params["start"] == "k0"
     assert params["k0"] == (0.7 if k0 == "0.7" else k0)
+
+
+def test_heaved_bound_of_a_level_lattice_and_a_dilated_heave():
+    """The passive bound priced with particles: a level lattice (dx = H/50)
+    gives the level mechanism's force (0.02 % off: cells cut by the
+    blocks' edges); the same particles lifted into a heave without mass
+    added (dilated near the wall) push harder than the level backfill but
+    less than that heaved surface filled with soil of the initial density
+    would."""
+    from pysph.base.utils import get_particle_array
+    from geosph.earth_pressure import passive_upper_bound
+    from geosph.retaining import G, heaved_passive_bound
+    dx, H, L, phi = 0.1, 5.0, 20.0, 23.1
+    delta = 0.79 * phi
+    x, y = np.meshgrid(np.arange(dx / 2, L, dx), np.arange(dx / 2, H, dx))
+    x, y = x.ravel(), y.ravel()
+    level = get_particle_array(name="soil", x=x, y=y, m=2000 * dx * dx)
+    b = heaved_passive_bound(level, 0.0, dx, L, phi, delta)
+    ref = passive_upper_bound(phi, delta, n=4, depth_limit=0.0) * (
+        0.5 * 2000 * G * H * H)
+    assert b["heaved_height"] == pytest.approx(H)
+    assert b["Pn"] == pytest.approx(ref, rel=1e-3)
+    assert b["Kn"] * 0.5 * 2000 * G * H * H == pytest.approx(ref, rel=1e-3)
+    lift = 1.0 + 0.1 * np.exp(-(x / 6.0) ** 2)
+    heaved = get_particle_array(name="soil", x=x, y=y * lift,
+                                m=2000 * dx * dx)
+    b = heaved_passive_bound(heaved, 0.0, dx, L, phi, delta)
+    assert b["heaved_height"] > 1.09 * H
+    full = b["Kn"] * 0.5 * 2000 * G * b["heaved_height"] ** 2
+    assert ref < b["Pn"] < 0.99 * full

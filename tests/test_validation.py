@@ -58,10 +58,20 @@ def test_passive_retaining_wall_paper_resolution(passive_wall):
     at the surface 31.8 deg, traced at 0.05 m).  As in the paper ("the
     normal passive force slightly overshoots the NAVFAC solution", the
     wedge growing as the surface heaves) P_n at 0.8 m lies above the
-    small-deformation limit (the limit-analysis upper bound, 831.3 kN/m,
-    reached at 0.3 m), and below 1.05 times Coulomb's plane wedge."""
+    small-deformation limit of the level backfill (the limit-analysis
+    upper bound, 831.3 kN/m, reached at 0.3 m), and below 1.05 times
+    Coulomb's plane wedge.  On the heaved backfill the upper bound rises
+    with the heave and the force tracks it: under it at every eighth of
+    the movement (Radenkovic's first theorem: the soil with psi < phi
+    cannot exceed the associated soil's bound), by a nearly constant
+    fraction (measured 0.934-0.943 from 0.1 m on)."""
     m, ref = passive_wall["metrics"], passive_wall["references"]
     assert ref["upper_bound_Pn"] < m["Pn_final"] < 1.05 * ref["coulomb_Pn"]
+    ratios = [b["Pn"] / b["bound_Pn"] for b in passive_wall["heaved_bound"]
+              if b["wall_displacement"] >= 0.1 - 1e-6]
+    assert len(ratios) == 8
+    assert 0.90 < min(ratios) and max(ratios) < 1.0
+    assert max(ratios) - min(ratios) < 0.02
     assert m["Pn_final"] > 3 * ref["at_rest_jaky_Pn"]
     assert m["fully_traced_displacement"] is not None
     assert 25.0 < m["band_angle_surface_deg"] < ref["roscoe_angle"]
