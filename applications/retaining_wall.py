@@ -268,10 +268,12 @@ def analyse(directory):
         print("  (%.4f at the cone's plane-strain flow friction %.2f deg)"
               % (ref["kinematic_Kn_flow_friction"],
                  ref["plane_strain_friction_deg"]))
-    for b in summary.get("heaved_bound", []):
-        print("at %.3f m: P_n %.4g N/m, upper bound of the heaved backfill "
-              "(%.3f m at the wall, delta %.1f deg) %.4g N/m, ratio %.3f"
-              % (b["wall_displacement"], b["Pn"], b["heaved_height"],
+    kind = ("lower bound of the subsided" if summary["parameters"]["mode"]
+            == "active" else "upper bound of the heaved")
+    for b in summary.get("deformed_bound", []):
+        print("at %.3f m: P_n %.4g N/m, %s backfill (%.3f m at the wall, "
+              "delta %.1f deg) %.4g N/m, ratio %.3f"
+              % (b["wall_displacement"], b["Pn"], kind, b["wall_height"],
                  b["delta_deg"], b["bound_Pn"], b["Pn"] / b["bound_Pn"]))
     return summary
 

@@ -36,19 +36,23 @@ Passive bounds
     For ``delta = 0`` both equal Rankine's ``Kp``.  The NAVFAC chart value
     is not read off here; Caquot and Kerisel's values are of the resultant
     (multiply by ``cos(delta)`` to compare).  A soil with ``psi < phi`` is
-    weaker than the associated soil of the bounds: by Radenkovic's first
-    theorem (see H.-X. Li, Math. Mech. Solids 18(5), 2012, 524-542) its
-    limit load is at most the associated soil's, so the kinematic bounds
-    here bound it too (the passive one from above, the active one from
-    below); the stress fields (Lancellotta's, Rankine's) are references
-    for it only.
+    no stronger than the associated soil of the bounds: by Radenkovic's
+    first theorem (see H.-X. Li, Math. Mech. Solids 18(5), 2012, 524-542)
+    the limit load of a perfectly plastic solid with non-associated flow
+    is at most that of the associated solid with the same yield surface.
+    So its passive force is at most the associated soil's and its active
+    force at least it, and the kinematic bounds here bound it too (the
+    passive one from above, the active one from below; small
+    deformation, quasi-static loading); the stress fields (Lancellotta's,
+    Rankine's) are references for it only.
 
 Deformed backfill
-    :func:`passive_upper_bound_on` takes the mechanisms under a
-    :class:`Surface` that is not level -- a heaved backfill, measured --
-    and :func:`mechanism_force` prices a mechanism with point weights (a
-    simulation's particles) instead of a uniform unit weight.  One block
-    under a plane sloped surface is Coulomb's sloped wedge.
+    :func:`passive_upper_bound_on` and :func:`active_lower_bound_on`
+    take the mechanisms under a :class:`Surface` that is not level -- a
+    heaved or subsided backfill, measured -- and :func:`mechanism_force`
+    prices a mechanism with point weights (a simulation's particles)
+    instead of a uniform unit weight.  One block under a plane sloped
+    surface is Coulomb's sloped wedge.
 
 Active bound
     :func:`active_lower_bound`: the same block mechanisms with the blocks
@@ -99,21 +103,22 @@ def _solve2(c1, c2, r):
             (c1[0] * r[1] - r[0] * c1[1]) / det)
 
 
-def _corners(params, n, depth_limit):
+def _corners(params, n, depth_limit, fan=0.5 * math.pi):
     """Block corners P_0 (the wall's foot) .. P_n (on the surface) of the
     ``n``-block mechanism, wall top at (0, 1), and their directions
-    ``omega`` from the top (0 down the wall, 90 deg along the surface),
-    from unconstrained parameters: ``n`` shares of the 90-degree fan
-    (softmax) and ``n`` log-radii (the last is the surface point's
-    distance from the top).  None where a corner lies deeper than
-    ``depth_limit`` below the foot."""
+    ``omega`` from the top (0 down the wall, 90 deg along a level
+    surface), from unconstrained parameters: ``n`` shares of the fan
+    (softmax; ``fan`` is 90 deg, or wider for a surface that rises above
+    the top corner: :attr:`Surface.fan`) and ``n`` log-radii (the last is
+    the surface corner's distance from the wall; its height is the
+    surface's).  None where a corner lies deeper than ``depth_limit``
+    below the foot."""
     shares = np.exp(params[:n] - params[:n].max())
-    omega = 0.5 * math.pi * np.concatenate(([0.0], np.cumsum(shares)
-                                            / shares.sum()))
+    omega = fan * np.concatenate(([0.0], np.cumsum(shares) / shares.sum()))
     radius = np.concatenate(([1.0], np.exp(params[n:])))
     pts = np.column_stack((radius * np.sin(omega),
                            1.0 - radius * np.cos(omega)))
-    pts[-1, 1] = 1.0
+    pts[-1] = (radius[-1], 1.0)
     if depth_limit is not None and (pts[:, 1] < -depth_limit).any():
         return None, omega
     return pts, omega
@@ -138,7 +143,7 @@ def _wall_power(params, n, phi, delta, depth_limit, active=False,
     corner lies on it, every block inside the soil, and the last block
     takes the soil between the line from the top to its corner and the
     surface."""
-    pts, omega = _corners(params, n, depth_limit)
+    pts, omega = _corners(params, n, depth_limit, _fan(surface))
     if pts is None:
         return math.inf
     cap = 0.0
@@ -203,21 +208,19 @@ def _wall_power(params, n, phi, delta, depth_limit, active=False,
 
 
 class Surface:
-    """A backfill surface that is not level, for the passive bound of a
-    deformed backfill: heights ``y`` at distances ``x`` from the wall,
-    both in units of the height of soil against the wall (so ``x[0] = 0``
-    and ``y[0] = 1``: the mechanisms' top corner is where the surface
-    meets the wall), piecewise linear between the points and level beyond
-    the last.  The base of the wall is at ``y = 0``.
+    """A backfill surface that is not level, for the bounds of a deformed
+    backfill: heights ``y`` at distances ``x`` from the wall, both in units
+    of the height of soil against the wall (so ``x[0] = 0`` and ``y[0] =
+    1``: the mechanisms' top corner is where the surface meets the wall),
+    piecewise linear between the points and level beyond the last.  The
+    base of the wall is at ``y = 0``.  A mechanism fits under it where
+    every block lies in the soil (:meth:`holds`); the blocks' areas are
+    then exact.  A measured surface may hide parts of itself from the top
+    corner (it drops from soil dragged up the wall), which shuts out
+    mechanisms whose lines from the top would cross the air:
+    :meth:`seen_from_top` fills those shadows."""
 
-    ``lines_in_air``: the lines from the top corner between blocks may
-    pass above the surface (a measured surface that drops steeply at the
-    wall, where such a line leaves the soil and re-enters it); the areas
-    of :func:`passive_upper_bound_on` then count the air under those lines
-    as soil, so price such mechanisms with point weights
-    (:func:`mechanism_force`), which carry no weight in the air."""
-
-    def __init__(self, x, y, lines_in_air=False):
+    def __init__(self, x, y):
         x, y = np.asarray(x, float), np.asarray(y, float)
         if x.ndim != 1 or x.shape != y.shape or len(x) < 2:
             raise ValueError("a surface needs matching 1-D x and y arrays "
@@ -230,10 +233,33 @@ class Surface:
             raise ValueError("the surface's x must increase and its heights "
                              "lie above the base (y > 0)")
         self.x, self.y = x, y
-        self.lines_in_air = lines_in_air
         # the integral of the height from the wall to each point
         self._area = np.concatenate(
             ([0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(x))))
+        #: the mechanisms' fan: 90 deg, or up to the highest direction in
+        #: which the top corner sees the surface where it rises above it
+        self.fan = max(0.5 * math.pi, float(self._angles().max()))
+
+    def _angles(self):
+        # direction of each point (past the wall) from the top corner, as
+        # omega of _corners: 0 down the wall, 90 deg level, more upwards
+        return np.arctan2(self.x[1:], 1.0 - self.y[1:])
+
+    def seen_from_top(self):
+        """The surface with what the top corner cannot see filled: each
+        point raised to the line of sight over the surface beyond it
+        (where a nearer point hides farther ones, the direction from the
+        top to it is raised to the highest direction of the points beyond,
+        which makes the directions fall steadily with the distance).  The
+        filling is air: where the blocks are priced with the soil's own
+        weights (:func:`mechanism_force`) it carries none, so a mechanism
+        that fits under the filled surface is a bound for the real one."""
+        seen = np.maximum.accumulate(self._angles()[::-1])[::-1]
+        y = 1.0 - self.x[1:] / np.tan(seen)
+        # tan is negative beyond 90 deg (the surface above the top): the
+        # same line of sight
+        return Surface(self.x, np.concatenate(([1.0], np.maximum(y,
+                                                                 self.y[1:]))))
 
     def height(self, x):
         return float(np.interp(x, self.x, self.y))
@@ -256,19 +282,19 @@ class Surface:
 
     def holds(self, pts):
         """Whether the blocks with corners ``pts`` (foot .. the corner on
-        the surface) lie in the soil: the inner corners under the surface,
-        and the lines from the top corner to them and the blocks' bases
-        nowhere above it."""
+        the surface) lie in the soil: the inner corners under the surface
+        and nearer the wall than the surface corner, and the lines from
+        the top corner to them and the blocks' bases nowhere above it.
+        Then each block but the last is its triangle, and the last its
+        triangle and the cap (:meth:`cap`) over it."""
         inner = pts[1:-1]
-        if len(inner) and ((inner[:, 0] <= 0.0).any() or (
+        if len(inner) and ((inner[:, 0] <= 0.0).any()
+                           or (inner[:, 0] >= pts[-1, 0]).any() or (
                 inner[:, 1] >= np.interp(inner[:, 0], self.x, self.y)).any()):
             return False
-        if self.lines_in_air:
-            a, b = pts[:-1], pts[1:]
-        else:
-            top = np.broadcast_to([0.0, 1.0], inner.shape)
-            a = np.vstack((top, pts[:-1]))
-            b = np.vstack((inner, pts[1:]))
+        top = np.broadcast_to([0.0, 1.0], inner.shape)
+        a = np.vstack((top, pts[:-1]))
+        b = np.vstack((inner, pts[1:]))
         lo = np.minimum(a[:, 0], b[:, 0])[:, None]
         hi = np.maximum(a[:, 0], b[:, 0])[:, None]
         xs = self.x[None, :]
@@ -278,6 +304,10 @@ class Surface:
         dxab = np.where(b[:, 0] != a[:, 0], b[:, 0] - a[:, 0], 1.0)[:, None]
         line = a[:, 1:2] + (b[:, 1:2] - a[:, 1:2]) * (xs - a[:, 0:1]) / dxab
         return not (inside & (line > self.y[None, :] + 1e-12)).any()
+
+
+def _fan(surface):
+    return 0.5 * math.pi if surface is None else surface.fan
 
 
 def passive_upper_bound_on(surface, phi, delta, n=4, depth_limit=0.0):
@@ -293,21 +323,30 @@ def passive_upper_bound_on(surface, phi, delta, n=4, depth_limit=0.0):
     return _best_mechanism(phi, delta, n, depth_limit, False, surface)
 
 
-def mechanism_force(params, n, phi, delta, surface, x, y, weight):
-    """The normal wall force of one passive mechanism (parameters from
-    :func:`passive_upper_bound_on`) with the soil's weight given as
-    point weights ``weight`` at ``(x, y)`` (in the surface's unit; e.g.
-    the particles of a simulation, weights in N/m): the sum over the
-    blocks of their weight times their rise per unit wall movement.
+def active_lower_bound_on(surface, phi, delta, n=4, depth_limit=0.0):
+    """The active counterpart of :func:`passive_upper_bound_on`: the
+    kinematic lower bound of the active ``K_n`` under ``surface`` (a
+    backfill that has subsided at the wall rises away from it)."""
+    return _best_mechanism(phi, delta, n, depth_limit, True, surface)
+
+
+def mechanism_force(params, n, phi, delta, surface, x, y, weight,
+                    active=False):
+    """The normal wall force of one mechanism (parameters from
+    :func:`passive_upper_bound_on`, or :func:`active_lower_bound_on` with
+    ``active``) with the soil's weight given as point weights ``weight``
+    at ``(x, y)`` (in the surface's unit; e.g. the particles of a
+    simulation, weights in N/m): the sum over the blocks of their weight
+    times their rise (passive) or fall (active) per unit wall movement.
     Points outside every block carry no weight.  Returns the force (in
     the weights' unit) and the weight of each block."""
     p, d = math.radians(phi), math.radians(delta)
     velocities = []
-    if _wall_power(params, n, p, d, None, velocities=velocities,
+    if _wall_power(params, n, p, d, None, active, velocities=velocities,
                    surface=surface) == math.inf:
         raise ValueError("the mechanism is not admissible under this "
                          "surface")
-    pts, omega = _corners(params, n, None)
+    pts, omega = _corners(params, n, None, surface.fan)
     pts[-1, 1] = surface.height(pts[-1, 0])
     x, y, weight = (np.asarray(a, float) for a in (x, y, weight))
     # blocks are the fans between the lines from the top corner, each cut
@@ -319,13 +358,15 @@ def mechanism_force(params, n, phi, delta, surface, x, y, weight):
     # about it)
     cross = ((b[:, 0] - a[:, 0]) * (y - a[:, 1])
              - (b[:, 1] - a[:, 1]) * (x - a[:, 0]))
-    inside = (cross >= 0.0) & (x >= 0.0) & (x <= pts[-1, 0])
+    # (the last block ends where its corner meets the surface)
+    inside = (cross >= 0.0) & (x >= 0.0) & (
+        (block < n - 1) | (x <= pts[-1, 0]))
     w = np.bincount(block[inside], weights=weight[inside], minlength=n)
     rise = np.array([v[1] for v in velocities])
-    return float(np.dot(w, rise)), w
+    return float(np.dot(w, -rise if active else rise)), w
 
 
-def _parameters(pts):
+def _parameters(pts, fan=0.5 * math.pi):
     """Inverse of :func:`_corners` for corners P_1..P_n."""
     vec = pts - np.array([0.0, 1.0])
     omega = np.arctan2(vec[:, 0], -vec[:, 1])
@@ -333,17 +374,17 @@ def _parameters(pts):
     # the last corner is placed by its distance from the wall alone (on a
     # level surface that is its distance from the top; on a curved one
     # :class:`Surface` sets its height)
-    omega[-1], radius[-1] = 0.5 * math.pi, vec[-1, 0]
+    omega[-1], radius[-1] = fan, vec[-1, 0]
     shares = np.diff(np.concatenate(([0.0], omega)))
     return np.concatenate((np.log(np.maximum(shares, 1e-9)),
                            np.log(radius)))
 
 
-def _split(pts):
-    """Each block cut in two at the middle of its base: the same
-    mechanism (both halves keep the block's velocity) with twice the
-    blocks, the start of the next refinement."""
-    mid = 0.5 * (pts[:-1] + pts[1:])
+def _split(pts, t=0.5):
+    """Each block cut in two at a point of its base (``t`` of the way from
+    its first corner): the same mechanism (both halves keep the block's
+    velocity) with twice the blocks, the start of the next refinement."""
+    mid = (1.0 - t) * pts[:-1] + t * pts[1:]
     out = np.empty((2 * len(pts) - 1, 2))
     out[0::2], out[1::2] = pts, mid
     return out
@@ -401,18 +442,39 @@ def _best_mechanism(phi, delta, n, depth_limit, active, surface=None):
     p, d = math.radians(phi), math.radians(delta)
     rho = _coulomb_plane(p, d, depth_limit, active, surface)
     pts = np.array([[0.0, 0.0], [1.0 / math.tan(rho), 1.0]])
+    if surface is not None:
+        pts[-1, 1] = surface.height(pts[-1, 0])
     blocks = 1
-    x = _parameters(pts[1:])
+    fan = _fan(surface)
+    x = _parameters(pts[1:], fan)
     value = _wall_power(x, 1, p, d, depth_limit, active, surface=surface)
     if value == math.inf:
         raise ValueError("no one-block mechanism fits under this surface")
     while blocks < n:
+        coarse = pts
         pts, blocks = _split(pts), 2 * blocks
         if surface is not None:
             pts[-1, 1] = surface.height(pts[-1, 0])
         f = lambda y, m=blocks: _wall_power(y, m, p, d, depth_limit, active,
                                             surface=surface)
-        x = _parameters(pts[1:])
+        start = _parameters(pts[1:], fan)
+        # the split mechanism is the last one (the same value) unless the
+        # surface shuts it out; the value kept always belongs to x
+        split = f(start)
+        t = 0.5
+        while split == math.inf and t > 1e-3:
+            # the line from the top to the middle of the last base crosses
+            # air where the surface dips under the last block's top line:
+            # cut nearer the line before it (every cut along a base is the
+            # same mechanism)
+            t *= 0.5
+            trial = _parameters(_split(coarse, t)[1:], fan)
+            split = f(trial)
+            start = trial
+        if split == math.inf:
+            raise ValueError("the %d-block mechanism cannot be refined "
+                             "under this surface" % (blocks // 2))
+        x, value = start, split
         for _ in range(4):
             res = minimize(f, x, method="Nelder-Mead",
                            options=dict(maxiter=3000 * blocks,
@@ -421,7 +483,7 @@ def _best_mechanism(phi, delta, n, depth_limit, active, surface=None):
             if res.fun >= value - 1e-10:
                 break
             x, value = res.x, res.fun
-        pts = _corners(x, blocks, None)[0]
+        pts = _corners(x, blocks, None, fan)[0]
         if surface is not None:
             pts[-1, 1] = surface.height(pts[-1, 0])
     return float(-value if active else value), x

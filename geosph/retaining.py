@@ -22,17 +22,18 @@ Retained height
     the force mobilises (``atan(P_v / P_n)``) and, for the active wall, the
     kinematic bound at that friction (``kinematic_Kn_mobilised_delta``).
 
-Heaved passive backfill
+Deformed backfill
     Pushed in, the wedge heaves (0.5-0.9 m by 0.8 m at dx = 0.1) and
-    ``P_n`` rises past the limit-analysis values of the level backfill.
-    :func:`heaved_passive_bound` prices the passive mechanism on the
-    deformed state of an output: the kinematic upper bound
-    (:func:`geosph.earth_pressure.passive_upper_bound_on`) with the top
-    corner where the surface meets the wall, the surface of the particles'
-    columns, and the blocks' weights summed from the particles (the
-    dilated soil is lighter than ``gamma`` times its area), at the wall
-    friction the force mobilises.  The summary lists it at eighths of the
-    movement (``heaved_bound``).
+    ``P_n`` rises past the limit-analysis values of the level backfill;
+    pulled away, the backfill subsides at the wall.
+    :func:`deformed_bound` prices the curved mechanism on the deformed
+    state of an output: the kinematic bound
+    (:func:`geosph.earth_pressure.passive_upper_bound_on`, ``..
+    active_lower_bound_on``) with the top corner where the surface meets
+    the wall, the surface of the particles' columns, and the blocks'
+    weights summed from the particles (dilated soil is lighter than
+    ``gamma`` times its area), at the wall friction the force mobilises.
+    The summary lists it at eighths of the movement (``deformed_bound``).
 
 Shear band (SPEC section 5)
     Band particles: ``eps_acc_p`` above half the 99th percentile of the
@@ -56,7 +57,8 @@ import os
 import numpy as np
 from pysph.solver.utils import get_files, load
 
-from .earth_pressure import (Surface, active_lower_bound, coulomb_k,
+from .earth_pressure import (Surface, active_lower_bound,
+                             active_lower_bound_on, coulomb_k,
                              mechanism_force, passive_lower_bound,
                              passive_upper_bound, passive_upper_bound_on)
 from .materials import (DruckerPrager, arthur_angle, coulomb_angle,
@@ -65,7 +67,7 @@ from .restart import one_per_step
 
 __all__ = ["MOBILE", "WallForce", "band_centres", "band_angle",
            "limit_values", "at_rest_force", "retained_height",
-           "mobilised_delta", "heaved_surface", "heaved_passive_bound",
+           "mobilised_delta", "backfill_surface", "deformed_bound",
            "analyse"]
 
 #: ``part`` code of the mobile wall (the left wall of :func:`box_walls`)
@@ -151,13 +153,15 @@ def mobilised_delta(pn, pv):
     return math.degrees(math.atan2(abs(pv), pn)) if pn > 0.0 else None
 
 
-def heaved_surface(soil, wall_x, dx, length):
+def backfill_surface(soil, wall_x, dx, length):
     """The backfill's surface in front of the wall face at ``wall_x``, as a
     :class:`geosph.earth_pressure.Surface` in units of the retained height
     ``H_w`` (:func:`retained_height`), and ``H_w``: the top particle of
     each column dx wide, plus dx/2, from 2 dx off the face (nearer, the
-    columns make ``H_w``) to the far wall.  Lines between blocks may cross
-    the air where the surface drops from the soil dragged up the wall."""
+    columns make ``H_w``) to the far wall, seen from the top corner
+    (:meth:`~geosph.earth_pressure.Surface.seen_from_top`: where the
+    surface drops from soil dragged up the wall, the shadow behind that
+    soil is filled)."""
     hw = retained_height(soil, wall_x, dx)
     col = np.floor((soil.x - wall_x) / dx).astype(int)
     ok = (col >= 2) & (soil.x < length)
@@ -166,24 +170,26 @@ def heaved_surface(soil, wall_x, dx, length):
     k = np.nonzero(np.isfinite(top))[0]
     x = np.concatenate(([0.0], (k + 0.5) * dx)) / hw
     y = np.concatenate(([hw], top[k] + 0.5 * dx)) / hw
-    return Surface(x, y, lines_in_air=True), hw
+    return Surface(x, y).seen_from_top(), hw
 
 
-def heaved_passive_bound(soil, wall_x, dx, length, phi, delta, n=4):
-    """Kinematic upper bound of the passive ``P_n`` (N/m) of the deformed
-    backfill ``soil`` (a particle array of an output; wall face at
-    ``wall_x``): the best mechanism under the measured surface (found with
-    a uniform unit weight), priced with the particles' weights, which
-    carry the dilation.  Returns a dict: ``Pn`` (the bound),
-    ``heaved_height`` (of the soil against the wall), ``delta_deg`` and
-    ``Kn`` (the mechanism's coefficient for a uniform soil, per ``gamma
-    H_w^2 / 2``).  Angles in degrees; the mechanism stays above the
-    wall's rigid base."""
-    surface, hw = heaved_surface(soil, wall_x, dx, length)
-    k, params = passive_upper_bound_on(surface, phi, delta, n=n)
+def deformed_bound(soil, wall_x, dx, length, phi, delta, active=False, n=4):
+    """Kinematic bound of ``P_n`` (N/m) of the deformed backfill ``soil``
+    (a particle array of an output; wall face at ``wall_x``): passive, an
+    upper bound; ``active``, a lower bound.  The best mechanism under the
+    measured surface (found with a uniform unit weight), priced with the
+    particles' weights, which carry the dilation.  Returns a dict: ``Pn``
+    (the bound), ``wall_height`` (of the soil against the wall),
+    ``delta_deg`` and ``Kn`` (the mechanism's coefficient for a uniform
+    soil, per ``gamma H_w^2 / 2``).  Angles in degrees; the mechanism
+    stays above the wall's rigid base."""
+    surface, hw = backfill_surface(soil, wall_x, dx, length)
+    best = active_lower_bound_on if active else passive_upper_bound_on
+    k, params = best(surface, phi, delta, n=n)
     pn, _ = mechanism_force(params, n, phi, delta, surface,
-                            (soil.x - wall_x) / hw, soil.y / hw, soil.m * G)
-    return dict(Pn=pn, heaved_height=hw, delta_deg=delta, Kn=k)
+                            (soil.x - wall_x) / hw, soil.y / hw, soil.m * G,
+                            active=active)
+    return dict(Pn=pn, wall_height=hw, delta_deg=delta, Kn=k)
 
 
 # -- band ------------------------------------------------------------------
@@ -369,10 +375,10 @@ def analyse(directory, params=None, figures=True):
     history = []
     prev = None
     heights = []
-    # the passive bound of the heaved backfill at eighths of the movement
-    heave_at = (list(np.arange(1, 9) / 8.0 * params["wall_displacement"])
-                if mode == "passive" and mat.c == 0.0 else [])
-    heaved = []
+    # the bound of the deformed backfill at eighths of the movement
+    bound_at = (list(np.arange(1, 9) / 8.0 * params["wall_displacement"])
+                if mat.c == 0.0 else [])
+    deformed = []
     for f in files:
         data = load(f)
         r = force_row(force, data, V)
@@ -380,12 +386,12 @@ def analyse(directory, params=None, figures=True):
         soil = data["arrays"]["soil"]
         heights.append(retained_height(soil, sign * r[1], dx))
         # (outputs land on their displacement to about 1e-4 of it)
-        if heave_at and r[1] >= heave_at[0] * (1.0 - 1e-3):
-            while heave_at and r[1] >= heave_at[0] * (1.0 - 1e-3):
-                heave_at.pop(0)
-            row = _heaved_row(soil, r, dx, L, mat.phi)
+        if bound_at and r[1] >= bound_at[0] * (1.0 - 1e-3):
+            while bound_at and r[1] >= bound_at[0] * (1.0 - 1e-3):
+                bound_at.pop(0)
+            row = _deformed_row(soil, r, sign * r[1], dx, L, mat.phi, mode)
             if row is not None:
-                heaved.append(row)
+                deformed.append(row)
         order = _ordered(soil)
         eps = soil.eps_acc_p[order]
         if prev is None:
@@ -453,29 +459,31 @@ def analyse(directory, params=None, figures=True):
             Kn_retained_final=kn_retained,
             delta_mobilised_final_deg=d_mob),
         references=ref, band_history=history)
-    if heaved:
-        summary["heaved_bound"] = heaved
-        summary["metrics"]["Pn_over_heaved_bound_final"] = (
-            heaved[-1]["Pn"] / heaved[-1]["bound_Pn"])
+    if deformed:
+        summary["deformed_bound"] = deformed
+        summary["metrics"]["Pn_over_deformed_bound_final"] = (
+            deformed[-1]["Pn"] / deformed[-1]["bound_Pn"])
     if figures:
         plot_fields(files, rows, H, L, os.path.join(directory, "fields.png"))
         plot_forces(rows, ref, mode, os.path.join(directory, "wall_force.png"),
-                    heights=heights, height=H, heaved=heaved)
+                    heights=heights, height=H, deformed=deformed)
         plot_band(soil, pts, line, angle, ref, H, L,
                   os.path.join(directory, "band.png"))
     return summary
 
 
-def _heaved_row(soil, row, dx, length, phi):
-    """:func:`heaved_passive_bound` of one output at the wall friction its
-    force mobilises (None where that friction leaves no passive wedge)."""
+def _deformed_row(soil, row, wall_x, dx, length, phi, mode):
+    """:func:`deformed_bound` of one output at the wall friction its force
+    mobilises (None where that friction leaves no wedge)."""
     pn, pv = row[2], row[3]
     d_mob = mobilised_delta(pn, pv)
-    if d_mob is None or d_mob > phi or phi + d_mob >= 90.0:
+    active = mode == "active"
+    if d_mob is None or d_mob > phi or (not active and phi + d_mob >= 90.0):
         return None
-    b = heaved_passive_bound(soil, row[1], dx, length, phi, round(d_mob, 2))
+    b = deformed_bound(soil, wall_x, dx, length, phi, round(d_mob, 2),
+                       active=active)
     return dict(wall_displacement=row[1], Pn=pn, delta_deg=b["delta_deg"],
-                heaved_height=b["heaved_height"], bound_Pn=b["Pn"])
+                wall_height=b["wall_height"], bound_Pn=b["Pn"])
 
 
 # -- figures -------------------------------------------------------------------
@@ -519,12 +527,12 @@ def plot_fields(files, rows, H, L, png, fractions=(0.0625, 0.25, 0.5, 1.0)):
 
 
 def plot_forces(rows, ref, mode, png, heights=None, height=None,
-                heaved=None):
+                deformed=None):
     """``P_n`` and ``P_v`` against wall displacement with the limit lines
     (Figures 3-4); with the retained ``heights`` and the backfill's
     ``height`` (active wall) also ``P_n`` scaled to the full height; with
-    ``heaved`` (passive wall, rows of the summary's ``heaved_bound``) the
-    upper bound of the heaved backfill."""
+    ``deformed`` (rows of the summary's ``deformed_bound``) the bound of
+    the deformed backfill."""
     plt = _plt()
     d = np.array([r[1] for r in rows])
     pn = np.array([r[2] for r in rows]) / 1e3
@@ -549,11 +557,13 @@ def plot_forces(rows, ref, mode, png, heights=None, height=None,
         ax[0].axhspan(ref["lower_bound_Pn"] / 1e3, ref["upper_bound_Pn"] / 1e3,
                       color="orange", alpha=0.3,
                       label="limit analysis, level backfill, lower to upper bound")
-    if heaved:
-        ax[0].plot([b["wall_displacement"] for b in heaved],
-                   [b["bound_Pn"] / 1e3 for b in heaved], "v-",
-                   color="tab:red", ms=5, label=r"upper bound of the heaved "
-                   r"backfill, mobilised $\delta$")
+    if deformed:
+        ax[0].plot([b["wall_displacement"] for b in deformed],
+                   [b["bound_Pn"] / 1e3 for b in deformed],
+                   "^-" if mode == "active" else "v-", color="tab:red", ms=5,
+                   label=(r"lower bound of the subsided" if mode == "active"
+                          else r"upper bound of the heaved")
+                   + r" backfill, mobilised $\delta$")
     if "kinematic_Pn" in ref:
         ax[0].axhline(ref["kinematic_Pn"] / 1e3, color="orange", ls="-",
                       label=r"curved mechanism, $\delta$=%.1f$^\circ$ "

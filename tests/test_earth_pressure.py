@@ -253,71 +253,146 @@ def test_scene_references_carry_the_active_bound():
 
 
 # -- passive bound under a surface that is not level ---------------------------
-def coulomb_sloped_n(phi, delta, beta):
-    """Coulomb's passive K_n, vertical wall, backfill rising at ``beta``
-    (degrees; negative: falling away from the wall)."""
+def coulomb_sloped_n(phi, delta, beta, active=False):
+    """Coulomb's K_n, vertical wall, backfill rising at ``beta`` (degrees;
+    negative: falling away from the wall)."""
     p, d, b = (math.radians(a) for a in (phi, delta, beta))
-    r = math.sqrt(math.sin(p + d) * math.sin(p + b)
+    s = -1.0 if active else 1.0
+    r = math.sqrt(math.sin(p + d) * math.sin(p + s * b)
                   / (math.cos(d) * math.cos(b)))
-    return math.cos(p) ** 2 / (1.0 - r) ** 2
+    return math.cos(p) ** 2 / (1.0 - s * r) ** 2
 
 
-def test_level_surface_is_the_level_bound():
+BOUND_ON = {False: ep.passive_upper_bound_on, True: ep.active_lower_bound_on}
+MODES = dict(argnames="active", argvalues=[False, True],
+             ids=["passive", "active"])
+
+
+@pytest.mark.parametrize(**MODES)
+def test_level_surface_is_the_level_bound(active):
     """A level Surface reproduces the level mechanism to the digit."""
     level = ep.Surface([0.0, 10.0], [1.0, 1.0])
-    k, _ = ep.passive_upper_bound_on(level, *TABLE1, n=4)
-    assert k == pytest.approx(ep.passive_upper_bound(*TABLE1, n=4,
-                                                     depth_limit=0.0),
-                              rel=1e-12)
+    k, _ = BOUND_ON[active](level, *TABLE1, n=4)
+    flat = ep.active_lower_bound if active else ep.passive_upper_bound
+    assert k == pytest.approx(flat(*TABLE1, n=4, depth_limit=0.0), rel=1e-12)
 
 
+@pytest.mark.parametrize(**MODES)
 @pytest.mark.parametrize("beta", [-10.0, -5.0, 5.0, 10.0])
-def test_one_block_on_a_slope_is_coulombs_wedge(beta):
+def test_one_block_on_a_slope_is_coulombs_wedge(beta, active):
     """On a plane backfill inclined at beta the one-block mechanism is
     Coulomb's sloped wedge (the cap between the block's top line and the
-    surface counted, positive and negative); more blocks lower it."""
+    surface counted, positive and negative); more blocks move the bound
+    towards the exact force (down for passive, up for active)."""
     s = ep.Surface([0.0, 5.0], [1.0, 1.0 + 5.0 * math.tan(math.radians(beta))])
-    k1, _ = ep.passive_upper_bound_on(s, *TABLE1, n=1)
-    assert k1 == pytest.approx(coulomb_sloped_n(*TABLE1, beta), rel=1e-9)
-    k4, _ = ep.passive_upper_bound_on(s, *TABLE1, n=4)
-    assert k4 < k1
+    k1, _ = BOUND_ON[active](s, *TABLE1, n=1)
+    assert k1 == pytest.approx(coulomb_sloped_n(*TABLE1, beta, active),
+                               rel=1e-9)
+    k4, _ = BOUND_ON[active](s, *TABLE1, n=4)
+    assert (k4 > k1) if active else (k4 < k1)
 
 
-def test_point_weights_price_the_mechanism():
+@pytest.mark.parametrize(**MODES)
+def test_point_weights_price_the_mechanism(active):
     """The force of a mechanism priced with point weights -- a fine grid
-    of cells of unit weight filling the soil under a bulged surface -- is
+    of cells of unit weight filling the soil under a curved surface -- is
     the force from the blocks' areas (K_n gamma H^2 / 2 with gamma = 1, H
-    = 1); the grid's cells cut by the blocks' edges leave 1e-5 of it."""
-    s = ep.Surface([0.0, 2.0, 4.0, 10.0], [1.0, 0.97, 0.95, 0.9])
-    k, x = ep.passive_upper_bound_on(s, *TABLE1, n=4)
-    g = 0.005
-    X, Y = np.meshgrid(np.arange(g / 2, 10, g), np.arange(g / 2, 1, g))
+    = 1); the grid's cells cut by the blocks' edges leave 1e-5 of it
+    (passive) and 3e-5 (active, smaller blocks), against 1e-2 for the cap
+    over the last block.  Behind the active wall the surface rises, more
+    steeply at the wall (a subsided backfill)."""
+    if active:
+        s = ep.Surface([0.0, 0.3, 0.8, 10.0], [1.0, 1.02, 1.04, 1.06])
+    else:
+        s = ep.Surface([0.0, 2.0, 4.0, 10.0], [1.0, 0.97, 0.95, 0.9])
+    k, x = BOUND_ON[active](s, *TABLE1, n=4)
+    # the active blocks are smaller (0.4 of the unit area against 3):
+    # finer cells, over the 2 H their wedge reaches
+    g, reach = (0.002, 2.0) if active else (0.005, 10.0)
+    X, Y = np.meshgrid(np.arange(g / 2, reach, g),
+                       np.arange(g / 2, 1.1, g))
     X, Y = X.ravel(), Y.ravel()
     soil = Y < np.interp(X, s.x, s.y)
     f, w = ep.mechanism_force(x, 4, *TABLE1, s, X[soil], Y[soil],
-                              np.full(soil.sum(), g * g))
-    assert f == pytest.approx(0.5 * k, rel=2e-5)
+                              np.full(soil.sum(), g * g), active=active)
+    assert f == pytest.approx(0.5 * k, rel=1e-4 if active else 3e-5)
     assert len(w) == 4 and (w > 0).all()
     # a mechanism that does not fit is refused
     with pytest.raises(ValueError, match="not admissible"):
         ep.mechanism_force(x, 4, *TABLE1,
                            ep.Surface([0.0, 0.2, 10.0], [1.0, 0.05, 0.05]),
-                           X, Y, np.ones_like(X))
+                           X, Y, np.ones_like(X), active=active)
 
 
 def test_surface_admissibility():
     """Corners above the surface and lines from the top corner through the
-    air are refused (the latter only where not allowed); a surface must
-    start at the top corner and rise above the base."""
-    drop = [0.0, 0.05, 5.0], [1.0, 0.9, 0.88]
-    strict, lenient = ep.Surface(*drop), ep.Surface(*drop, lines_in_air=True)
+    air are refused; a surface must start at the top corner and rise above
+    the base."""
+    drop = ep.Surface([0.0, 0.05, 5.0], [1.0, 0.9, 0.88])
     # corners: foot, one inner corner, the corner on the surface
     shallow = np.array([[0.0, 0.0], [3.0, 0.8], [4.0, 0.885]])
-    assert not strict.holds(shallow)        # the line (0, 1)-(3, 0.8) leaves
-    assert lenient.holds(shallow)           # ... which lines_in_air allows
+    assert not drop.holds(shallow)          # the line (0, 1)-(3, 0.8) leaves
+    deep = np.array([[0.0, 0.0], [0.2, 0.3], [4.0, 0.885]])
+    assert drop.holds(deep)
     above = np.array([[0.0, 0.0], [3.0, 0.95], [4.0, 0.885]])
-    assert not lenient.holds(above)         # an inner corner in the air
+    assert not drop.holds(above)            # an inner corner in the air
+    beyond = np.array([[0.0, 0.0], [4.5, 0.5], [4.0, 0.885]])
+    assert not drop.holds(beyond)           # past the surface corner
     with pytest.raises(ValueError, match=r"\(x, y\) = \(0, 1\)"):
         ep.Surface([0.0, 1.0], [0.9, 0.9])
     with pytest.raises(ValueError, match="x must increase"):
         ep.Surface([0.0, 1.0, 0.5], [1.0, 0.9, 0.9])
+
+
+def test_surface_seen_from_top():
+    """Filling the shadows: the surface is raised where the top corner
+    cannot see it and nowhere lowered; the directions from the top then
+    fall steadily with distance, and the mechanism the drop at the wall
+    shuts out fits under the filled surface.  A surface the top corner
+    sees whole (level, rising, or a bulge falling ever faster) is left as
+    it is."""
+    drop = ep.Surface([0.0, 0.05, 2.0, 5.0], [1.0, 0.9, 0.89, 0.88])
+    seen = drop.seen_from_top()
+    assert (seen.y >= drop.y).all() and seen.y[1] > drop.y[1] + 0.05
+    angles = np.arctan2(seen.x[1:], 1.0 - seen.y[1:])
+    assert (np.diff(angles) <= 1e-12).all()
+    shallow = np.array([[0.0, 0.0], [3.0, 0.8], [4.0, seen.height(4.0)]])
+    assert seen.holds(shallow)
+    for x, y in (([0.0, 10.0], [1.0, 1.0]), ([0.0, 5.0], [1.0, 1.3]),
+                 ([0.0, 2.0, 4.0], [1.0, 0.98, 0.9])):
+        s = ep.Surface(x, y)
+        assert np.allclose(s.seen_from_top().y, s.y, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize(**MODES)
+def test_air_under_the_filled_surface_weighs_nothing(active):
+    """Under a surface filled over a drop at the wall the blocks' areas
+    count the filling; the soil's own weights do not: a grid filling the
+    filled surface prices the mechanism at its area bound, the same grid
+    under the real surface lower (passive: less to lift; active: less to
+    hold), by the weight of the filling the blocks hold, at most."""
+    raw = ep.Surface([0.0, 0.05, 2.0, 5.0], [1.0, 0.9, 0.89, 0.88])
+    seen = raw.seen_from_top()
+    k, x = BOUND_ON[active](seen, *TABLE1, n=4)
+    g = 0.004
+    X, Y = np.meshgrid(np.arange(g / 2, 5, g), np.arange(g / 2, 1.0, g))
+    X, Y = X.ravel(), Y.ravel()
+    w = np.full(X.shape, g * g)
+    full = Y < np.interp(X, seen.x, seen.y)
+    real = Y < np.interp(X, raw.x, raw.y)
+    f_full, _ = ep.mechanism_force(x, 4, *TABLE1, seen, X[full], Y[full],
+                                   w[full], active=active)
+    f_real, _ = ep.mechanism_force(x, 4, *TABLE1, seen, X[real], Y[real],
+                                   w[real], active=active)
+    assert f_full == pytest.approx(0.5 * k, rel=1e-4)
+    filling = (full & ~real).sum() * g * g
+    assert 0.0 < f_full - f_real
+    assert f_full - f_real < filling * max(
+        abs(v[1]) for v in _velocities(x, seen, active))
+
+
+def _velocities(x, surface, active):
+    vel = []
+    ep._wall_power(x, 4, math.radians(TABLE1[0]), math.radians(TABLE1[1]),
+                   None, active, velocities=vel, surface=surface)
+    return vel

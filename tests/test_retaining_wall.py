@@ -79,6 +79,27 @@ def test_active_force_on_retained_height_meets_kinematic_bound(active):
     assert hr[0] == pytest.approx(5.0, abs=0.05) and hr[-1] < hr[0]
 
 
+def test_active_force_meets_the_bound_of_the_subsided_backfill(active):
+    """The same check without the level-backfill idealisation: the curved
+    mechanism's kinematic lower bound on each eighth's deformed state (the
+    measured, subsided surface; the blocks' weights from the particles; the
+    mobilised wall friction).  By the kinematic theorem and Radenkovic's
+    first theorem the limit force of this soil (psi < phi) is at or above
+    it.  Measured 0.991-1.016 at this coarse setting and 1.005-1.014 at dx
+    = 0.1 (the coarse force is low by its discretisation, about the 2.6 %
+    P_n moves between dx 0.2 and 0.05 in the trade-off study): 3 % below is
+    allowed, and 5 % above."""
+    d, s = active
+    rows = s["deformed_bound"]
+    assert [round(b["wall_displacement"], 3) for b in rows] == [
+        0.02 * k for k in range(1, 9)]
+    for b in rows:
+        assert 0.97 < b["Pn"] / b["bound_Pn"] < 1.05, b
+    # the soil against the wall subsides, and the bound falls with it
+    assert rows[-1]["wall_height"] < rows[0]["wall_height"] < 5.0
+    assert rows[-1]["bound_Pn"] < rows[0]["bound_Pn"]
+
+
 def test_summary_records_the_run_time_step(active):
     """summary.json's dt is the run's CFL step a h / c (eq. 44), not the
     solver's last step, shortened to land on the final time: the steps
@@ -162,17 +183,17 @@ def test_passive_force_rises_above_at_rest(tmp_path):
     # the heaved backfill's upper bound (associated soil, the wall friction
     # the force mobilises) rises above the level one with the heave; the
     # soil, whose flow is not associated, cannot exceed it (Radenkovic's
-    # first theorem) and lies under it by about the width of the level
-    # bracket (lower/upper 0.929): measured 0.938 at 0.2 m here, 0.934-0.943
-    # from 0.1 to 0.8 m at the paper's setting
-    heave = s["heaved_bound"]
+    # first theorem); how far under, the theorem does not say: measured
+    # 0.929-0.938 from 0.1 to 0.2 m here and 0.933-0.943 from 0.1 to 0.8 m
+    # at the paper's setting, so 0.90 is asserted from the measurements
+    heave = s["deformed_bound"]
     # at the first output (every 0.02 m) at or past each eighth of 0.2 m
     assert [round(b["wall_displacement"], 3) for b in heave] == [
         0.04, 0.06, 0.08, 0.1, 0.14, 0.16, 0.18, 0.2]
     last = heave[-1]
-    assert last["heaved_height"] > 5.0 + 0.5 * 0.25
+    assert last["wall_height"] > 5.0 + 0.5 * 0.25
     assert last["bound_Pn"] > ref["upper_bound_Pn"]
-    assert 0.90 < m["Pn_over_heaved_bound_final"] < 1.0
+    assert 0.90 < m["Pn_over_deformed_bound_final"] < 1.0
     assert all(b["Pn"] < b["bound_Pn"] for b in heave)
 
 
@@ -246,22 +267,22 @@ def test_heaved_bound_of_a_level_lattice_and_a_dilated_heave():
     would."""
     from pysph.base.utils import get_particle_array
     from geosph.earth_pressure import passive_upper_bound
-    from geosph.retaining import G, heaved_passive_bound
+    from geosph.retaining import G, deformed_bound
     dx, H, L, phi = 0.1, 5.0, 20.0, 23.1
     delta = 0.79 * phi
     x, y = np.meshgrid(np.arange(dx / 2, L, dx), np.arange(dx / 2, H, dx))
     x, y = x.ravel(), y.ravel()
     level = get_particle_array(name="soil", x=x, y=y, m=2000 * dx * dx)
-    b = heaved_passive_bound(level, 0.0, dx, L, phi, delta)
+    b = deformed_bound(level, 0.0, dx, L, phi, delta)
     ref = passive_upper_bound(phi, delta, n=4, depth_limit=0.0) * (
         0.5 * 2000 * G * H * H)
-    assert b["heaved_height"] == pytest.approx(H)
+    assert b["wall_height"] == pytest.approx(H)
     assert b["Pn"] == pytest.approx(ref, rel=1e-3)
     assert b["Kn"] * 0.5 * 2000 * G * H * H == pytest.approx(ref, rel=1e-3)
     lift = 1.0 + 0.1 * np.exp(-(x / 6.0) ** 2)
     heaved = get_particle_array(name="soil", x=x, y=y * lift,
                                 m=2000 * dx * dx)
-    b = heaved_passive_bound(heaved, 0.0, dx, L, phi, delta)
-    assert b["heaved_height"] > 1.09 * H
-    full = b["Kn"] * 0.5 * 2000 * G * b["heaved_height"] ** 2
+    b = deformed_bound(heaved, 0.0, dx, L, phi, delta)
+    assert b["wall_height"] > 1.09 * H
+    full = b["Kn"] * 0.5 * 2000 * G * b["wall_height"] ** 2
     assert ref < b["Pn"] < 0.99 * full

@@ -35,6 +35,12 @@ def test_active_retaining_wall_paper_resolution(tmp_path):
     # kinematic bound of the friction it mobilises: 0.4 % above, measured
     assert 0.99 < m["Kn_retained_final"] / \
         ref["kinematic_Kn_mobilised_delta"] < 1.02
+    # and on the subsided backfill itself (its measured surface, the
+    # particles' weights) at or above the kinematic lower bound at every
+    # eighth of the movement: measured 1.005-1.014
+    ratios = [b["Pn"] / b["bound_Pn"] for b in s["deformed_bound"]]
+    assert len(ratios) == 8
+    assert 0.995 < min(ratios) and max(ratios) < 1.03
 
 
 @pytest.fixture(scope="module")
@@ -64,10 +70,10 @@ def test_passive_retaining_wall_paper_resolution(passive_wall):
     with the heave and the force tracks it: under it at every eighth of
     the movement (Radenkovic's first theorem: the soil with psi < phi
     cannot exceed the associated soil's bound), by a nearly constant
-    fraction (measured 0.934-0.943 from 0.1 m on)."""
+    fraction (measured 0.933-0.943 from 0.1 m on)."""
     m, ref = passive_wall["metrics"], passive_wall["references"]
     assert ref["upper_bound_Pn"] < m["Pn_final"] < 1.05 * ref["coulomb_Pn"]
-    ratios = [b["Pn"] / b["bound_Pn"] for b in passive_wall["heaved_bound"]
+    ratios = [b["Pn"] / b["bound_Pn"] for b in passive_wall["deformed_bound"]
               if b["wall_displacement"] >= 0.1 - 1e-6]
     assert len(ratios) == 8
     assert 0.90 < min(ratios) and max(ratios) < 1.0
