@@ -292,25 +292,28 @@ class Surface:
                            or (inner[:, 0] >= pts[-1, 0]).any() or (
                 inner[:, 1] >= np.interp(inner[:, 0], self.x, self.y)).any()):
             return False
-        top = np.broadcast_to([0.0, 1.0], inner.shape)
-        a = np.vstack((top, pts[:-1]))
-        b = np.vstack((inner, pts[1:]))
-        lo = np.minimum(a[:, 0], b[:, 0])[:, None]
-        hi = np.maximum(a[:, 0], b[:, 0])[:, None]
-        xs = self.x[None, :]
-        inside = (xs > lo) & (xs < hi)
-        if not inside.any():
-            return True
-        dxab = np.where(b[:, 0] != a[:, 0], b[:, 0] - a[:, 0], 1.0)[:, None]
-        line = a[:, 1:2] + (b[:, 1:2] - a[:, 1:2]) * (xs - a[:, 0:1]) / dxab
-        return not (inside & (line > self.y[None, :] + 1e-12)).any()
+        # the segments: lines from the top to the inner corners, bases
+        m = len(inner)
+        a = np.empty((2 * m + 1, 2))
+        b = np.empty((2 * m + 1, 2))
+        a[:m], a[m:] = (0.0, 1.0), pts[:-1]
+        b[:m], b[m:] = inner, pts[1:]
+        # every segment runs towards +x (the corners go out from the wall)
+        xs, ys = self.x[None, :], self.y[None, :]
+        ax, ay = a[:, 0:1], a[:, 1:2]
+        run = b[:, 0:1] - ax
+        inside = (xs > ax) & (xs < b[:, 0:1])
+        line = ay + (b[:, 1:2] - ay) * (xs - ax) / np.where(run > 0.0, run,
+                                                             1.0)
+        return not (inside & (line > ys + 1e-12)).any()
 
 
 def _fan(surface):
     return 0.5 * math.pi if surface is None else surface.fan
 
 
-def passive_upper_bound_on(surface, phi, delta, n=4, depth_limit=0.0):
+def passive_upper_bound_on(surface, phi, delta, n=4, depth_limit=0.0,
+                           start=None, quick=False):
     """Kinematic upper bound of the passive ``K_n`` behind a wall whose
     backfill surface is ``surface`` (a :class:`Surface`): the mechanisms of
     :func:`passive_upper_bound` with their top corner where the surface
@@ -319,15 +322,25 @@ def passive_upper_bound_on(surface, phi, delta, n=4, depth_limit=0.0):
     ``H_w`` the height of soil against the wall (the surface's unit).
     Returns ``K_n`` and the mechanism's parameters (for
     :func:`mechanism_force`).  The soil's unit weight is taken uniform;
-    :func:`mechanism_force` prices the same mechanism with any weights."""
-    return _best_mechanism(phi, delta, n, depth_limit, False, surface)
+    :func:`mechanism_force` prices the same mechanism with any weights.
+    ``start``: the parameters of an ``n``-block mechanism to search from
+    (the best one of the level backfill, or of an earlier output of the
+    same run) instead of refining from one block; where it does not fit
+    under this surface the search refines from one block.  ``quick``: a
+    shorter search (500 evaluations per block, no restart; on a measured
+    surface searches from other starts differ by 0.1-0.4 % whatever
+    their length)."""
+    return _best_mechanism(phi, delta, n, depth_limit, False, surface,
+                           start, quick)
 
 
-def active_lower_bound_on(surface, phi, delta, n=4, depth_limit=0.0):
+def active_lower_bound_on(surface, phi, delta, n=4, depth_limit=0.0,
+                          start=None, quick=False):
     """The active counterpart of :func:`passive_upper_bound_on`: the
     kinematic lower bound of the active ``K_n`` under ``surface`` (a
     backfill that has subsided at the wall rises away from it)."""
-    return _best_mechanism(phi, delta, n, depth_limit, True, surface)
+    return _best_mechanism(phi, delta, n, depth_limit, True, surface,
+                           start, quick)
 
 
 def mechanism_force(params, n, phi, delta, surface, x, y, weight,
@@ -434,12 +447,19 @@ def active_mechanism(phi, delta, n=8, depth_limit=None):
     return _best_mechanism(phi, delta, n, depth_limit, active=True)
 
 
-def _best_mechanism(phi, delta, n, depth_limit, active, surface=None):
-    from scipy.optimize import minimize
+def _best_mechanism(phi, delta, n, depth_limit, active, surface=None,
+                    start=None, quick=False):
     _check_angles(phi, delta, active)
     if n < 1 or n & (n - 1):
         raise ValueError("n must be a power of two, got %r" % (n,))
     p, d = math.radians(phi), math.radians(delta)
+    f = lambda y: _wall_power(y, n, p, d, depth_limit, active,
+                              surface=surface)
+    budget, restarts = (500, 1) if quick else (3000, 4)
+    if start is not None and len(start) == 2 * n and f(start) < math.inf:
+        x, value = _descend(f, np.asarray(start, float), f(start), n,
+                            budget, restarts)
+        return float(-value if active else value), x
     rho = _coulomb_plane(p, d, depth_limit, active, surface)
     pts = np.array([[0.0, 0.0], [1.0 / math.tan(rho), 1.0]])
     if surface is not None:
@@ -474,19 +494,31 @@ def _best_mechanism(phi, delta, n, depth_limit, active, surface=None):
         if split == math.inf:
             raise ValueError("the %d-block mechanism cannot be refined "
                              "under this surface" % (blocks // 2))
-        x, value = start, split
-        for _ in range(4):
-            res = minimize(f, x, method="Nelder-Mead",
-                           options=dict(maxiter=3000 * blocks,
-                                        maxfev=3000 * blocks, xatol=1e-10,
-                                        fatol=1e-13, adaptive=True))
-            if res.fun >= value - 1e-10:
-                break
-            x, value = res.x, res.fun
+        x, value = _descend(f, start, split, blocks, budget, restarts)
         pts = _corners(x, blocks, None, fan)[0]
         if surface is not None:
             pts[-1, 1] = surface.height(pts[-1, 0])
     return float(-value if active else value), x
+
+
+def _descend(f, x, value, blocks, budget=3000, restarts=4):
+    """Nelder-Mead from ``x`` (objective ``value``), restarted while it
+    improves (at most ``restarts`` runs of ``budget`` evaluations per
+    block): the best
+    parameters and their objective.  (Blocks that move together leave
+    directions the objective does not see, so the search mostly ends on
+    its budget; on measured surfaces searches from other starts differ
+    by 0.1-0.4 %.)"""
+    from scipy.optimize import minimize
+    for _ in range(restarts):
+        res = minimize(f, x, method="Nelder-Mead",
+                       options=dict(maxiter=budget * blocks,
+                                    maxfev=budget * blocks, xatol=1e-10,
+                                    fatol=1e-13, adaptive=True))
+        if res.fun >= value - 1e-10:
+            break
+        x, value = res.x, res.fun
+    return x, value
 
 
 def _coulomb_plane(p, d, depth_limit=None, active=False, surface=None):

@@ -33,7 +33,7 @@ Deformed backfill
     the wall, the surface of the particles' columns, and the blocks'
     weights summed from the particles (dilated soil is lighter than
     ``gamma`` times its area), at the wall friction the force mobilises.
-    The summary lists it at eighths of the movement (``deformed_bound``).
+    The summary lists it at quarters of the movement (``deformed_bound``).
 
 Shear band (SPEC section 5)
     Band particles: ``eps_acc_p`` above half the 99th percentile of the
@@ -173,7 +173,8 @@ def backfill_surface(soil, wall_x, dx, length):
     return Surface(x, y).seen_from_top(), hw
 
 
-def deformed_bound(soil, wall_x, dx, length, phi, delta, active=False, n=4):
+def deformed_bound(soil, wall_x, dx, length, phi, delta, active=False, n=4,
+                   start=None):
     """Kinematic bound of ``P_n`` (N/m) of the deformed backfill ``soil``
     (a particle array of an output; wall face at ``wall_x``): passive, an
     upper bound; ``active``, a lower bound.  The best mechanism under the
@@ -181,15 +182,19 @@ def deformed_bound(soil, wall_x, dx, length, phi, delta, active=False, n=4):
     particles' weights, which carry the dilation.  Returns a dict: ``Pn``
     (the bound), ``wall_height`` (of the soil against the wall),
     ``delta_deg`` and ``Kn`` (the mechanism's coefficient for a uniform
-    soil, per ``gamma H_w^2 / 2``).  Angles in degrees; the mechanism
-    stays above the wall's rigid base."""
+    soil, per ``gamma H_w^2 / 2``) and ``params`` (the mechanism's).  The
+    search starts from ``start`` (an earlier output's ``params``) or
+    refines from one block, and is the quick one (on a measured surface
+    a longer one does not narrow the 0.1-0.4 % by which searches from other
+    starts differ).  Angles in degrees; the mechanism stays above the
+    wall's rigid base."""
     surface, hw = backfill_surface(soil, wall_x, dx, length)
     best = active_lower_bound_on if active else passive_upper_bound_on
-    k, params = best(surface, phi, delta, n=n)
+    k, params = best(surface, phi, delta, n=n, start=start, quick=True)
     pn, _ = mechanism_force(params, n, phi, delta, surface,
                             (soil.x - wall_x) / hw, soil.y / hw, soil.m * G,
                             active=active)
-    return dict(Pn=pn, wall_height=hw, delta_deg=delta, Kn=k)
+    return dict(Pn=pn, wall_height=hw, delta_deg=delta, Kn=k, params=params)
 
 
 # -- band ------------------------------------------------------------------
@@ -375,10 +380,12 @@ def analyse(directory, params=None, figures=True):
     history = []
     prev = None
     heights = []
-    # the bound of the deformed backfill at eighths of the movement
-    bound_at = (list(np.arange(1, 9) / 8.0 * params["wall_displacement"])
+    # the bound of the deformed backfill at quarters of the movement, each
+    # search starting from the mechanism of the one before
+    bound_at = (list(np.arange(1, 5) / 4.0 * params["wall_displacement"])
                 if mat.c == 0.0 else [])
     deformed = []
+    mechanism = None
     for f in files:
         data = load(f)
         r = force_row(force, data, V)
@@ -389,8 +396,10 @@ def analyse(directory, params=None, figures=True):
         if bound_at and r[1] >= bound_at[0] * (1.0 - 1e-3):
             while bound_at and r[1] >= bound_at[0] * (1.0 - 1e-3):
                 bound_at.pop(0)
-            row = _deformed_row(soil, r, sign * r[1], dx, L, mat.phi, mode)
+            row = _deformed_row(soil, r, sign * r[1], dx, L, mat.phi, mode,
+                                mechanism)
             if row is not None:
+                mechanism = row.pop("params")
                 deformed.append(row)
         order = _ordered(soil)
         eps = soil.eps_acc_p[order]
@@ -472,7 +481,7 @@ def analyse(directory, params=None, figures=True):
     return summary
 
 
-def _deformed_row(soil, row, wall_x, dx, length, phi, mode):
+def _deformed_row(soil, row, wall_x, dx, length, phi, mode, start=None):
     """:func:`deformed_bound` of one output at the wall friction its force
     mobilises (None where that friction leaves no wedge)."""
     pn, pv = row[2], row[3]
@@ -481,9 +490,10 @@ def _deformed_row(soil, row, wall_x, dx, length, phi, mode):
     if d_mob is None or d_mob > phi or (not active and phi + d_mob >= 90.0):
         return None
     b = deformed_bound(soil, wall_x, dx, length, phi, round(d_mob, 2),
-                       active=active)
+                       active=active, start=start)
     return dict(wall_displacement=row[1], Pn=pn, delta_deg=b["delta_deg"],
-                wall_height=b["wall_height"], bound_Pn=b["Pn"])
+                wall_height=b["wall_height"], bound_Pn=b["Pn"],
+                params=b["params"])
 
 
 # -- figures -------------------------------------------------------------------

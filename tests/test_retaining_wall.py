@@ -81,18 +81,18 @@ def test_active_force_on_retained_height_meets_kinematic_bound(active):
 
 def test_active_force_meets_the_bound_of_the_subsided_backfill(active):
     """The same check without the level-backfill idealisation: the curved
-    mechanism's kinematic lower bound on each eighth's deformed state (the
+    mechanism's kinematic lower bound on each quarter's deformed state (the
     measured, subsided surface; the blocks' weights from the particles; the
     mobilised wall friction).  By the kinematic theorem and Radenkovic's
     first theorem the limit force of this soil (psi < phi) is at or above
-    it.  Measured 0.991-1.016 at this coarse setting and 1.005-1.014 at dx
+    it.  Measured 0.988-1.001 at this coarse setting and 1.007-1.014 at dx
     = 0.1 (the coarse force is low by its discretisation, about the 2.6 %
     P_n moves between dx 0.2 and 0.05 in the trade-off study): 3 % below is
     allowed, and 5 % above."""
     d, s = active
     rows = s["deformed_bound"]
     assert [round(b["wall_displacement"], 3) for b in rows] == [
-        0.02 * k for k in range(1, 9)]
+        0.04, 0.08, 0.12, 0.16]
     for b in rows:
         assert 0.97 < b["Pn"] / b["bound_Pn"] < 1.05, b
     # the soil against the wall subsides, and the bound falls with it
@@ -184,12 +184,13 @@ def test_passive_force_rises_above_at_rest(tmp_path):
     # the force mobilises) rises above the level one with the heave; the
     # soil, whose flow is not associated, cannot exceed it (Radenkovic's
     # first theorem); how far under, the theorem does not say: measured
-    # 0.929-0.938 from 0.1 to 0.2 m here and 0.933-0.943 from 0.1 to 0.8 m
-    # at the paper's setting, so 0.90 is asserted from the measurements
+    # 0.918 at 0.06 m and 0.933-0.938 from 0.1 to 0.2 m here, 0.936-0.942
+    # from 0.2 to 0.8 m at the paper's setting, so 0.90 is asserted from
+    # the measurements
     heave = s["deformed_bound"]
-    # at the first output (every 0.02 m) at or past each eighth of 0.2 m
+    # at the first output (every 0.02 m) at or past each quarter of 0.2 m
     assert [round(b["wall_displacement"], 3) for b in heave] == [
-        0.04, 0.06, 0.08, 0.1, 0.14, 0.16, 0.18, 0.2]
+        0.06, 0.1, 0.16, 0.2]
     last = heave[-1]
     assert last["wall_height"] > 5.0 + 0.5 * 0.25
     assert last["bound_Pn"] > ref["upper_bound_Pn"]

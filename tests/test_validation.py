@@ -37,9 +37,9 @@ def test_active_retaining_wall_paper_resolution(tmp_path):
         ref["kinematic_Kn_mobilised_delta"] < 1.02
     # and on the subsided backfill itself (its measured surface, the
     # particles' weights) at or above the kinematic lower bound at every
-    # eighth of the movement: measured 1.005-1.014
+    # quarter of the movement: measured 1.007-1.014
     ratios = [b["Pn"] / b["bound_Pn"] for b in s["deformed_bound"]]
-    assert len(ratios) == 8
+    assert len(ratios) == 4
     assert 0.995 < min(ratios) and max(ratios) < 1.03
 
 
@@ -67,15 +67,14 @@ def test_passive_retaining_wall_paper_resolution(passive_wall):
     small-deformation limit of the level backfill (the limit-analysis
     upper bound, 831.3 kN/m, reached at 0.3 m), and below 1.05 times
     Coulomb's plane wedge.  On the heaved backfill the upper bound rises
-    with the heave and the force tracks it: under it at every eighth of
+    with the heave and the force tracks it: under it at every quarter of
     the movement (Radenkovic's first theorem: the soil with psi < phi
     cannot exceed the associated soil's bound), by a nearly constant
-    fraction (measured 0.933-0.943 from 0.1 m on)."""
+    fraction (measured 0.936-0.942)."""
     m, ref = passive_wall["metrics"], passive_wall["references"]
     assert ref["upper_bound_Pn"] < m["Pn_final"] < 1.05 * ref["coulomb_Pn"]
-    ratios = [b["Pn"] / b["bound_Pn"] for b in passive_wall["deformed_bound"]
-              if b["wall_displacement"] >= 0.1 - 1e-6]
-    assert len(ratios) == 8
+    ratios = [b["Pn"] / b["bound_Pn"] for b in passive_wall["deformed_bound"]]
+    assert len(ratios) == 4
     assert 0.90 < min(ratios) and max(ratios) < 1.0
     assert max(ratios) - min(ratios) < 0.02
     assert m["Pn_final"] > 3 * ref["at_rest_jaky_Pn"]
