@@ -212,8 +212,9 @@ class Surface:
     backfill: heights ``y`` at distances ``x`` from the wall, both in units
     of the height of soil against the wall (so ``x[0] = 0`` and ``y[0] =
     1``: the mechanisms' top corner is where the surface meets the wall),
-    piecewise linear between the points and level beyond the last.  The
-    base of the wall is at ``y = 0``.  A mechanism fits under it where
+    piecewise linear between the points; the mechanisms end on it, not
+    beyond its last point (a far wall, or the end of what was measured).
+    The base of the wall is at ``y = 0``.  A mechanism fits under it where
     every block lies in the soil (:meth:`holds`); the blocks' areas are
     then exact.  A measured surface may hide parts of itself from the top
     corner (it drops from soil dragged up the wall), which shuts out
@@ -282,12 +283,19 @@ class Surface:
 
     def holds(self, pts):
         """Whether the blocks with corners ``pts`` (foot .. the corner on
-        the surface) lie in the soil: the inner corners under the surface
-        and nearer the wall than the surface corner, and the lines from
-        the top corner to them and the blocks' bases nowhere above it.
-        Then each block but the last is its triangle, and the last its
-        triangle and the cap (:meth:`cap`) over it."""
+        the surface) lie in the soil: the surface corner on the measured
+        surface, seen from the top corner beyond the last inner corner
+        (the last block turns the same way as the others), the inner
+        corners under the surface and nearer the wall than the surface
+        corner, and the lines from the top corner to them and the blocks'
+        bases nowhere above it.  Then each block but the last is its
+        triangle, and the last its triangle and the cap (:meth:`cap`)
+        over it."""
         inner = pts[1:-1]
+        last, before = pts[-1], pts[-2]
+        if last[0] > self.x[-1] or (before[0] * (last[1] - 1.0)
+                                    - (before[1] - 1.0) * last[0]) <= 0.0:
+            return False
         if len(inner) and ((inner[:, 0] <= 0.0).any()
                            or (inner[:, 0] >= pts[-1, 0]).any() or (
                 inner[:, 1] >= np.interp(inner[:, 0], self.x, self.y)).any()):
@@ -298,12 +306,13 @@ class Surface:
         b = np.empty((2 * m + 1, 2))
         a[:m], a[m:] = (0.0, 1.0), pts[:-1]
         b[:m], b[m:] = inner, pts[1:]
-        # every segment runs towards +x (the corners go out from the wall)
+        # (a segment may run back towards the wall where the fan opens
+        # above the level)
         xs, ys = self.x[None, :], self.y[None, :]
-        ax, ay = a[:, 0:1], a[:, 1:2]
-        run = b[:, 0:1] - ax
-        inside = (xs > ax) & (xs < b[:, 0:1])
-        line = ay + (b[:, 1:2] - ay) * (xs - ax) / np.where(run > 0.0, run,
+        ax, ay, bx = a[:, 0:1], a[:, 1:2], b[:, 0:1]
+        run = bx - ax
+        inside = (xs > np.minimum(ax, bx)) & (xs < np.maximum(ax, bx))
+        line = ay + (b[:, 1:2] - ay) * (xs - ax) / np.where(run != 0.0, run,
                                                              1.0)
         return not (inside & (line > ys + 1e-12)).any()
 
@@ -323,9 +332,10 @@ def passive_upper_bound_on(surface, phi, delta, n=4, depth_limit=0.0,
     Returns ``K_n`` and the mechanism's parameters (for
     :func:`mechanism_force`).  The soil's unit weight is taken uniform;
     :func:`mechanism_force` prices the same mechanism with any weights.
-    ``start``: the parameters of an ``n``-block mechanism to search from
-    (the best one of the level backfill, or of an earlier output of the
-    same run) instead of refining from one block; where it does not fit
+    ``start``: the corners (foot .. surface corner, as
+    :func:`mechanism_corners` gives them) of an ``n``-block mechanism to
+    search from (the best one of an earlier output of the same run)
+    instead of refining from one block; where it does not fit
     under this surface the search refines from one block.  ``quick``: a
     shorter search (500 evaluations per block, no restart; on a measured
     surface searches from other starts differ by 0.1-0.4 % whatever
@@ -377,6 +387,16 @@ def mechanism_force(params, n, phi, delta, surface, x, y, weight,
     w = np.bincount(block[inside], weights=weight[inside], minlength=n)
     rise = np.array([v[1] for v in velocities])
     return float(np.dot(w, -rise if active else rise)), w
+
+
+def mechanism_corners(params, n, surface=None):
+    """The corners (foot .. surface corner) of the ``n``-block mechanism
+    with parameters ``params`` (from the bounds' ``*_on`` functions),
+    the surface corner on ``surface``."""
+    pts = _corners(params, n, None, _fan(surface))[0]
+    if surface is not None:
+        pts[-1, 1] = surface.height(pts[-1, 0])
+    return pts
 
 
 def _parameters(pts, fan=0.5 * math.pi):
@@ -456,10 +476,14 @@ def _best_mechanism(phi, delta, n, depth_limit, active, surface=None,
     f = lambda y: _wall_power(y, n, p, d, depth_limit, active,
                               surface=surface)
     budget, restarts = (500, 1) if quick else (3000, 4)
-    if start is not None and len(start) == 2 * n and f(start) < math.inf:
-        x, value = _descend(f, np.asarray(start, float), f(start), n,
-                            budget, restarts)
-        return float(-value if active else value), x
+    if start is not None and len(start) == n + 1:
+        # corners carry over between surfaces whose fans differ; the
+        # surface corner moves onto this surface
+        x = _parameters(np.asarray(start, float)[1:], _fan(surface))
+        value = f(x)
+        if value < math.inf:
+            x, value = _descend(f, x, value, n, budget, restarts)
+            return float(-value if active else value), x
     rho = _coulomb_plane(p, d, depth_limit, active, surface)
     pts = np.array([[0.0, 0.0], [1.0 / math.tan(rho), 1.0]])
     if surface is not None:
@@ -535,6 +559,10 @@ def _coulomb_plane(p, d, depth_limit=None, active=False, surface=None):
     else:
         steep = math.log(math.tan(0.5 * math.pi - p - d) * 1.0001)
         bounds = (-steep, 12.0)
+    if surface is not None:
+        # the wedge ends on the measured surface
+        end = math.log(surface.x[-1])
+        bounds = (min(bounds[0], end - 1.0), min(bounds[1], end))
     res = minimize_scalar(
         lambda s: _wall_power(np.array([0.0, s]), 1, p, d, depth_limit,
                               active, surface=surface),

@@ -59,7 +59,8 @@ from pysph.solver.utils import get_files, load
 
 from .earth_pressure import (Surface, active_lower_bound,
                              active_lower_bound_on, coulomb_k,
-                             mechanism_force, passive_lower_bound,
+                             mechanism_corners, mechanism_force,
+                             passive_lower_bound,
                              passive_upper_bound, passive_upper_bound_on)
 from .materials import (DruckerPrager, arthur_angle, coulomb_angle,
                         rankine_ka, rankine_kp, roscoe_angle)
@@ -182,8 +183,9 @@ def deformed_bound(soil, wall_x, dx, length, phi, delta, active=False, n=4,
     particles' weights, which carry the dilation.  Returns a dict: ``Pn``
     (the bound), ``wall_height`` (of the soil against the wall),
     ``delta_deg`` and ``Kn`` (the mechanism's coefficient for a uniform
-    soil, per ``gamma H_w^2 / 2``) and ``params`` (the mechanism's).  The
-    search starts from ``start`` (an earlier output's ``params``) or
+    soil, per ``gamma H_w^2 / 2``) and ``corners`` (the mechanism's, in
+    units of ``H_w``).  The search starts from ``start`` (an earlier
+    output's ``corners``) or
     refines from one block, and is the quick one (on a measured surface
     a longer one does not narrow the 0.1-0.4 % by which searches from other
     starts differ).  Angles in degrees; the mechanism stays above the
@@ -191,10 +193,12 @@ def deformed_bound(soil, wall_x, dx, length, phi, delta, active=False, n=4,
     surface, hw = backfill_surface(soil, wall_x, dx, length)
     best = active_lower_bound_on if active else passive_upper_bound_on
     k, params = best(surface, phi, delta, n=n, start=start, quick=True)
+    corners = mechanism_corners(params, n, surface)
     pn, _ = mechanism_force(params, n, phi, delta, surface,
                             (soil.x - wall_x) / hw, soil.y / hw, soil.m * G,
                             active=active)
-    return dict(Pn=pn, wall_height=hw, delta_deg=delta, Kn=k, params=params)
+    return dict(Pn=pn, wall_height=hw, delta_deg=delta, Kn=k,
+                corners=corners)
 
 
 # -- band ------------------------------------------------------------------
@@ -399,7 +403,7 @@ def analyse(directory, params=None, figures=True):
             row = _deformed_row(soil, r, sign * r[1], dx, L, mat.phi, mode,
                                 mechanism)
             if row is not None:
-                mechanism = row.pop("params")
+                mechanism = row.pop("corners")
                 deformed.append(row)
         order = _ordered(soil)
         eps = soil.eps_acc_p[order]
@@ -483,17 +487,21 @@ def analyse(directory, params=None, figures=True):
 
 def _deformed_row(soil, row, wall_x, dx, length, phi, mode, start=None):
     """:func:`deformed_bound` of one output at the wall friction its force
-    mobilises (None where that friction leaves no wedge)."""
+    mobilises (None where that friction leaves no wedge, or no mechanism
+    fits under the surface)."""
     pn, pv = row[2], row[3]
     d_mob = mobilised_delta(pn, pv)
     active = mode == "active"
     if d_mob is None or d_mob > phi or (not active and phi + d_mob >= 90.0):
         return None
-    b = deformed_bound(soil, wall_x, dx, length, phi, round(d_mob, 2),
-                       active=active, start=start)
+    try:
+        b = deformed_bound(soil, wall_x, dx, length, phi, round(d_mob, 2),
+                           active=active, start=start)
+    except ValueError:
+        return None
     return dict(wall_displacement=row[1], Pn=pn, delta_deg=b["delta_deg"],
                 wall_height=b["wall_height"], bound_Pn=b["Pn"],
-                params=b["params"])
+                corners=b["corners"])
 
 
 # -- figures -------------------------------------------------------------------

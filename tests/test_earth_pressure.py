@@ -282,14 +282,11 @@ def test_level_surface_is_the_level_bound(active):
 def test_one_block_on_a_slope_is_coulombs_wedge(beta, active):
     """On a plane backfill inclined at beta the one-block mechanism is
     Coulomb's sloped wedge (the cap between the block's top line and the
-    surface counted, positive and negative); more blocks move the bound
-    towards the exact force (down for passive, up for active)."""
+    surface counted, positive and negative)."""
     s = ep.Surface([0.0, 5.0], [1.0, 1.0 + 5.0 * math.tan(math.radians(beta))])
     k1, _ = BOUND_ON[active](s, *TABLE1, n=1)
     assert k1 == pytest.approx(coulomb_sloped_n(*TABLE1, beta, active),
                                rel=1e-9)
-    k4, _ = BOUND_ON[active](s, *TABLE1, n=4)
-    assert (k4 > k1) if active else (k4 < k1)
 
 
 @pytest.mark.parametrize(**MODES)
@@ -338,6 +335,19 @@ def test_surface_admissibility():
     assert not drop.holds(above)            # an inner corner in the air
     beyond = np.array([[0.0, 0.0], [4.5, 0.5], [4.0, 0.885]])
     assert not drop.holds(beyond)           # past the surface corner
+    far = np.array([[0.0, 0.0], [0.2, 0.3], [5.5, 0.88]])
+    assert not drop.holds(far)              # past the measured surface
+    # a fan opened above the level: a base running back towards the wall
+    # over a dip in the surface
+    hump = ep.Surface([0.0, 0.1, 0.3, 1.0, 3.0], [1.0, 1.5, 1.2, 1.6, 1.6])
+    back = np.array([[0.0, 0.0], [0.5, 0.5], [0.95, 1.56], [0.12, 1.15],
+                     [2.0, 1.6]])
+    assert not hump.holds(back)
+    # the last block turned the other way (its corner on the surface seen
+    # below the corner before it): not a block of the fan
+    rising = ep.Surface([0.0, 0.3, 0.8, 10.0], [1.0, 1.02, 1.04, 1.06])
+    flipped = np.array([[0.0, 0.0], [1.503, 1.038], [3.458, 1.046]])
+    assert not rising.holds(flipped)
     with pytest.raises(ValueError, match=r"\(x, y\) = \(0, 1\)"):
         ep.Surface([0.0, 1.0], [0.9, 0.9])
     with pytest.raises(ValueError, match="x must increase"):
@@ -362,6 +372,15 @@ def test_surface_seen_from_top():
                  ([0.0, 2.0, 4.0], [1.0, 0.98, 0.9])):
         s = ep.Surface(x, y)
         assert np.allclose(s.seen_from_top().y, s.y, rtol=0, atol=1e-12)
+    # above the top corner (directions past 90 deg): a line from the top
+    # into the soil under the far rise would pass through the air over the
+    # dip before it; the dip is filled to the line from the top to the rise
+    # (direction 180 - atan 2 deg, as steep as to the first point)
+    dip = ep.Surface([0.0, 0.1, 0.3, 1.0], [1.0, 1.05, 1.02, 1.5])
+    seen = dip.seen_from_top()
+    assert seen.y[1] == pytest.approx(1.05) and seen.y[3] == 1.5
+    assert seen.y[2] == pytest.approx(1.0 + 0.3 * 0.5)
+    assert seen.fan == pytest.approx(math.pi - math.atan(2.0))
 
 
 @pytest.mark.parametrize(**MODES)

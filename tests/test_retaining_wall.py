@@ -88,7 +88,9 @@ def test_active_force_meets_the_bound_of_the_subsided_backfill(active):
     it.  Measured 0.988-1.001 at this coarse setting and 1.007-1.014 at dx
     = 0.1 (the coarse force is low by its discretisation, about the 2.6 %
     P_n moves between dx 0.2 and 0.05 in the trade-off study): 3 % below is
-    allowed, and 5 % above."""
+    allowed.  Above, 5 %: a bound further under the force would say the
+    search missed the curved mechanism (the level one is 1.1 % above
+    Coulomb's plane) or the surface was misread."""
     d, s = active
     rows = s["deformed_bound"]
     assert [round(b["wall_displacement"], 3) for b in rows] == [

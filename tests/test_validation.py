@@ -37,7 +37,8 @@ def test_active_retaining_wall_paper_resolution(tmp_path):
         ref["kinematic_Kn_mobilised_delta"] < 1.02
     # and on the subsided backfill itself (its measured surface, the
     # particles' weights) at or above the kinematic lower bound at every
-    # quarter of the movement: measured 1.007-1.014
+    # quarter of the movement: measured 1.007-1.014; under 1 only by the
+    # spread of the searches (0.1-0.4 %) or the discretisation
     ratios = [b["Pn"] / b["bound_Pn"] for b in s["deformed_bound"]]
     assert len(ratios) == 4
     assert 0.995 < min(ratios) and max(ratios) < 1.03
