@@ -113,13 +113,26 @@ def _corners(params, n, depth_limit, fan=0.5 * math.pi):
     the surface corner's distance from the wall; its height is the
     surface's).  None where a corner lies deeper than ``depth_limit``
     below the foot."""
-    shares = np.exp(params[:n] - params[:n].max())
-    omega = fan * np.concatenate(([0.0], np.cumsum(shares) / shares.sum()))
-    radius = np.concatenate(([1.0], np.exp(params[n:])))
-    pts = np.column_stack((radius * np.sin(omega),
-                           1.0 - radius * np.cos(omega)))
-    pts[-1] = (radius[-1], 1.0)
-    if depth_limit is not None and (pts[:, 1] < -depth_limit).any():
+    pts, omega = _corner_lists(params, n, depth_limit, fan)
+    return (None if pts is None else np.array(pts)), np.array(omega)
+
+
+def _corner_lists(params, n, depth_limit, fan=0.5 * math.pi):
+    """:func:`_corners` as Python lists (an evaluation of a few blocks is
+    quicker without arrays)."""
+    p = np.asarray(params, float).tolist()
+    top = max(p[:n])
+    shares = [math.exp(v - top) for v in p[:n]]
+    total = sum(shares)
+    omega, acc = [0.0], 0.0
+    for s in shares:
+        acc += s
+        omega.append(fan * acc / total)
+    radius = [1.0] + [math.exp(v) for v in p[n:]]
+    pts = [[r * math.sin(w), 1.0 - r * math.cos(w)]
+           for r, w in zip(radius, omega)]
+    pts[-1] = [radius[-1], 1.0]
+    if depth_limit is not None and any(y < -depth_limit for _, y in pts):
         return None, omega
     return pts, omega
 
@@ -143,16 +156,21 @@ def _wall_power(params, n, phi, delta, depth_limit, active=False,
     corner lies on it, every block inside the soil, and the last block
     takes the soil between the line from the top to its corner and the
     surface."""
-    pts, omega = _corners(params, n, depth_limit, _fan(surface))
-    if pts is None:
-        return math.inf
     cap = 0.0
-    if surface is not None:
+    if surface is None:
+        pts, omega = _corner_lists(params, n, depth_limit)
+        if pts is None:
+            return math.inf
+    else:
+        pts, omega = _corner_lists(params, n, depth_limit, surface.fan)
+        if pts is None:
+            return math.inf
+        pts = np.array(pts)
         pts[-1, 1] = surface.height(pts[-1, 0])
         if not surface.holds(pts):
             return math.inf
         cap = surface.cap(pts[-1])
-    pts, omega = pts.tolist(), omega.tolist()
+        pts = pts.tolist()
     tphi = math.tan(phi)
     turn = math.pi - phi if active else phi
     sd, cd = math.sin(delta), math.cos(delta)

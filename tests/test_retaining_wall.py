@@ -85,7 +85,7 @@ def test_active_force_meets_the_bound_of_the_subsided_backfill(active):
     measured, subsided surface; the blocks' weights from the particles; the
     mobilised wall friction).  By the kinematic theorem and Radenkovic's
     first theorem the limit force of this soil (psi < phi) is at or above
-    it.  Measured 0.988-1.001 at this coarse setting and 1.007-1.014 at dx
+    it.  Measured 0.986-1.001 at this coarse setting and 1.007-1.015 at dx
     = 0.1 (the coarse force is low by its discretisation, about the 2.6 %
     P_n moves between dx 0.2 and 0.05 in the trade-off study): 3 % below is
     allowed.  Above, 5 %: a bound further under the force would say the
@@ -186,7 +186,7 @@ def test_passive_force_rises_above_at_rest(tmp_path):
     # the force mobilises) rises above the level one with the heave; the
     # soil, whose flow is not associated, cannot exceed it (Radenkovic's
     # first theorem); how far under, the theorem does not say: measured
-    # 0.918 at 0.06 m and 0.933-0.938 from 0.1 to 0.2 m here, 0.936-0.942
+    # 0.918 at 0.06 m and 0.933-0.938 from 0.1 to 0.2 m here, 0.935-0.941
     # from 0.2 to 0.8 m at the paper's setting, so 0.90 is asserted from
     # the measurements
     heave = s["deformed_bound"]

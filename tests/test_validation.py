@@ -37,7 +37,7 @@ def test_active_retaining_wall_paper_resolution(tmp_path):
         ref["kinematic_Kn_mobilised_delta"] < 1.02
     # and on the subsided backfill itself (its measured surface, the
     # particles' weights) at or above the kinematic lower bound at every
-    # quarter of the movement: measured 1.007-1.014; under 1 only by the
+    # quarter of the movement: measured 1.007-1.015; under 1 only by the
     # spread of the searches (0.1-0.4 %) or the discretisation
     ratios = [b["Pn"] / b["bound_Pn"] for b in s["deformed_bound"]]
     assert len(ratios) == 4
@@ -71,7 +71,7 @@ def test_passive_retaining_wall_paper_resolution(passive_wall):
     with the heave and the force tracks it: under it at every quarter of
     the movement (Radenkovic's first theorem: the soil with psi < phi
     cannot exceed the associated soil's bound), by a nearly constant
-    fraction (measured 0.936-0.942)."""
+    fraction (measured 0.935-0.941)."""
     m, ref = passive_wall["metrics"], passive_wall["references"]
     assert ref["upper_bound_Pn"] < m["Pn_final"] < 1.05 * ref["coulomb_Pn"]
     ratios = [b["Pn"] / b["bound_Pn"] for b in passive_wall["deformed_bound"]]
