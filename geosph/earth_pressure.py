@@ -67,7 +67,11 @@ Active bound
     Rankine's ``Ka`` bounds the active force from above.
 """
 import functools
+import hashlib
+import json
 import math
+import os
+import tempfile
 
 import numpy as np
 
@@ -477,12 +481,62 @@ def active_lower_bound(phi, delta, n=8, depth_limit=None):
 def passive_mechanism(phi, delta, n=8, depth_limit=None):
     """:func:`passive_upper_bound` and the best mechanism's parameters
     (for :func:`_corners` and :func:`_wall_power`)."""
-    return _best_mechanism(phi, delta, n, depth_limit, active=False)
+    return _level_mechanism(phi, delta, n, depth_limit, False)
 
 
 def active_mechanism(phi, delta, n=8, depth_limit=None):
     """:func:`active_lower_bound` and the best mechanism's parameters."""
-    return _best_mechanism(phi, delta, n, depth_limit, active=True)
+    return _level_mechanism(phi, delta, n, depth_limit, True)
+
+
+def _store_path():
+    """The file that keeps the level backfill's mechanisms between runs
+    (a parameter study asks for the same few again and again, and each
+    search takes a second or more): in ``$GEOSPH_CACHE_DIR`` (empty: none
+    kept), else ``$XDG_CACHE_HOME/geosph`` or ``~/.cache/geosph``; named
+    by a digest of this module, so a changed search starts afresh."""
+    where = os.environ.get("GEOSPH_CACHE_DIR")
+    if where is None:
+        where = os.path.join(os.environ.get("XDG_CACHE_HOME") or
+                             os.path.join(os.path.expanduser("~"), ".cache"),
+                             "geosph")
+    if not where:
+        return None
+    with open(__file__, "rb") as f:
+        digest = hashlib.sha1(f.read()).hexdigest()[:12]
+    return os.path.join(where, "mechanisms-%s.json" % digest)
+
+
+def _level_mechanism(phi, delta, n, depth_limit, active):
+    """:func:`_best_mechanism` of the level backfill, read from the store
+    of :func:`_store_path` where an earlier run found it (an unreadable
+    store is ignored; one that cannot be written is not an error)."""
+    path = _store_path()
+    key = json.dumps([float(phi), float(delta), int(n),
+                      None if depth_limit is None else float(depth_limit),
+                      bool(active)])
+    store = {}
+    if path is not None:
+        try:
+            with open(path) as f:
+                store = json.load(f)
+            k, x = store[key]
+            return float(k), np.array(x, float)
+        except (OSError, ValueError, KeyError, TypeError):
+            pass
+    k, x = _best_mechanism(phi, delta, n, depth_limit, active)
+    if path is not None:
+        store = store if isinstance(store, dict) else {}
+        store[key] = [k, x.tolist()]
+        try:
+            os.makedirs(os.path.dirname(path), exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=os.path.dirname(path))
+            with os.fdopen(fd, "w") as f:
+                json.dump(store, f)
+            os.replace(tmp, path)       # whole, even with runs side by side
+        except OSError:
+            pass
+    return k, x
 
 
 def _best_mechanism(phi, delta, n, depth_limit, active, surface=None,

@@ -415,3 +415,32 @@ def _velocities(x, surface, active):
     ep._wall_power(x, 4, math.radians(TABLE1[0]), math.radians(TABLE1[1]),
                    None, active, velocities=vel, surface=surface)
     return vel
+
+
+def test_level_mechanisms_are_kept_between_runs(tmp_path, monkeypatch):
+    """The level backfill's best mechanism is kept on disk: a second run
+    asking for it reads it back (the search is not repeated); a damaged
+    store is searched again and rewritten; an empty GEOSPH_CACHE_DIR keeps
+    nothing."""
+    monkeypatch.setenv("GEOSPH_CACHE_DIR", str(tmp_path))
+    k, x = ep.active_mechanism(23.1, 20.0, n=2, depth_limit=0.0)
+    files = list(tmp_path.glob("mechanisms-*.json"))
+    assert len(files) == 1
+    real = ep._best_mechanism
+
+    def no_search(*args, **kwargs):
+        raise AssertionError("searched again")
+    monkeypatch.setattr(ep, "_best_mechanism", no_search)
+    k2, x2 = ep.active_mechanism(23.1, 20.0, n=2, depth_limit=0.0)
+    assert k2 == k and np.array_equal(x2, x)
+    # another question is searched
+    with pytest.raises(AssertionError, match="searched again"):
+        ep.active_mechanism(23.1, 20.0, n=2, depth_limit=None)
+    monkeypatch.setattr(ep, "_best_mechanism", real)
+    files[0].write_text("{not json")
+    assert ep.active_mechanism(23.1, 20.0, n=2, depth_limit=0.0)[0] == k
+    assert str(k) in files[0].read_text()
+    monkeypatch.setenv("GEOSPH_CACHE_DIR", "")
+    assert ep._store_path() is None
+    assert ep.active_mechanism(23.1, 21.0, n=2, depth_limit=0.0)[0] > 0
+    assert "21.0" not in files[0].read_text()
