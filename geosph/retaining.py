@@ -574,7 +574,8 @@ def plot_forces(rows, ref, mode, png, heights=None, height=None,
     if bounds:
         ax[0].axhspan(ref["lower_bound_Pn"] / 1e3, ref["upper_bound_Pn"] / 1e3,
                       color="orange", alpha=0.3,
-                      label="limit analysis, level backfill, lower to upper bound")
+                      label="limit analysis, level backfill, lower to "
+                      "upper bound")
     if deformed:
         ax[0].plot([b["wall_displacement"] for b in deformed],
                    [b["bound_Pn"] / 1e3 for b in deformed],

@@ -252,7 +252,7 @@ def test_scene_references_carry_the_active_bound():
                                               TABLE1[1])
 
 
-# -- passive bound under a surface that is not level ---------------------------
+# -- bounds under a surface that is not level ----------------------------------
 def coulomb_sloped_n(phi, delta, beta, active=False):
     """Coulomb's K_n, vertical wall, backfill rising at ``beta`` (degrees;
     negative: falling away from the wall)."""
