@@ -268,10 +268,9 @@ def analyse(directory):
         print("  (%.4f at the cone's plane-strain flow friction %.2f deg)"
               % (ref["kinematic_Kn_flow_friction"],
                  ref["plane_strain_friction_deg"]))
-    kind = ("lower bound of the subsided" if summary["parameters"]["mode"]
-            == "active" else "upper bound of the heaved")
+    kind = rw.deformed_bound_name(summary["parameters"]["mode"])
     for b in summary.get("deformed_bound", []):
-        print("at %.3f m: P_n %.4g N/m, %s backfill (%.3f m at the wall, "
+        print("at %.3f m: P_n %.4g N/m, %s (%.3f m at the wall, "
               "delta %.1f deg) %.4g N/m, ratio %.3f"
               % (b["wall_displacement"], b["Pn"], kind, b["wall_height"],
                  b["delta_deg"], b["bound_Pn"], b["Pn"] / b["bound_Pn"]))

@@ -391,8 +391,8 @@ def mechanism_force(params, n, phi, delta, surface, x, y, weight,
                    surface=surface) == math.inf:
         raise ValueError("the mechanism is not admissible under this "
                          "surface")
-    pts, omega = _corners(params, n, None, surface.fan)
-    pts[-1, 1] = surface.height(pts[-1, 0])
+    pts = mechanism_corners(params, n, surface)
+    omega = np.arctan2(pts[:, 0], 1.0 - pts[:, 1])
     x, y, weight = (np.asarray(a, float) for a in (x, y, weight))
     # blocks are the fans between the lines from the top corner, each cut
     # off by its base; the last one reaches up to the surface

@@ -397,9 +397,11 @@ def analyse(directory, params=None, figures=True):
         soil = data["arrays"]["soil"]
         heights.append(retained_height(soil, sign * r[1], dx))
         # (outputs land on their displacement to about 1e-4 of it)
-        if bound_at and r[1] >= bound_at[0] * (1.0 - 1e-3):
-            while bound_at and r[1] >= bound_at[0] * (1.0 - 1e-3):
-                bound_at.pop(0)
+        due = False
+        while bound_at and r[1] >= bound_at[0] * (1.0 - 1e-3):
+            bound_at.pop(0)
+            due = True
+        if due:
             row = _deformed_row(soil, r, sign * r[1], dx, L, mat.phi, mode,
                                 mechanism)
             if row is not None:
@@ -483,6 +485,12 @@ def analyse(directory, params=None, figures=True):
         plot_band(soil, pts, line, angle, ref, H, L,
                   os.path.join(directory, "band.png"))
     return summary
+
+
+def deformed_bound_name(mode):
+    """What :func:`deformed_bound` is for the wall ``mode``, in words."""
+    return ("lower bound of the subsided backfill" if mode == "active"
+            else "upper bound of the heaved backfill")
 
 
 def _deformed_row(soil, row, wall_x, dx, length, phi, mode, start=None):
@@ -580,9 +588,8 @@ def plot_forces(rows, ref, mode, png, heights=None, height=None,
         ax[0].plot([b["wall_displacement"] for b in deformed],
                    [b["bound_Pn"] / 1e3 for b in deformed],
                    "^-" if mode == "active" else "v-", color="tab:red", ms=5,
-                   label=(r"lower bound of the subsided" if mode == "active"
-                          else r"upper bound of the heaved")
-                   + r" backfill, mobilised $\delta$")
+                   label=deformed_bound_name(mode)
+                   + r", mobilised $\delta$")
     if "kinematic_Pn" in ref:
         ax[0].axhline(ref["kinematic_Pn"] / 1e3, color="orange", ls="-",
                       label=r"curved mechanism, $\delta$=%.1f$^\circ$ "
