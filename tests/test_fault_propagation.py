@@ -1,13 +1,15 @@
 """Fault propagation scene (paper section 5) at CI size.
 
 One settled layer (dx = 2.5 m, 16 rows) is loaded by a 60-degree fault in
-extension (2 m of slip) and in contraction (3 m), at 0.25 m/s.  The
+extension (2 m of slip) and in contraction (10 m), at 0.25 m/s.  Most
 checks are kinematic and hold at any resolution: far from the fault the
 layer rides rigidly on its block, so the hanging-wall surface moves by the
 vertical slip ``U = d sin(dip)`` and the foot-wall surface stays put; the
 band grows from the fault tip; a reverse fault needs more slip to rupture
 the surface than a normal fault of the same dip (the paper's Figure 8);
-the marker layers stay continuous away from the band.
+the marker layers stay continuous away from the band.  The surface band
+angle is checked as the paper describes it: near Roscoe first, then, in
+contraction, turning towards Coulomb as the slip grows.
 """
 import json
 import math
@@ -55,7 +57,7 @@ def extension(state, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def contraction(state, tmp_path_factory):
-    return load("contraction", 3.0, state, tmp_path_factory)
+    return load("contraction", 10.0, state, tmp_path_factory)
 
 
 def vertical_slip(summary):
@@ -103,26 +105,58 @@ def test_marker_layers_continuous_away_from_band(which, request):
     assert s["metrics"]["marker_jump_final"] < DX
 
 
+def angles(summary, lo=0.0, hi=100.0):
+    """Surface band angles of the outputs with ``lo <= U/H [%] < hi``."""
+    out = [r["theta_deg"] for r in summary["per_output"]
+           if r["theta_deg"] is not None and lo <= r["U_over_H_pct"] < hi]
+    assert len(out) >= 5, "only %d outputs with a surface band angle at " \
+        "U/H in [%g, %g) %%" % (len(out), lo, hi)
+    return out
+
+
+# The surface angle of one output scatters by about 5 deg (a few band
+# particles more or less in a 2.5 m slice; single outliers of 10-14 deg),
+# so the checks below read medians over outputs.  Measured at this setting
+# (docs/validation.rst, "The same checks at CI size"): extension 46.9 deg
+# over its 19 outputs (Roscoe 45, Coulomb 60); contraction 51 deg before
+# U = 10 % H, 33 deg from U = 15 % H (Roscoe 45, Coulomb 30); the same
+# turn at 0.5 m/s, at dx 2 m (fault_study.json) and at dx 1 m (the slow
+# validation).
+
 @pytest.mark.parametrize("which", ["extension", "contraction"])
-def test_surface_angle_between_roscoe_and_coulomb_bounds(which, request):
-    """The surface band angle lies within 10 deg of the Roscoe-Coulomb
-    bounds (contraction 30-45 deg, extension 45-60 deg for phi 30, psi 0).
-    The slack is what this resolution allows, not a choice: measured at
-    this CI setting (16 particle rows across the 40 m
-    layer, 2-3 m of slip) contraction gave 49.9 deg and extension 36.8
-    deg, and the fault study at dx 2 m with 12 m of slip
-    (benchmarks/results/fault_study.json) spread 20-37 deg in
-    contraction and 41-67 deg in extension over dips, cohesions and
-    dilations (at dx 1 m the 30-degree reverse fault's mean angle was
-    36.2-43.3 deg at 0.2-0.01 m/s, inside its bounds:
-    fault_tradeoff.json; finer CI settings
-    were not measured).  The test still fails for a band at the fault's
-    dip in contraction or a flat one."""
+def test_surface_angle_starts_near_roscoe(which, request):
+    """Paper: the band reaches the surface at the Roscoe angle first.  The
+    median before U = 10 % H is nearer Roscoe than Coulomb and within
+    10 deg of it, which a band following the fault's 60 deg dip in
+    contraction (15 deg off) or a flat one fails."""
     s, _ = request.getfixturevalue(which)
     r = s["references"]
-    lo = min(r["roscoe_angle"], r["coulomb_angle"]) - 10.0
-    hi = max(r["roscoe_angle"], r["coulomb_angle"]) + 10.0
-    assert lo <= s["metrics"]["theta_final_deg"] <= hi
+    early = float(np.median(angles(s, hi=10.0)))
+    assert abs(early - r["roscoe_angle"]) < abs(early - r["coulomb_angle"])
+    assert abs(early - r["roscoe_angle"]) < 10.0, early
+
+
+def test_contraction_band_turns_towards_coulomb(contraction):
+    """Paper: with more slip the reverse fault's band turns from Roscoe
+    (45) towards Coulomb (30).  From U = 15 % H its median angle is nearer
+    Coulomb and more than 10 deg below the early one (measured 18 deg;
+    twice the scatter of one output)."""
+    s, _ = contraction
+    r = s["references"]
+    early = float(np.median(angles(s, hi=10.0)))
+    late = float(np.median(angles(s, lo=15.0)))
+    assert abs(late - r["coulomb_angle"]) < abs(late - r["roscoe_angle"])
+    assert early - late > 10.0, (early, late)
+
+
+def test_reverse_band_flatter_than_normal_band(extension, contraction):
+    """A passive (contraction) band reaches the surface flatter than an
+    active (extension) one over a fault of the same dip: measured 33
+    against 46.9 deg; the limit states' own difference is phi = 30 deg
+    (Coulomb), 0 for psi = 0 (Roscoe)."""
+    normal = float(np.median(angles(extension[0])))
+    reverse = float(np.median(angles(contraction[0], lo=15.0)))
+    assert reverse < normal - 5.0, (reverse, normal)
 
 
 def test_outputs_and_profile(contraction):
