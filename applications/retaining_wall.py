@@ -258,6 +258,14 @@ def analyse(directory):
     print("band angle at the surface: %s deg (Arthur %.2f); P_n final %.4g "
           "N/m" % (m["band_angle_surface_deg"], ref["arthur_angle"],
                    m["Pn_final"]))
+    turning = [(b["wall_displacement"], b["band_angle_deg"])
+               for b in summary["band_history"]
+               if b.get("band_angle_deg") is not None]
+    if turning:
+        print("band deforming now, angle at the surface: %.1f deg at %.3f m"
+              " to %.1f deg at %.3f m (band_angle.png)"
+              % (turning[0][1], turning[0][0], turning[-1][1],
+                 turning[-1][0]))
     if "kinematic_Kn_mobilised_delta" in ref:
         print("K_n on the retained height %.3f m: %.4f (curved mechanism at "
               "the mobilised delta %.1f deg: %.4f)" % (

@@ -48,6 +48,17 @@ Shear band (SPEC section 5)
     increment peaks above five times its mean; the band is fully traced at
     the first output whose increment has band centres, each within 2 h of
     the one below, in 90 % of the slices from 10 % to 90 % of H.
+Deforming band
+    At every output where the increment is traced so, as it was at the
+    output before, the same surface fit on the increment's centres gives
+    the angle of the band deforming now
+    (``band_history``, ``band_angle.png``; the last in the metrics).
+    The accumulated strain keeps the bands of earlier stages, so its angle
+    mixes them: pushed in (Table 1, dx 0.1, 0.01 m/s), the deforming band
+    turns from 37-38 deg at 0.05-0.1 m through Arthur's 36.6 (at about
+    0.16 m) and Coulomb's 33.5 (0.28 m) to 28.6 deg at 0.8 m, where the
+    accumulated field gives 31.8; pulled away (to 0.16 m) it stays at
+    51.2-52.8 deg.
 """
 import csv
 import json
@@ -64,7 +75,7 @@ from .earth_pressure import (Surface, active_lower_bound,
                              passive_upper_bound, passive_upper_bound_on)
 from .materials import (DruckerPrager, arthur_angle, coulomb_angle,
                         rankine_ka, rankine_kp, roscoe_angle)
-from .restart import one_per_step
+from .restart import one_per_step, output_count
 
 __all__ = ["MOBILE", "WallForce", "band_centres", "band_angle",
            "limit_values", "at_rest_force", "retained_height",
@@ -202,6 +213,11 @@ def deformed_bound(soil, wall_x, dx, length, phi, delta, active=False, n=4,
 
 
 # -- band ------------------------------------------------------------------
+#: the paper's band angle at the surface (Table 1 backfill, dx = 0.1 m,
+#: 0.01 m/s): (wall displacement [m], degrees)
+PAPER_BAND = {"active": (0.16, 53.1), "passive": (0.8, 36.2)}
+
+
 def _region(soil, wall_x, length, dx):
     return (soil.x > wall_x + 3 * dx) & (soil.x < length - 3 * dx)
 
@@ -255,23 +271,38 @@ def band_angle(pts, height, top=0.1, bottom=0.5):
     return float(angle), (float(d), float(c))
 
 
+#: share of the slices whose band centres must continue for a trace
+TRACED = 0.9
+
+
 def traced_fraction(pts, height, dx, h, lo=0.1, hi=0.9):
-    """Fraction of the slices from ``lo H`` to ``hi H`` that hold a band
-    centre continuing the one below it (a jump under 2 h)."""
+    """Fraction of the slices from ``lo H`` to ``hi H`` on the longest
+    chain of band centres, bottom up, each within 2 h of the one below it
+    once the band's mean inclination is taken out (a band at 30 deg
+    advances 1.7 dx from one slice to the next; its centres scatter by
+    about h); slices without a centre, or with one off the chain (a second
+    band's), are passed over.  (Chained from the lowest centre in plain x,
+    one stray centre there -- the pushed wall's toe -- or one wide step of
+    a flat band cut off the whole band above it.)"""
     slices = np.arange(lo * height, hi * height, dx)
     if len(pts) == 0 or len(slices) == 0:
         return 0.0
-    have = 0
-    last = None
+    xs, ys = [], []
     for y0 in slices:
         sel = (pts[:, 1] >= y0) & (pts[:, 1] < y0 + dx)
-        if not sel.any():
-            continue
-        x = pts[sel, 0][0]
-        if last is None or abs(x - last) < 2 * h:
-            have += 1
-            last = x
-    return have / len(slices)
+        if sel.any():
+            xs.append(pts[sel, 0][0])
+            ys.append(pts[sel, 1][0])
+    if len(xs) < 2:
+        return len(xs) / len(slices)
+    slope = np.polyfit(ys, xs, 1)[0]
+    r = np.asarray(xs) - slope * np.asarray(ys)
+    # longest[i]: the longest chain ending at the i-th centre
+    longest = []
+    for i in range(len(r)):
+        below = [longest[j] for j in range(i) if abs(r[i] - r[j]) < 2 * h]
+        longest.append(1 + max(below, default=0))
+    return max(longest) / len(slices)
 
 
 def localised(values, soil, wall_x, length, dx):
@@ -390,7 +421,12 @@ def analyse(directory, params=None, figures=True):
                 if mat.c == 0.0 else [])
     deformed = []
     mechanism = None
-    for f in files:
+    # the band's progress skips a file written a few steps before the next
+    # (the last scheduled output lands just short of the end, where the
+    # final state is written): an increment over a few steps says little
+    close = _just_before_next(files)
+    was_traced = False
+    for f, skip in zip(files, close):
         data = load(f)
         r = force_row(force, data, V)
         rows.append(r)
@@ -407,6 +443,8 @@ def analyse(directory, params=None, figures=True):
             if row is not None:
                 mechanism = row.pop("corners")
                 deformed.append(row)
+        if skip:
+            continue
         order = _ordered(soil)
         eps = soil.eps_acc_p[order]
         if prev is None:
@@ -421,10 +459,16 @@ def analyse(directory, params=None, figures=True):
         loc = localised(inc, soil, wall_x, L, dx)
         if onset is None and loc:
             onset = r[1]
-        if full is None and loc and frac >= 0.9:
+        traced = loc and frac >= TRACED
+        if full is None and traced:
             full = r[1]
+        # the angle where the band was traced over the whole increment (the
+        # first traced increment still holds the yielding that formed it)
         history.append(dict(wall_displacement=r[1], localised=loc,
-                            traced_fraction=frac))
+                            traced_fraction=frac,
+                            band_angle_deg=band_angle(pts, H)[0]
+                            if traced and was_traced else None))
+        was_traced = traced
     with open(os.path.join(directory, "wall_force.csv"), "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["time_s", "wall_displacement_m", "Pn_N_per_m",
@@ -474,6 +518,10 @@ def analyse(directory, params=None, figures=True):
             Kn_retained_final=kn_retained,
             delta_mobilised_final_deg=d_mob),
         references=ref, band_history=history)
+    turning = [b["band_angle_deg"] for b in history
+               if b["band_angle_deg"] is not None]
+    if turning:
+        summary["metrics"]["deforming_band_angle_final_deg"] = turning[-1]
     if deformed:
         summary["deformed_bound"] = deformed
         summary["metrics"]["Pn_over_deformed_bound_final"] = (
@@ -484,7 +532,20 @@ def analyse(directory, params=None, figures=True):
                     heights=heights, height=H, deformed=deformed)
         plot_band(soil, pts, line, angle, ref, H, L,
                   os.path.join(directory, "band.png"))
+        plot_band_angle(history, angle, rows[-1][1], ref, mode,
+                        os.path.join(directory, "band_angle.png"))
     return summary
+
+
+def _just_before_next(files, share=0.01):
+    """For each output file, whether the next one was written less than
+    ``share`` of the median spacing of steps later (by the step counts in
+    the names)."""
+    counts = [output_count(f) for f in files]
+    if len(files) < 3 or None in counts:
+        return [False] * len(files)
+    gaps = np.diff(counts)
+    return [bool(g < share * np.median(gaps)) for g in gaps] + [False]
 
 
 def deformed_bound_name(mode):
@@ -644,6 +705,41 @@ def plot_band(soil, pts, line, angle, ref, H, L, png):
                     ref["roscoe_angle"]), fontsize=9)
     ax.set_aspect("equal")
     ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+
+
+def plot_band_angle(history, final_angle, final_displacement, ref, mode, png):
+    """The deforming band's surface angle at each traced output against
+    wall displacement, with the accumulated field's final angle and the
+    Coulomb, Arthur and Roscoe angles (and the paper's Table 1 value)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    pts = [(b["wall_displacement"], b["band_angle_deg"]) for b in history
+           if b["band_angle_deg"] is not None]
+    if pts:
+        d, a = zip(*pts)
+        ax.plot(d, a, "o-", ms=3, label="band deforming since the previous "
+                "output")
+    if final_angle is not None:
+        ax.plot([final_displacement], [final_angle], "ks", ms=6,
+                label=r"accumulated $\varepsilon^p_{acc}$, final")
+    for key, style, name in (("roscoe_angle", ":", "Roscoe"),
+                             ("arthur_angle", "-.", "Arthur"),
+                             ("coulomb_angle", "--", "Coulomb")):
+        ax.axhline(ref[key], color="gray", ls=style,
+                   label=r"%s %.2f$^\circ$" % (name, ref[key]))
+    paper = PAPER_BAND.get(mode)
+    if paper:
+        ax.plot([paper[0]], [paper[1]], "r*", ms=10,
+                label=r"paper (Table 1), %.1f$^\circ$ at %g m"
+                % (paper[1], paper[0]))
+    ax.set_xlabel("wall displacement [m]")
+    ax.set_ylabel(r"band angle at the surface [$^\circ$]")
+    ax.set_title("%s wall: band angle at the surface" % mode, fontsize=10)
+    ax.legend(fontsize=7, loc="best", framealpha=0.6)
+    ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(png, dpi=110)
     plt.close(fig)

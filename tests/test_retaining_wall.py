@@ -159,24 +159,72 @@ def test_state_from_another_geometry_is_refused(active, tmp_path):
     assert "made with length = 10.0, this run has length = 20.0" in r.stderr
 
 
-def test_passive_force_rises_above_at_rest(tmp_path):
-    d = str(tmp_path)
+def early_and_late(summary):
+    """Medians of the deforming band's surface angle over the first and
+    the last third of the outputs where it is traced (one output's angle
+    scatters by about 1 deg, the first traced one by more)."""
+    a = [b["band_angle_deg"] for b in summary["band_history"]
+         if b["band_angle_deg"] is not None]
+    assert len(a) >= 9, a
+    k = len(a) // 3
+    return float(np.median(a[:k])), float(np.median(a[-k:]))
+
+
+def test_active_band_does_not_turn(active):
+    """Pulled away, the band deforming at each output keeps its angle: the
+    medians of the first and last third of the movement differ by less
+    than 1.5 deg (measured 0.7; 51.2-52.8 deg at the paper's setting),
+    where the passive band turns by 3.7 deg over 0.4 m (below)."""
+    early, late = early_and_late(active[1])
+    assert abs(early - late) < 1.5, (early, late)
+
+
+@pytest.fixture(scope="module")
+def passive(tmp_path_factory):
+    d = str(tmp_path_factory.mktemp("passive"))
     r = geosph("run", "retaining_wall", "--mode", "passive",
-               "--wall-displacement", "0.2", "--outputs", "10", "-d", d,
+               "--wall-displacement", "0.4", "--outputs", "20", "-d", d,
                *COARSE)
     assert r.returncode == 0, r.stderr[-3000:]
+    return d, json.load(open(os.path.join(d, "summary.json")))
+
+
+def test_passive_band_turns_from_roscoe_towards_coulomb(passive):
+    """Pushed in, the deforming band turns flatter as the wedge heaves:
+    traced at 0.04 m near Roscoe's 39.7 deg, it passes Arthur's 36.58
+    (0.2 m) and reaches Coulomb's 33.45 by 0.4 m; at the paper's setting
+    it goes on to 28.6 deg at 0.8 m (docs/validation.rst), the order the
+    paper finds for the fault's band.  Measured here: medians 38.1 over
+    the first third of the traced outputs, 34.4 over the last; asserted:
+    the first between Arthur - 1 and Roscoe + 1, the last under Arthur - 1,
+    a turn of more than 2.5 deg (the active band turns by 0.7)."""
+    _, s = passive
+    ref = s["references"]
+    early, late = early_and_late(s)
+    assert ref["arthur_angle"] - 1.0 < early < ref["roscoe_angle"] + 1.0
+    assert late < ref["arthur_angle"] - 1.0
+    assert early - late > 2.5, (early, late)
+    assert os.path.getsize(os.path.join(passive[0], "band_angle.png")) > 10000
+
+
+def test_passive_force_rises_above_at_rest(passive):
+    d, s = passive
     disp, pn, pv = forces(d)
     assert pn[-1] > 1.5 * pn[0]
     assert np.all(pn > 0)
-    # the rise is steady: every output pushes harder than the one before
-    assert np.all(np.diff(pn[1:]) > 0)
+    # the rise is steady: every output to 0.2 m pushes harder than the one
+    # before (later the force grows by 1-2 % per 0.1 m, less than its
+    # scatter from one output to the next)
+    first = disp <= 0.2 + 1e-6
+    assert np.all(np.diff(pn[1:][first[1:]]) > 0)
+    assert np.all(np.diff(pn[::5]) > 0)
     # towards the passive limit: above Rankine's (a smooth wall; the rough
     # wall mobilises friction), below Coulomb's plane wedge, which
     # overestimates the passive force (measured 795.7 kN/m against 561.9
-    # and 909.8 after 0.2 m, inside the limit-analysis bracket 772-831);
+    # and 909.8 after 0.2 m, inside the limit-analysis bracket 772-831,
+    # and 820.5 after 0.4 m);
     # the soil pushes the rough wall up (P_v < 0)
     # with a shear/normal ratio below the soil's tan(phi)
-    s = json.load(open(os.path.join(d, "summary.json")))
     ref, m = s["references"], s["metrics"]
     assert ref["rankine_Pn"] < pn[-1] < 1.05 * ref["coulomb_Pn"]
     assert pv[-1] < 0 and -pv[-1] / pn[-1] < np.tan(np.radians(23.1))
@@ -186,13 +234,13 @@ def test_passive_force_rises_above_at_rest(tmp_path):
     # the force mobilises) rises above the level one with the heave; the
     # soil, whose flow is not associated, cannot exceed it (Radenkovic's
     # first theorem); how far under, the theorem does not say: measured
-    # 0.918 at 0.06 m and 0.933-0.938 from 0.1 to 0.2 m here, 0.935-0.941
+    # 0.931-0.943 from 0.1 to 0.4 m here (0.918 at 0.06 m), 0.935-0.941
     # from 0.2 to 0.8 m at the paper's setting, so 0.90 is asserted from
     # the measurements
     heave = s["deformed_bound"]
-    # at the first output (every 0.02 m) at or past each quarter of 0.2 m
+    # at the first output (every 0.02 m) at or past each quarter of 0.4 m
     assert [round(b["wall_displacement"], 3) for b in heave] == [
-        0.06, 0.1, 0.16, 0.2]
+        0.1, 0.2, 0.3, 0.4]
     last = heave[-1]
     assert last["wall_height"] > 5.0 + 0.5 * 0.25
     assert last["bound_Pn"] > ref["upper_bound_Pn"]

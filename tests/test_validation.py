@@ -12,6 +12,7 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 pytestmark = pytest.mark.slow
@@ -83,9 +84,27 @@ def test_passive_retaining_wall_paper_resolution(passive_wall):
     assert 25.0 < m["band_angle_surface_deg"] < ref["roscoe_angle"]
 
 
+def test_passive_deforming_band_turns(passive_wall):
+    """The band deforming at each output turns from near Roscoe towards
+    Coulomb and past it as the wedge heaves (the paper's order for the
+    fault's band).  Measured on the 2026-12-13 run (recomputed): medians
+    37.8 deg over the first third of the traced outputs (0.055-0.15 m),
+    30.0 over the last (0.525-0.8 m), 28.6 at 0.8 m; Arthur's 36.58 passed
+    at about 0.16 m, Coulomb's 33.45 at about 0.28 m."""
+    ref = passive_wall["references"]
+    a = [b["band_angle_deg"] for b in passive_wall["band_history"]
+         if b["band_angle_deg"] is not None]
+    k = len(a) // 3
+    early, late = float(np.median(a[:k])), float(np.median(a[-k:]))
+    assert ref["arthur_angle"] - 1.0 < early < ref["roscoe_angle"] + 1.0
+    assert late < ref["coulomb_angle"] - 1.5
+    assert early - late > 5.0
+
+
 @pytest.mark.xfail(strict=True, reason="measured 31.8 deg at the paper's "
                    "setting (fit x(y); 28.3 at 5x speed, fit y(x)); the "
-                   "paper reports 36.2")
+                   "paper reports 36.2, which the deforming band has at "
+                   "0.15-0.2 m (test_passive_deforming_band_turns)")
 def test_passive_band_angle_near_the_paper(passive_wall):
     m = passive_wall["metrics"]
     assert abs(m["band_angle_surface_deg"] - 36.2) < 2.0
