@@ -9,8 +9,10 @@ minutes on 2 threads; a folder that already holds a completed run is
 analysed again, not rerun), adds any paper-setting run given with
 ``--paper-run DIR`` (dx 0.1, 0.01 m/s: 96 min), and writes
 ``benchmarks/results/passive_band_turn.json``: per run the deforming
-band's angle at every traced output, its medians over the first and last
-third of them, and the accumulated field's final angle.
+band's angle at every traced output and the tilt of the principal stress
+axis nearest the horizontal in the band, the angle's medians over the
+first and last third of the outputs, its median and range measured from
+that axis, and the accumulated field's final angle.
 
     python benchmarks/passive_band_turn.py [--out DIR] [--threads N]
         [--paper-run DIR]
@@ -45,16 +47,22 @@ def measured(d):
     from its output files."""
     from geosph import retaining
     s = retaining.analyse(d, figures=False)
-    rows = [(b["wall_displacement"], b["band_angle_deg"])
+    rows = [(b["wall_displacement"], b["band_angle_deg"],
+             b["principal_tilt_deg"])
             for b in s["band_history"] if b["band_angle_deg"] is not None]
     a = [r[1] for r in rows]
+    rel = [r[1] - r[2] for r in rows if r[2] is not None]
     k = max(len(a) // 3, 1)
     p = s["parameters"]
     return dict(dx=p["dx"], wall_velocity=p["wall_velocity"],
-                deforming_band=[dict(wall_displacement=w, angle_deg=t)
-                                for w, t in rows],
+                deforming_band=[dict(wall_displacement=w, angle_deg=t,
+                                     principal_tilt_deg=r)
+                                for w, t, r in rows],
                 median_first_third_deg=float(np.median(a[:k])),
                 median_last_third_deg=float(np.median(a[-k:])),
+                median_from_principal_axis_deg=float(np.median(rel)),
+                range_from_principal_axis_deg=[float(min(rel)),
+                                               float(max(rel))],
                 accumulated_final_deg=s["metrics"]["band_angle_surface_deg"],
                 references={k: s["references"][k] for k in (
                     "roscoe_angle", "arthur_angle", "coulomb_angle")})
@@ -80,12 +88,14 @@ def main(argv=None):
     for r in out:
         print("dx %g, %g m/s: deforming band %.1f -> %.1f deg (medians of "
               "the first and last third), %.1f at %.3f m; accumulated "
-              "field %.1f" % (
+              "field %.1f; from the principal axis %.1f (%.1f-%.1f)" % (
                   r["dx"], r["wall_velocity"], r["median_first_third_deg"],
                   r["median_last_third_deg"],
                   r["deforming_band"][-1]["angle_deg"],
                   r["deforming_band"][-1]["wall_displacement"],
-                  r["accumulated_final_deg"]))
+                  r["accumulated_final_deg"],
+                  r["median_from_principal_axis_deg"],
+                  *r["range_from_principal_axis_deg"]))
     path = os.path.join(HERE, "results", "passive_band_turn.json")
     with open(path, "w") as f:
         json.dump(dict(runs=out), f, indent=1)

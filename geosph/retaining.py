@@ -58,7 +58,13 @@ Deforming band
     turns from 37-38 deg at 0.05-0.1 m through Arthur's 36.6 (at about
     0.16 m) and Coulomb's 33.5 (0.28 m) to 28.6 deg at 0.8 m, where the
     accumulated field gives 31.8; pulled away (to 0.16 m) it stays at
-    51.2-52.8 deg.
+    51.2-52.8 deg.  The expressions of Coulomb, Arthur and Roscoe give
+    the band's angle from the principal stress axes, horizontal under a
+    level surface: :func:`principal_tilt` measures the axis nearest the
+    horizontal in the band (``principal_tilt_deg``).  Measured from it the
+    passive band stays at 39.0-40.7 deg while that axis tilts from -1.2 to
+    -11.4 deg, the active one at 50.0-52.0 deg: Roscoe's 39.7 and 50.3,
+    at dx 0.05 to 0.25 m alike.
 """
 import csv
 import json
@@ -271,6 +277,28 @@ def band_angle(pts, height, top=0.1, bottom=0.5):
     return float(angle), (float(d), float(c))
 
 
+def principal_tilt(soil, line, height, h, top=0.1, bottom=0.5):
+    """Inclination [deg, counter-clockwise] of the principal stress axis
+    nearest the horizontal, averaged over the soil within ``h`` of the
+    fitted band line ``x = x0 + dxdy y`` in the fit's window (``top`` to
+    ``bottom`` of ``height`` below the surface).  The major principal
+    stress in a passive wedge, the minor in an active one: a band at the
+    surface angle ``Theta`` lies at ``Theta - tilt`` from that axis, the
+    angle the Coulomb, Arthur and Roscoe expressions give."""
+    d, c = line
+    y = soil.y
+    near = ((y > (1 - bottom) * height) & (y < (1 - top) * height)
+            & (np.abs(soil.x - (c + d * y)) < h))
+    if not near.any():
+        return None
+    sxx, syy, sxy = soil.s00[near], soil.s11[near], soil.s01[near]
+    # the axes of each particle's stress, as a direction modulo 90 deg:
+    # averaged on four times the angle
+    four = 2.0 * np.arctan2(2.0 * sxy, sxx - syy)
+    mean = 0.25 * math.atan2(np.mean(np.sin(four)), np.mean(np.cos(four)))
+    return math.degrees(mean)
+
+
 #: share of the slices whose band centres must continue for a trace
 TRACED = 0.9
 
@@ -464,10 +492,15 @@ def analyse(directory, params=None, figures=True):
             full = r[1]
         # the angle where the band was traced over the whole increment (the
         # first traced increment still holds the yielding that formed it)
-        history.append(dict(wall_displacement=r[1], localised=loc,
-                            traced_fraction=frac,
-                            band_angle_deg=band_angle(pts, H)[0]
-                            if traced and was_traced else None))
+        row = dict(wall_displacement=r[1], localised=loc,
+                   traced_fraction=frac, band_angle_deg=None,
+                   principal_tilt_deg=None)
+        if traced and was_traced:
+            a, line = band_angle(pts, H)
+            if a is not None:
+                row["band_angle_deg"] = a
+                row["principal_tilt_deg"] = principal_tilt(soil, line, H, h)
+        history.append(row)
         was_traced = traced
     with open(os.path.join(directory, "wall_force.csv"), "w", newline="") as f:
         w = csv.writer(f)
@@ -522,6 +555,10 @@ def analyse(directory, params=None, figures=True):
                if b["band_angle_deg"] is not None]
     if turning:
         summary["metrics"]["deforming_band_angle_final_deg"] = turning[-1]
+        last = [b for b in history if b["principal_tilt_deg"] is not None]
+        if last:
+            summary["metrics"]["deforming_band_to_principal_final_deg"] = (
+                last[-1]["band_angle_deg"] - last[-1]["principal_tilt_deg"])
     if deformed:
         summary["deformed_bound"] = deformed
         summary["metrics"]["Pn_over_deformed_bound_final"] = (
@@ -712,16 +749,24 @@ def plot_band(soil, pts, line, angle, ref, H, L, png):
 
 def plot_band_angle(history, final_angle, final_displacement, ref, mode, png):
     """The deforming band's surface angle at each traced output against
-    wall displacement, with the accumulated field's final angle and the
+    wall displacement, from the horizontal and from the principal stress
+    axis in the band, with the accumulated field's final angle and the
     Coulomb, Arthur and Roscoe angles (and the paper's Table 1 value)."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(6.5, 4))
+    fig, ax = plt.subplots(figsize=(7.5, 5.5))
     pts = [(b["wall_displacement"], b["band_angle_deg"]) for b in history
            if b["band_angle_deg"] is not None]
     if pts:
         d, a = zip(*pts)
         ax.plot(d, a, "o-", ms=3, label="band deforming since the previous "
-                "output")
+                "output, from the horizontal")
+    rel = [(b["wall_displacement"],
+            b["band_angle_deg"] - b["principal_tilt_deg"]) for b in history
+           if b.get("principal_tilt_deg") is not None]
+    if rel:
+        d, a = zip(*rel)
+        ax.plot(d, a, "s-", ms=3, color="tab:green", label="the same band, "
+                "from the principal stress axis nearest the horizontal")
     if final_angle is not None:
         ax.plot([final_displacement], [final_angle], "ks", ms=6,
                 label=r"accumulated $\varepsilon^p_{acc}$, final")
@@ -738,7 +783,8 @@ def plot_band_angle(history, final_angle, final_displacement, ref, mode, png):
     ax.set_xlabel("wall displacement [m]")
     ax.set_ylabel(r"band angle at the surface [$^\circ$]")
     ax.set_title("%s wall: band angle at the surface" % mode, fontsize=10)
-    ax.legend(fontsize=7, loc="best", framealpha=0.6)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13),
+              ncol=2)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(png, dpi=110)

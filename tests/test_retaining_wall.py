@@ -170,6 +170,34 @@ def early_and_late(summary):
     return float(np.median(a[:k])), float(np.median(a[-k:]))
 
 
+def from_principal_axis(summary):
+    """The deforming band's angle from the principal stress axis nearest
+    the horizontal, at each output that has it."""
+    return [b["band_angle_deg"] - b["principal_tilt_deg"]
+            for b in summary["band_history"]
+            if b.get("principal_tilt_deg") is not None]
+
+
+@pytest.mark.parametrize("mode", ["active", "passive"])
+def test_band_keeps_roscoe_angle_to_principal_axes(mode, request):
+    """The Coulomb, Arthur and Roscoe expressions give a band's angle from
+    the principal stress axes.  Measured from the axis nearest the
+    horizontal in the band, geosph's deforming band keeps Roscoe's angle
+    (45 -/+ psi/2: 50.3 active, 39.7 passive) in both modes, while that
+    axis tilts by up to 7 deg in the heaving passive wedge: medians 50.4
+    and 39.7 deg here, 50.8 and 39.7 at the paper's setting (dx 0.05-0.25
+    m: 50.4-51.2 and 39.6-40.6).  Asserted: the median within 1.5 deg of
+    Roscoe (half the 3.1-deg gap to Arthur, which the paper reports for
+    the band measured from the horizontal), the first and last third of
+    the movement within 1.5 deg of each other."""
+    _, s = request.getfixturevalue(mode)
+    a = from_principal_axis(s)
+    assert len(a) >= 9, a
+    k = len(a) // 3
+    assert abs(np.median(a) - s["references"]["roscoe_angle"]) < 1.5
+    assert abs(np.median(a[:k]) - np.median(a[-k:])) < 1.5
+
+
 def test_active_band_does_not_turn(active):
     """Pulled away, the band deforming at each output keeps its angle: the
     medians of the first and last third of the movement differ by less

@@ -99,12 +99,21 @@ def test_passive_deforming_band_turns(passive_wall):
     assert ref["arthur_angle"] - 1.0 < early < ref["roscoe_angle"] + 1.0
     assert late < ref["coulomb_angle"] - 1.5
     assert early - late > 5.0
+    # from the principal stress axis nearest the horizontal, which tilts
+    # from -1.2 to -11.4 deg as the wedge heaves, the band keeps Roscoe's
+    # angle: 39.0-40.7 deg, median 39.7 (Roscoe 39.70)
+    rel = [b["band_angle_deg"] - b["principal_tilt_deg"]
+           for b in passive_wall["band_history"]
+           if b.get("principal_tilt_deg") is not None]
+    assert abs(np.median(rel) - ref["roscoe_angle"]) < 1.5
+    assert max(rel) - min(rel) < 3.0
 
 
 @pytest.mark.xfail(strict=True, reason="measured 31.8 deg at the paper's "
                    "setting (fit x(y); 28.3 at 5x speed, fit y(x)); the "
                    "paper reports 36.2, which the deforming band has at "
-                   "0.15-0.2 m (test_passive_deforming_band_turns)")
+                   "0.15-0.2 m; from the principal stress axis the band "
+                   "keeps Roscoe's 39.7 (test_passive_deforming_band_turns)")
 def test_passive_band_angle_near_the_paper(passive_wall):
     m = passive_wall["metrics"]
     assert abs(m["band_angle_surface_deg"] - 36.2) < 2.0
