@@ -266,10 +266,11 @@ def analyse(directory):
               " to %.1f deg at %.3f m (band_angle.png)"
               % (turning[0][1], turning[0][0], turning[-1][1],
                  turning[-1][0]))
-    if "deforming_band_to_principal_final_deg" in m:
+    if m.get("deforming_band_to_principal_final_deg") is not None:
         print("  at %.3f m %.1f deg from the principal stress axis nearest "
               "the horizontal (Roscoe %.2f, Arthur %.2f, Coulomb %.2f)"
-              % (turning[-1][0], m["deforming_band_to_principal_final_deg"],
+              % (m["deforming_band_final_displacement"],
+                 m["deforming_band_to_principal_final_deg"],
                  ref["roscoe_angle"], ref["arthur_angle"],
                  ref["coulomb_angle"]))
     if "kinematic_Kn_mobilised_delta" in ref:

@@ -7,7 +7,8 @@ plastic strain mixes its stages.  This script runs the passive wall of
 Table 1 to 0.8 m at dx 0.25, 0.2 and 0.15 m and 0.05 m/s (1, 1.5 and 3
 minutes on 2 threads; a folder that already holds a completed run is
 analysed again, not rerun), adds any paper-setting run given with
-``--paper-run DIR`` (dx 0.1, 0.01 m/s: 96 min), and writes
+``--paper-run DIR`` (dx 0.1, 0.01 m/s: 96 min) and any other finished
+run of either wall given with ``--also DIR``, and writes
 ``benchmarks/results/passive_band_turn.json``: per run the deforming
 band's angle at every traced output and the tilt of the principal stress
 axis nearest the horizontal in the band, the angle's medians over the
@@ -15,7 +16,7 @@ first and last third of the outputs, its median and range measured from
 that axis, and the accumulated field's final angle.
 
     python benchmarks/passive_band_turn.py [--out DIR] [--threads N]
-        [--paper-run DIR]
+        [--paper-run DIR] [--also DIR ...]
 """
 import argparse
 import json
@@ -52,9 +53,12 @@ def measured(d):
             for b in s["band_history"] if b["band_angle_deg"] is not None]
     a = [r[1] for r in rows]
     rel = [r[1] - r[2] for r in rows if r[2] is not None]
+    if not a or not rel:
+        raise SystemExit("%s: no output with a traced deforming band" % d)
     k = max(len(a) // 3, 1)
     p = s["parameters"]
-    return dict(dx=p["dx"], wall_velocity=p["wall_velocity"],
+    return dict(run=os.path.relpath(d, os.path.dirname(HERE)), mode=p["mode"],
+                dx=p["dx"], wall_velocity=p["wall_velocity"],
                 deforming_band=[dict(wall_displacement=w, angle_deg=t,
                                      principal_tilt_deg=r)
                                 for w, t, r in rows],
@@ -77,19 +81,23 @@ def main(argv=None):
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--paper-run", default=None, metavar="DIR",
                    help="a finished passive run at the paper's setting")
+    p.add_argument("--also", action="append", default=[], metavar="DIR",
+                   help="another finished run (either wall) to measure the "
+                   "same way; repeatable")
     o = p.parse_args(argv)
     out = []
     for dx, speed in RUNS:
         d = os.path.join(o.out, "dx%g_v%g" % (dx, speed))
         run(d, dx, speed, o.threads)
         out.append(measured(d))
-    if o.paper_run:
-        out.append(measured(o.paper_run))
+    for d in ([o.paper_run] if o.paper_run else []) + o.also:
+        out.append(measured(d))
     for r in out:
-        print("dx %g, %g m/s: deforming band %.1f -> %.1f deg (medians of "
+        print("%s, dx %g, %g m/s: deforming band %.1f -> %.1f deg (medians of "
               "the first and last third), %.1f at %.3f m; accumulated "
               "field %.1f; from the principal axis %.1f (%.1f-%.1f)" % (
-                  r["dx"], r["wall_velocity"], r["median_first_third_deg"],
+                  r["mode"], r["dx"], r["wall_velocity"],
+                  r["median_first_third_deg"],
                   r["median_last_third_deg"],
                   r["deforming_band"][-1]["angle_deg"],
                   r["deforming_band"][-1]["wall_displacement"],

@@ -46,11 +46,12 @@ Shear band (SPEC section 5)
     are read from the plastic strain gained between two outputs (where the
     soil is yielding now): localisation onset is the first output whose
     increment peaks above five times its mean; the band is fully traced at
-    the first output whose increment has band centres, each within 2 h of
-    the one below, in 90 % of the slices from 10 % to 90 % of H.
+    the first output whose increment has a chain of band centres, each
+    within 2 h of the one below (:func:`band_chain`), in 90 % of the
+    slices from 10 % to 90 % of H.
 Deforming band
     At every output where the increment is traced so, as it was at the
-    output before, the same surface fit on the increment's centres gives
+    output before, the same surface fit on the chain's centres gives
     the angle of the band deforming now
     (``band_history``, ``band_angle.png``; the last in the metrics).
     The accumulated strain keeps the bands of earlier stages, so its angle
@@ -63,8 +64,11 @@ Deforming band
     level surface: :func:`principal_tilt` measures the axis nearest the
     horizontal in the band (``principal_tilt_deg``).  Measured from it the
     passive band stays at 39.0-40.7 deg while that axis tilts from -1.2 to
-    -11.4 deg, the active one at 50.0-52.0 deg: Roscoe's 39.7 and 50.3,
-    at dx 0.05 to 0.25 m alike.
+    -11.4 deg, the active one at 50.0-52.0 deg: Roscoe's 39.7 and 50.3
+    (the medians at dx 0.15-0.25 passive and 0.05-0.2 active lie within
+    1 deg of them; single outputs scatter more at the coarser
+    settings).  Coaxial plastic flow puts a band along its
+    zero-extension direction at that angle: a check of the flow rule.
 """
 import csv
 import json
@@ -303,34 +307,63 @@ def principal_tilt(soil, line, height, h, top=0.1, bottom=0.5):
 TRACED = 0.9
 
 
-def traced_fraction(pts, height, dx, h, lo=0.1, hi=0.9):
-    """Fraction of the slices from ``lo H`` to ``hi H`` on the longest
-    chain of band centres, bottom up, each within 2 h of the one below it
-    once the band's mean inclination is taken out (a band at 30 deg
-    advances 1.7 dx from one slice to the next; its centres scatter by
-    about h); slices without a centre, or with one off the chain (a second
-    band's), are passed over.  (Chained from the lowest centre in plain x,
-    one stray centre there -- the pushed wall's toe -- or one wide step of
-    a flat band cut off the whole band above it.)"""
-    slices = np.arange(lo * height, hi * height, dx)
-    if len(pts) == 0 or len(slices) == 0:
-        return 0.0
-    xs, ys = [], []
-    for y0 in slices:
-        sel = (pts[:, 1] >= y0) & (pts[:, 1] < y0 + dx)
-        if sel.any():
-            xs.append(pts[sel, 0][0])
-            ys.append(pts[sel, 1][0])
-    if len(xs) < 2:
-        return len(xs) / len(slices)
-    slope = np.polyfit(ys, xs, 1)[0]
-    r = np.asarray(xs) - slope * np.asarray(ys)
-    # longest[i]: the longest chain ending at the i-th centre
-    longest = []
+def _theil_sen(y, x):
+    """Slope dx/dy of ``x`` against ``y``: the median of the slopes of all
+    pairs (a second band's centres do not drag it, as they drag a
+    least-squares line)."""
+    dy = y[None, :] - y[:, None]
+    dxs = x[None, :] - x[:, None]
+    pair = np.triu(np.abs(dy) > 0, 1)
+    return float(np.median(dxs[pair] / dy[pair])) if pair.any() else 0.0
+
+
+def _longest_chain(r, y, step, gap):
+    """Indices of the longest subsequence of ``r`` (at heights ``y``, in
+    increasing order) whose consecutive members differ by less than
+    ``step`` and lie at most ``gap`` apart in height."""
+    longest = np.ones(len(r), dtype=int)
+    before = np.full(len(r), -1)
     for i in range(len(r)):
-        below = [longest[j] for j in range(i) if abs(r[i] - r[j]) < 2 * h]
-        longest.append(1 + max(below, default=0))
-    return max(longest) / len(slices)
+        for j in range(i):
+            if (y[i] - y[j] <= gap and abs(r[i] - r[j]) < step
+                    and longest[j] + 1 > longest[i]):
+                longest[i], before[i] = longest[j] + 1, j
+    chain = [int(np.argmax(longest))]
+    while before[chain[-1]] >= 0:
+        chain.append(int(before[chain[-1]]))
+    return chain[::-1]
+
+
+def band_chain(pts, height, dx, h, lo=0.1, hi=0.9):
+    """Indices (into ``pts``, the centres of :func:`band_centres`, one per
+    slice of height ``dx``, bottom up) of the longest chain of centres
+    between ``lo H`` and ``hi H``, each within 2 h of the one below it --
+    in x, or once the band's inclination (a robust slope of all centres)
+    is taken out: a band at 30 deg advances 1.7 dx from one slice to the
+    next, and its centres scatter by about h -- and at most one slice
+    passed over between them (a stray centre, the pushed wall's toe; a
+    longer gap would let the chain hop between two bands)."""
+    inside = np.flatnonzero((pts[:, 1] >= lo * height)
+                            & (pts[:, 1] < hi * height)) if len(pts) else \
+        np.zeros(0, dtype=int)
+    if len(inside) < 2:
+        return inside
+    x, y = pts[inside, 0], pts[inside, 1]
+    best = []
+    for slope in (0.0, _theil_sen(y, x)):
+        chain = _longest_chain(x - slope * y, y, 2.0 * h, 2.0 * dx + 1e-9)
+        if len(chain) > len(best):
+            best = chain
+    return inside[best]
+
+
+def traced_fraction(pts, height, dx, h, lo=0.1, hi=0.9):
+    """Share of the slices from ``lo H`` to ``hi H`` whose centres lie on
+    the band's chain (:func:`band_chain`)."""
+    n = len(np.arange(lo * height, hi * height, dx))
+    if n == 0:
+        return 0.0
+    return min(1.0, len(band_chain(pts, height, dx, h, lo, hi)) / n)
 
 
 def localised(values, soil, wall_x, length, dx):
@@ -496,7 +529,7 @@ def analyse(directory, params=None, figures=True):
                    traced_fraction=frac, band_angle_deg=None,
                    principal_tilt_deg=None)
         if traced and was_traced:
-            a, line = band_angle(pts, H)
+            a, line = band_angle(pts[band_chain(pts, H, dx, h)], H)
             if a is not None:
                 row["band_angle_deg"] = a
                 row["principal_tilt_deg"] = principal_tilt(soil, line, H, h)
@@ -551,14 +584,17 @@ def analyse(directory, params=None, figures=True):
             Kn_retained_final=kn_retained,
             delta_mobilised_final_deg=d_mob),
         references=ref, band_history=history)
-    turning = [b["band_angle_deg"] for b in history
-               if b["band_angle_deg"] is not None]
+    turning = [b for b in history if b["band_angle_deg"] is not None]
     if turning:
-        summary["metrics"]["deforming_band_angle_final_deg"] = turning[-1]
-        last = [b for b in history if b["principal_tilt_deg"] is not None]
-        if last:
-            summary["metrics"]["deforming_band_to_principal_final_deg"] = (
-                last[-1]["band_angle_deg"] - last[-1]["principal_tilt_deg"])
+        # the last output with a deforming band's angle (it can be some
+        # outputs before the end, where the band is not traced)
+        last = turning[-1]
+        summary["metrics"].update(
+            deforming_band_final_displacement=last["wall_displacement"],
+            deforming_band_angle_final_deg=last["band_angle_deg"],
+            deforming_band_to_principal_final_deg=(
+                last["band_angle_deg"] - last["principal_tilt_deg"]
+                if last["principal_tilt_deg"] is not None else None))
     if deformed:
         summary["deformed_bound"] = deformed
         summary["metrics"]["Pn_over_deformed_bound_final"] = (

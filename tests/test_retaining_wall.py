@@ -202,7 +202,7 @@ def test_active_band_does_not_turn(active):
     """Pulled away, the band deforming at each output keeps its angle: the
     medians of the first and last third of the movement differ by less
     than 1.5 deg (measured 0.7; 51.2-52.8 deg at the paper's setting),
-    where the passive band turns by 3.7 deg over 0.4 m (below)."""
+    where the passive band turns by 4.0 deg over 0.4 m (below)."""
     early, late = early_and_late(active[1])
     assert abs(early - late) < 1.5, (early, late)
 
@@ -219,13 +219,15 @@ def passive(tmp_path_factory):
 
 def test_passive_band_turns_from_roscoe_towards_coulomb(passive):
     """Pushed in, the deforming band turns flatter as the wedge heaves:
-    traced at 0.04 m near Roscoe's 39.7 deg, it passes Arthur's 36.58
-    (0.2 m) and reaches Coulomb's 33.45 by 0.4 m; at the paper's setting
-    it goes on to 28.6 deg at 0.8 m (docs/validation.rst), the order the
-    paper finds for the fault's band.  Measured here: medians 38.1 over
-    the first third of the traced outputs, 34.4 over the last; asserted:
-    the first between Arthur - 1 and Roscoe + 1, the last under Arthur - 1,
-    a turn of more than 2.5 deg (the active band turns by 0.7)."""
+    37-39.5 deg from 0.06 to 0.16 m (between Arthur's 36.58 and Roscoe's
+    39.7), 36.6 at 0.18 m, 33.1 at 0.4 m (Coulomb 33.45); at the paper's
+    setting it goes on to 28.6 deg at 0.8 m (docs/validation.rst), the
+    order the paper finds for the fault's band.  Measured here: medians
+    37.5 over the first third of the 18 outputs with an angle, 33.6 over
+    the last (one output, 0.2 m, where the band's upper part moves
+    inwards, gives 56.8); asserted: the first between Arthur - 1 and
+    Roscoe + 1, the last under Arthur - 1 (by 2.0 deg), a turn of more
+    than 2.5 deg (measured 4.0; the active band turns by 0.7)."""
     _, s = passive
     ref = s["references"]
     early, late = early_and_late(s)
