@@ -367,3 +367,29 @@ def test_heaved_bound_of_a_level_lattice_and_a_dilated_heave():
     assert b["wall_height"] > 1.09 * H
     full = b["Kn"] * 0.5 * 2000 * G * b["wall_height"] ** 2
     assert ref < b["Pn"] < 0.99 * full
+
+
+def test_band_chain_passes_over_strays_but_not_a_second_band():
+    """The trace's chain (geosph.retaining.band_chain) on synthetic centres
+    of a 30-degree band (dx 0.1, h 0.15, H 5, centres scattered by 0.05 m):
+    a stray centre at the bottom (the pushed wall's toe) or in the middle is
+    passed over and the band counts as traced (chained from the lowest
+    centre, as before session 18, the toe's stray cut off the whole band);
+    a band whose upper fifth is a second band 1 m away is not traced."""
+    from geosph.retaining import band_chain, traced_fraction
+    H, dx, h = 5.0, 0.1, 0.15
+    y = np.arange(0.05 * H, 0.95 * H, dx) + 0.5 * dx
+    rng = np.random.default_rng(3)
+    x = 2.0 + y / np.tan(np.radians(30.0)) + rng.normal(0.0, 0.05, len(y))
+    band = np.column_stack([x, y])
+    assert traced_fraction(band, H, dx, h) > 0.97
+    stray = band.copy()
+    lowest = np.flatnonzero(y >= 0.1 * H)[0]
+    stray[lowest, 0] -= 1.5                # at the wall's toe
+    stray[len(y) // 2, 0] += 2.0           # one off the line mid-height
+    chain = band_chain(stray, H, dx, h)
+    assert lowest not in chain and len(y) // 2 not in chain
+    assert traced_fraction(stray, H, dx, h) > 0.9
+    two = band.copy()
+    two[y > 0.7 * H, 0] -= 1.0             # the upper part another band
+    assert traced_fraction(two, H, dx, h) < 0.9
