@@ -63,7 +63,7 @@ Deforming band
     the band's angle from the principal stress axes, horizontal under a
     level surface: :func:`principal_tilt` measures the axis nearest the
     horizontal in the band (``principal_tilt_deg``).  Measured from it the
-    passive band stays at 39.0-40.7 deg while that axis tilts from -1.2 to
+    passive band stays at 39.0-40.7 deg while that axis tilts from -1.1 to
     -11.4 deg, the active one at 50.0-52.0 deg: Roscoe's 39.7 and 50.3
     (the medians at dx 0.15-0.25 passive and 0.05-0.2 active lie within
     1 deg of them; single outputs scatter more at the coarser
@@ -309,8 +309,8 @@ TRACED = 0.9
 
 def _theil_sen(y, x):
     """Slope dx/dy of ``x`` against ``y``: the median of the slopes of all
-    pairs (a second band's centres do not drag it, as they drag a
-    least-squares line)."""
+    pairs (a second band's centres drag it less than a least-squares
+    line)."""
     dy = y[None, :] - y[:, None]
     dxs = x[None, :] - x[:, None]
     pair = np.triu(np.abs(dy) > 0, 1)
@@ -357,10 +357,12 @@ def band_chain(pts, height, dx, h, lo=0.1, hi=0.9):
     return inside[best]
 
 
-def traced_fraction(pts, height, dx, h, lo=0.1, hi=0.9):
-    """Share of the slices from ``lo H`` to ``hi H`` whose centres lie on
-    the band's chain (:func:`band_chain`)."""
-    n = len(np.arange(lo * height, hi * height, dx))
+def traced_fraction(pts, height, dx, h, lo=0.1, hi=0.9, zmin=0.05):
+    """Share of the centres :func:`band_centres` (slices from ``zmin H``)
+    can place between ``lo H`` and ``hi H`` that lie on the band's chain
+    (:func:`band_chain`)."""
+    y = np.arange(zmin * height, height, dx) + 0.5 * dx   # as band_centres
+    n = int(np.count_nonzero((y >= lo * height) & (y < hi * height)))
     if n == 0:
         return 0.0
     return min(1.0, len(band_chain(pts, height, dx, h, lo, hi)) / n)

@@ -146,6 +146,14 @@ def test_contraction_band_turns_towards_coulomb(contraction):
     Coulomb and more than 10 deg below the early one (measured 18 deg;
     twice the scatter of one output).  It ends past Coulomb (21-26 deg over
     the last three outputs), which the medians do not test."""
+    s, _ = contraction
+    r = s["references"]
+    early = float(np.median(angles(s, hi=10.0)))
+    late = float(np.median(angles(s, lo=15.0)))
+    assert abs(late - r["coulomb_angle"]) < abs(late - r["roscoe_angle"])
+    assert early - late > 10.0, (early, late)
+
+
 def test_reverse_band_flatter_than_normal_band(extension, contraction):
     """A passive (contraction) band reaches the surface flatter than an
     active (extension) one over a fault of the same dip: measured 33

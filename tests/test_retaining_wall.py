@@ -375,21 +375,30 @@ def test_band_chain_passes_over_strays_but_not_a_second_band():
     a stray centre at the bottom (the pushed wall's toe) or in the middle is
     passed over and the band counts as traced (chained from the lowest
     centre, as before session 18, the toe's stray cut off the whole band);
-    a band whose upper fifth is a second band 1 m away is not traced."""
+    a band whose upper fifth is a second band 1 m away, or with three
+    slices in the middle off it, is not traced."""
     from geosph.retaining import band_chain, traced_fraction
     H, dx, h = 5.0, 0.1, 0.15
     y = np.arange(0.05 * H, 0.95 * H, dx) + 0.5 * dx
     rng = np.random.default_rng(3)
     x = 2.0 + y / np.tan(np.radians(30.0)) + rng.normal(0.0, 0.05, len(y))
     band = np.column_stack([x, y])
-    assert traced_fraction(band, H, dx, h) > 0.97
+    inside = int(np.count_nonzero((y >= 0.1 * H) & (y < 0.9 * H)))
+    assert traced_fraction(band, H, dx, h) == 1.0
     stray = band.copy()
     lowest = np.flatnonzero(y >= 0.1 * H)[0]
     stray[lowest, 0] -= 1.5                # at the wall's toe
     stray[len(y) // 2, 0] += 2.0           # one off the line mid-height
     chain = band_chain(stray, H, dx, h)
     assert lowest not in chain and len(y) // 2 not in chain
+    assert len(chain) == inside - 2
     assert traced_fraction(stray, H, dx, h) > 0.9
     two = band.copy()
     two[y > 0.7 * H, 0] -= 1.0             # the upper part another band
     assert traced_fraction(two, H, dx, h) < 0.9
+    # three slices in the middle off the band: the chain may not pass over
+    # more than one slice, so the band is broken in two
+    gap = band.copy()
+    k = np.flatnonzero(y >= 0.5 * H)[0]
+    gap[k:k + 3, 0] -= 1.0
+    assert traced_fraction(gap, H, dx, h) < 0.6

@@ -100,7 +100,7 @@ def test_passive_deforming_band_turns(passive_wall):
     assert late < ref["coulomb_angle"] - 1.5
     assert early - late > 5.0
     # from the principal stress axis nearest the horizontal, which tilts
-    # from -1.2 to -11.4 deg as the wedge heaves, the band keeps Roscoe's
+    # from -1.1 to -11.4 deg as the wedge heaves, the band keeps Roscoe's
     # angle: 39.0-40.7 deg, median 39.7 (Roscoe 39.70)
     rel = [b["band_angle_deg"] - b["principal_tilt_deg"]
            for b in passive_wall["band_history"]
