@@ -6,7 +6,7 @@ import numpy as np
 from pysph.solver.utils import load
 
 __all__ = ["load_arrays", "geostatic_checks", "plot_geostatic",
-           "mean_stress", "von_mises_q"]
+           "mean_stress", "von_mises_q", "principal_axis_tilt"]
 
 
 def load_arrays(fname):
@@ -25,6 +25,22 @@ def von_mises_q(pa):
     ss = ((pa.s00 - p) ** 2 + (pa.s11 - p) ** 2 + (pa.s22 - p) ** 2 +
           2.0 * pa.s01 ** 2)
     return np.sqrt(1.5 * ss)
+
+
+def principal_axis_tilt(pa, mask):
+    """Inclination [deg, counter-clockwise, within +-45] of the in-plane
+    principal stress axis nearest the horizontal, averaged over the
+    particles of ``pa`` selected by ``mask`` (``None`` if none is).  Each
+    particle's axes are a direction modulo 90 deg, averaged on four times
+    the angle.  The Coulomb, Arthur and Roscoe expressions give a band's
+    angle from these axes, which are horizontal only under a level free
+    surface."""
+    if not np.any(mask):
+        return None
+    sxx, syy, sxy = pa.s00[mask], pa.s11[mask], pa.s01[mask]
+    four = 2.0 * np.arctan2(2.0 * sxy, sxx - syy)
+    return float(np.degrees(0.25 * np.arctan2(np.mean(np.sin(four)),
+                                              np.mean(np.cos(four)))))
 
 
 #: rows (of dx) between the free surface or the base and the particles the

@@ -36,7 +36,12 @@ Surface angle ``Theta`` and rupture position ``s``
     the horizontal, measured on the foot-wall side; 90 is vertical) and,
     extended to the surface, the rupture point ``x_s``; ``s = x_tip - x_s``
     and ``s / p``.  The ``*_final`` metrics are those of the latest output
-    that has a band at the surface (``band_final_slip``).
+    that has a band at the surface (``band_final_slip``).  The expressions
+    of Coulomb, Arthur and Roscoe give the angle from the principal stress
+    axes, horizontal only under a level surface: each output also records
+    the inclination of the axis nearest the horizontal in the band
+    (``principal_tilt_deg``) and the band's angle from it
+    (``theta_to_principal_deg``).
 Surface profile
     The top row of particles is followed (Lagrangian): ``dy / H`` against
     ``x / H`` at every output slip.
@@ -50,6 +55,7 @@ import numpy as np
 from pysph.solver.utils import get_files, load
 from scipy.spatial import cKDTree
 
+from .analysis import principal_axis_tilt
 from .materials import arthur_angle, coulomb_angle, roscoe_angle
 from .restart import one_per_step
 
@@ -168,9 +174,11 @@ def surface_height(soil, params):
 def surface_band(soil, inc, band, params):
     """Centre line of the synthetic band near the surface.
 
-    Returns ``dict(theta, x_surface, centres)`` (``theta`` in degrees from
-    the horizontal on the foot-wall side, ``None`` if fewer than 3 slices
-    hold band particles)."""
+    Returns ``dict(theta, x_surface, centres, tilt)`` (``theta`` in degrees
+    from the horizontal on the foot-wall side, ``None`` if fewer than 3
+    slices hold band particles; ``tilt`` the counter-clockwise inclination
+    of the principal stress axis nearest the horizontal in the band, from
+    which the band lies at ``theta + tilt`` on the foot-wall side)."""
     dx, H = params["dx"], params["height"]
     surf = surface_height(soil, params)
     depth = surf(soil.x) - soil.y
@@ -187,12 +195,18 @@ def surface_band(soil, inc, band, params):
         w = inc[run]
         centres.append((float(np.sum(w * soil.x[run]) / np.sum(w)),
                         float(np.mean(soil.y[run]))))
-    res = dict(theta=None, x_surface=None, centres=centres)
+    res = dict(theta=None, x_surface=None, centres=centres, tilt=None)
     if len(centres) < 3:
         return res
     c = np.array(centres)
     b, a = np.polyfit(c[:, 1], c[:, 0], 1)       # x = a + b y
     res["theta"] = math.degrees(math.atan2(1.0, -b))
+    # the principal stress axis nearest the horizontal, over the soil
+    # within h of the centre line in the window
+    h = params.get("hdx", 1.5) * dx
+    near = (depth >= lo) & (depth < hi) & (np.abs(soil.x - (a + b * soil.y))
+                                          < h)
+    res["tilt"] = principal_axis_tilt(soil, near)
     xs = c[np.argmax(c[:, 1]), 0]
     for _ in range(3):
         xs = a + b * float(surf(xs))
@@ -290,6 +304,9 @@ def analyse(directory, params=None, figures=True):
             slip=slip, U_over_H_pct=100 * slip *
             math.sin(math.radians(theta_f)) / H,
             reached_surface=reached, theta_deg=sb.get("theta"),
+            principal_tilt_deg=sb.get("tilt"),
+            theta_to_principal_deg=sb["theta"] + sb["tilt"]
+            if sb.get("tilt") is not None else None,
             x_surface=xs, s=s, s_over_p=s / refs["p"] if s is not None
             else None, dy_foot_far_over_H=foot / H,
             dy_hanging_far_over_H=hang / H,
@@ -312,6 +329,7 @@ def analyse(directory, params=None, figures=True):
         d_cr_resolution=_resolution(rows, d_cr),
         band_start=start, theta_final_deg=band_last.get("theta_deg"),
         theta_first_deg=thetas[0] if thetas else None,
+        theta_to_principal_final_deg=band_last.get("theta_to_principal_deg"),
         s_final=band_last.get("s"),
         s_over_p_final=band_last.get("s_over_p"),
         band_final_slip=band_last.get("slip"),

@@ -78,6 +78,7 @@ import os
 import numpy as np
 from pysph.solver.utils import get_files, load
 
+from .analysis import principal_axis_tilt
 from .earth_pressure import (Surface, active_lower_bound,
                              active_lower_bound_on, coulomb_k,
                              mechanism_corners, mechanism_force,
@@ -293,14 +294,7 @@ def principal_tilt(soil, line, height, h, top=0.1, bottom=0.5):
     y = soil.y
     near = ((y > (1 - bottom) * height) & (y < (1 - top) * height)
             & (np.abs(soil.x - (c + d * y)) < h))
-    if not near.any():
-        return None
-    sxx, syy, sxy = soil.s00[near], soil.s11[near], soil.s01[near]
-    # the axes of each particle's stress, as a direction modulo 90 deg:
-    # averaged on four times the angle
-    four = 2.0 * np.arctan2(2.0 * sxy, sxx - syy)
-    mean = 0.25 * math.atan2(np.mean(np.sin(four)), np.mean(np.cos(four)))
-    return math.degrees(mean)
+    return principal_axis_tilt(soil, near)
 
 
 #: share of the slices whose band centres must continue for a trace

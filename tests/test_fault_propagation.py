@@ -154,6 +154,30 @@ def test_contraction_band_turns_towards_coulomb(contraction):
     assert early - late > 10.0, (early, late)
 
 
+def test_contraction_turn_is_mostly_the_stress_axes(contraction):
+    """The expressions give a band's angle from the principal stress axes,
+    which tilt as the surface folds into a monocline.  Measured from the
+    axis nearest the horizontal in the band (``theta_to_principal_deg``),
+    the reverse fault's band turns by less than half its turn from the
+    horizontal: measured 40.7 -> 37.0 deg against 51.0 -> 32.8 (medians
+    before U = 10 % H and from 15 % H); at dx 2 m 41.3 -> 43.7 against
+    48.8 -> 31.5 (benchmarks/results/fault_band_axes.json).  A tilt of the
+    wrong sign, or none, fails."""
+    s, _ = contraction
+    rows = s["per_output"]
+
+    def median(key, lo, hi):
+        v = [r[key] for r in rows if r["theta_to_principal_deg"] is not None
+             and lo <= r["U_over_H_pct"] < hi]
+        assert len(v) >= 5, (key, lo, hi, v)
+        return float(np.median(v))
+
+    turn = median("theta_deg", 0, 10) - median("theta_deg", 15, 100)
+    axes = (median("theta_to_principal_deg", 0, 10)
+            - median("theta_to_principal_deg", 15, 100))
+    assert turn > 10.0 and abs(axes) < 0.5 * turn, (turn, axes)
+
+
 def test_reverse_band_flatter_than_normal_band(extension, contraction):
     """A passive (contraction) band reaches the surface flatter than an
     active (extension) one over a fault of the same dip: measured 33

@@ -1,0 +1,103 @@
+"""The fault's surface band measured from the horizontal and from the
+principal stress axes.
+
+The Coulomb, Arthur and Roscoe expressions give a band's angle from the
+principal stress axes; over a fault the surface folds (a monocline) and
+the axes tilt with it.  This script settles one layer and loads a
+60-degree fault in extension and in contraction to 12 m of slip (dx 2 m,
+0.5 m/s: the fault study's setting, about a minute each on 2 threads; a
+folder that already holds a completed run is analysed again, not rerun),
+and writes ``benchmarks/results/fault_band_axes.json``: per regime and
+range of ``U = d sin(dip)`` the medians of the surface band angle from
+the horizontal (``theta_deg``) and from the principal axis nearest the
+horizontal in the band (``theta_to_principal_deg``), with every output's
+values.
+
+    python benchmarks/fault_band_axes.py [--out DIR] [--threads N]
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+DX, VELOCITY, SLIP, DIP = 2.0, 0.5, 12.0, 60
+#: ranges of U [% H]
+RANGES = ((0.0, 10.0), (10.0, 15.0), (15.0, 100.0))
+
+
+def geosph(threads, *args):
+    cmd = [sys.executable, "-m", "geosph.cli", "run", "fault_propagation",
+           "-q", "--dx", str(DX)] + list(args)
+    if threads > 1:
+        cmd.append("--openmp")
+    subprocess.run(cmd, check=True,
+                   env=dict(os.environ, OMP_NUM_THREADS=str(threads)))
+
+
+def measured(d):
+    from geosph import fault
+    s = fault.analyse(d, figures=False)
+    rows = [r for r in s["per_output"]
+            if r["theta_to_principal_deg"] is not None]
+    out = dict(run=os.path.relpath(d, os.path.dirname(HERE)),
+               references=s["references"], ranges=[],
+               outputs=[{k: r[k] for k in ("slip", "U_over_H_pct",
+                                           "theta_deg", "principal_tilt_deg",
+                                           "theta_to_principal_deg")}
+                        for r in rows])
+    u = np.array([r["U_over_H_pct"] for r in rows])
+    for lo, hi in RANGES:
+        m = (u >= lo) & (u < hi)
+        if not m.any():
+            continue
+        pick = [r for r, k in zip(rows, m) if k]
+        out["ranges"].append(dict(
+            U_pct=[lo, hi], outputs=int(m.sum()),
+            theta_median_deg=float(np.median([r["theta_deg"] for r in pick])),
+            theta_to_principal_median_deg=float(np.median(
+                [r["theta_to_principal_deg"] for r in pick]))))
+    return out
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                allow_abbrev=False)
+    p.add_argument("--out", default=os.path.join(HERE, "runs",
+                                                 "fault_band_axes"),
+                   help="folder of the runs")
+    p.add_argument("--threads", type=int, default=2,
+                   help="OpenMP threads per run")
+    o = p.parse_args(argv)
+    state = os.path.join(o.out, "state")
+    if not os.path.exists(os.path.join(state, "geostatic",
+                                       "settled_state.hdf5")):
+        geosph(o.threads, "--slip", "0.1", "--slip-velocity", "1", "-d",
+               state, "--overwrite")
+    result = {}
+    for regime in ("extension", "contraction"):
+        d = os.path.join(o.out, regime)
+        if not os.path.exists(os.path.join(d, "summary.json")):
+            geosph(o.threads, "--regime", regime, "--dip", str(DIP),
+                   "--slip", str(SLIP), "--slip-velocity", str(VELOCITY),
+                   "--init-from", os.path.join(state, "geostatic"), "-d", d,
+                   "--overwrite")
+        result[regime] = measured(d)
+        for r in result[regime]["ranges"]:
+            print("%s, U %g-%g %% H (%d outputs): %.1f deg from the "
+                  "horizontal, %.1f from the principal axis" % (
+                      regime, r["U_pct"][0], r["U_pct"][1], r["outputs"],
+                      r["theta_median_deg"],
+                      r["theta_to_principal_median_deg"]))
+    path = os.path.join(HERE, "results", "fault_band_axes.json")
+    with open(path, "w") as f:
+        json.dump(dict(dx=DX, slip_velocity=VELOCITY, slip=SLIP, dip=DIP,
+                       runs=result), f, indent=1)
+    print("wrote %s" % path)
+
+
+if __name__ == "__main__":
+    main()
