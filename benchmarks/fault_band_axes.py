@@ -38,6 +38,18 @@ def geosph(threads, *args):
                    env=dict(os.environ, OMP_NUM_THREADS=str(threads)))
 
 
+def _same_settings(d, regime):
+    """Refuse to reuse a finished run in ``d`` made with other settings."""
+    with open(os.path.join(d, "params.json")) as f:
+        p = json.load(f)
+    want = dict(dx=DX, slip=SLIP, slip_velocity=VELOCITY, dip=DIP,
+                regime=regime)
+    have = {k: p.get(k) for k in want}
+    if have != want:
+        raise SystemExit("%s holds a run with %s, not %s: give another "
+                         "--out" % (d, have, want))
+
+
 def measured(d):
     from geosph import fault
     s = fault.analyse(d, figures=False)
@@ -71,6 +83,9 @@ def main(argv=None):
                    help="folder of the runs")
     p.add_argument("--threads", type=int, default=2,
                    help="OpenMP threads per run")
+    p.add_argument("--result", default=os.path.join(
+        HERE, "results", "fault_band_axes.json"), help="where to write the "
+        "measurements (default: the one kept with the repository)")
     o = p.parse_args(argv)
     state = os.path.join(o.out, "state")
     if not os.path.exists(os.path.join(state, "geostatic",
@@ -80,7 +95,9 @@ def main(argv=None):
     result = {}
     for regime in ("extension", "contraction"):
         d = os.path.join(o.out, regime)
-        if not os.path.exists(os.path.join(d, "summary.json")):
+        if os.path.exists(os.path.join(d, "summary.json")):
+            _same_settings(d, regime)
+        else:
             geosph(o.threads, "--regime", regime, "--dip", str(DIP),
                    "--slip", str(SLIP), "--slip-velocity", str(VELOCITY),
                    "--init-from", os.path.join(state, "geostatic"), "-d", d,
@@ -92,7 +109,7 @@ def main(argv=None):
                       regime, r["U_pct"][0], r["U_pct"][1], r["outputs"],
                       r["theta_median_deg"],
                       r["theta_to_principal_median_deg"]))
-    path = os.path.join(HERE, "results", "fault_band_axes.json")
+    path = o.result
     with open(path, "w") as f:
         json.dump(dict(dx=DX, slip_velocity=VELOCITY, slip=SLIP, dip=DIP,
                        runs=result), f, indent=1)

@@ -33,8 +33,8 @@ def principal_axis_tilt(pa, mask):
     particles of ``pa`` selected by ``mask`` (``None`` if none is).  Each
     particle's axes are a direction modulo 90 deg, averaged on four times
     the angle.  The Coulomb, Arthur and Roscoe expressions give a band's
-    angle from these axes, which are horizontal only under a level free
-    surface."""
+    angle from these axes, which tilt where the surface or the loading is
+    not level (a heaving wedge, a monocline, near a fault's tip)."""
     if not np.any(mask):
         return None
     sxx, syy, sxy = pa.s00[mask], pa.s11[mask], pa.s01[mask]

@@ -38,7 +38,8 @@ Surface angle ``Theta`` and rupture position ``s``
     and ``s / p``.  The ``*_final`` metrics are those of the latest output
     that has a band at the surface (``band_final_slip``).  The expressions
     of Coulomb, Arthur and Roscoe give the angle from the principal stress
-    axes, horizontal only under a level surface: each output also records
+    axes, which tilt over a fold and near the fault's tip: each output
+    also records
     the inclination of the axis nearest the horizontal in the band
     (``principal_tilt_deg``) and the band's angle from it
     (``theta_to_principal_deg``).

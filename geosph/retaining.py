@@ -60,8 +60,8 @@ Deforming band
     0.16 m) and Coulomb's 33.5 (0.28 m) to 28.6 deg at 0.8 m, where the
     accumulated field gives 31.8; pulled away (to 0.16 m) it stays at
     51.2-52.8 deg.  The expressions of Coulomb, Arthur and Roscoe give
-    the band's angle from the principal stress axes, horizontal under a
-    level surface: :func:`principal_tilt` measures the axis nearest the
+    the band's angle from the principal stress axes, which tilt in a
+    heaving wedge: :func:`principal_tilt` measures the axis nearest the
     horizontal in the band (``principal_tilt_deg``).  Measured from it the
     passive band stays at 39.0-40.7 deg while that axis tilts from -1.1 to
     -11.4 deg, the active one at 50.0-52.0 deg: Roscoe's 39.7 and 50.3
