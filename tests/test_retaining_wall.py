@@ -47,7 +47,7 @@ def test_active_band_reaches_surface_at_arthur_angle(active):
     assert m["localisation_onset_displacement"] <= 0.0101
     assert m["fully_traced_displacement"] is not None and \
         m["fully_traced_displacement"] <= 0.05
-    for f in ("fields.png", "wall_force.png", "band.png"):
+    for f in ("fields.png", "wall_force.png", "band.png", "band_angle.png"):
         assert os.path.getsize(os.path.join(d, f)) > 10000
 
 
