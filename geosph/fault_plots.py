@@ -8,7 +8,7 @@ import numpy as np
 from .analysis import mean_stress, von_mises_q
 
 __all__ = ["all_figures", "fields_figure", "stress_figure",
-           "profiles_figure"]
+           "profiles_figure", "band_angle_figure"]
 
 
 def _plt():
@@ -163,6 +163,41 @@ def profiles_figure(path, params, prof, n=6):
     return path
 
 
+def band_angle_figure(path, params, rows):
+    """The surface band angle at each output against ``U = d sin(dip)``
+    as % H (the paper's Figure 9), from the horizontal and from the
+    principal stress axis in the band, with the Coulomb, Arthur and Roscoe
+    angles."""
+    from .fault import references
+    plt = _plt()
+    ref = references(params)
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for key, style, label in (
+            ("theta_deg", "o-", "from the horizontal"),
+            ("theta_to_principal_deg", "s-",
+             "from the principal stress axis nearest the horizontal")):
+        pts = [(r["U_over_H_pct"], r[key]) for r in rows
+               if r.get(key) is not None]
+        if pts:
+            u, a = zip(*pts)
+            ax.plot(u, a, style, ms=3, label=label)
+    for key, ls, name in (("roscoe_angle", ":", "Roscoe"),
+                          ("arthur_angle", "-.", "Arthur"),
+                          ("coulomb_angle", "--", "Coulomb")):
+        ax.axhline(ref[key], color="gray", ls=ls,
+                   label=r"%s %.1f$^\circ$" % (name, ref[key]))
+    ax.set_xlabel("U = d sin(dip) [% H]")
+    ax.set_ylabel(r"band angle at the surface [$^\circ$]")
+    ax.set_title("surface band angle, %s, dip %g deg" % (
+        params["regime"], params["dip"]), fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def all_figures(directory, params, series, prof, rows):
     """Draw every figure of a run into ``directory``; ``{name: file}``."""
     d = params["slip"]
@@ -173,4 +208,6 @@ def all_figures(directory, params, series, prof, rows):
                                   params, series, min(7.0, d))
     out["profiles"] = profiles_figure(
         os.path.join(directory, "profiles.png"), params, prof)
+    out["band_angle"] = band_angle_figure(
+        os.path.join(directory, "band_angle.png"), params, rows)
     return {k: os.path.basename(v) for k, v in out.items()}

@@ -191,7 +191,7 @@ def test_reverse_band_flatter_than_normal_band(extension, contraction):
 def test_outputs_and_profile(contraction):
     s, d = contraction
     for f in ("surface_profile.csv", "fields.png", "stress.png",
-              "profiles.png", "params.json"):
+              "profiles.png", "band_angle.png", "params.json"):
         assert (d / f).exists(), f
     rows = np.genfromtxt(d / "surface_profile.csv", delimiter=",",
                          names=True)
