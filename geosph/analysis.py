@@ -6,7 +6,8 @@ import numpy as np
 from pysph.solver.utils import load
 
 __all__ = ["load_arrays", "geostatic_checks", "plot_geostatic",
-           "mean_stress", "von_mises_q", "principal_axis_tilt"]
+           "mean_stress", "von_mises_q", "principal_axis_tilt",
+           "reference_angle_lines"]
 
 
 def load_arrays(fname):
@@ -41,6 +42,17 @@ def principal_axis_tilt(pa, mask):
     four = 2.0 * np.arctan2(2.0 * sxy, sxx - syy)
     return float(np.degrees(0.25 * np.arctan2(np.mean(np.sin(four)),
                                               np.mean(np.cos(four)))))
+
+
+def reference_angle_lines(ax, ref, digits=2):
+    """Horizontal lines at the Roscoe, Arthur and Coulomb angles of
+    ``ref`` (keys ``roscoe_angle``, ``arthur_angle``, ``coulomb_angle``)
+    on a matplotlib axis, labelled with ``digits`` decimals."""
+    for key, style, name in (("roscoe_angle", ":", "Roscoe"),
+                             ("arthur_angle", "-.", "Arthur"),
+                             ("coulomb_angle", "--", "Coulomb")):
+        ax.axhline(ref[key], color="gray", ls=style,
+                   label=r"%s %.*f$^\circ$" % (name, digits, ref[key]))
 
 
 #: rows (of dx) between the free surface or the base and the particles the

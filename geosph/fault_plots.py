@@ -5,7 +5,7 @@ import os
 
 import numpy as np
 
-from .analysis import mean_stress, von_mises_q
+from .analysis import mean_stress, reference_angle_lines, von_mises_q
 
 __all__ = ["all_figures", "fields_figure", "stress_figure",
            "profiles_figure", "band_angle_figure"]
@@ -181,11 +181,7 @@ def band_angle_figure(path, params, rows):
         if pts:
             u, a = zip(*pts)
             ax.plot(u, a, style, ms=3, label=label)
-    for key, ls, name in (("roscoe_angle", ":", "Roscoe"),
-                          ("arthur_angle", "-.", "Arthur"),
-                          ("coulomb_angle", "--", "Coulomb")):
-        ax.axhline(ref[key], color="gray", ls=ls,
-                   label=r"%s %.1f$^\circ$" % (name, ref[key]))
+    reference_angle_lines(ax, ref, digits=1)
     ax.set_xlabel("U = d sin(dip) [% H]")
     ax.set_ylabel(r"band angle at the surface [$^\circ$]")
     ax.set_title("surface band angle, %s, dip %g deg" % (

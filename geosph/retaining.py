@@ -78,7 +78,7 @@ import os
 import numpy as np
 from pysph.solver.utils import get_files, load
 
-from .analysis import principal_axis_tilt
+from .analysis import principal_axis_tilt, reference_angle_lines
 from .earth_pressure import (Surface, active_lower_bound,
                              active_lower_bound_on, coulomb_k,
                              mechanism_corners, mechanism_force,
@@ -351,15 +351,19 @@ def band_chain(pts, height, dx, h, lo=0.1, hi=0.9):
     return inside[best]
 
 
-def traced_fraction(pts, height, dx, h, lo=0.1, hi=0.9, zmin=0.05):
+def _chain_share(chain, height, dx, lo=0.1, hi=0.9, zmin=0.05):
     """Share of the centres :func:`band_centres` (slices from ``zmin H``)
-    can place between ``lo H`` and ``hi H`` that lie on the band's chain
-    (:func:`band_chain`)."""
+    can place between ``lo H`` and ``hi H`` that lie on ``chain``."""
     y = np.arange(zmin * height, height, dx) + 0.5 * dx   # as band_centres
     n = int(np.count_nonzero((y >= lo * height) & (y < hi * height)))
-    if n == 0:
-        return 0.0
-    return min(1.0, len(band_chain(pts, height, dx, h, lo, hi)) / n)
+    return min(1.0, len(chain) / n) if n else 0.0
+
+
+def traced_fraction(pts, height, dx, h, lo=0.1, hi=0.9):
+    """Share of the centres between ``lo H`` and ``hi H`` that lie on the
+    band's chain (:func:`band_chain`)."""
+    return _chain_share(band_chain(pts, height, dx, h, lo, hi), height, dx,
+                        lo, hi)
 
 
 def localised(values, soil, wall_x, length, dx):
@@ -512,7 +516,8 @@ def analyse(directory, params=None, figures=True):
         prev = eps
         wall_x = sign * r[1]
         pts, _ = band_centres(soil, wall_x, L, H, dx, h, values=inc)
-        frac = traced_fraction(pts, H, dx, h)
+        chain = band_chain(pts, H, dx, h)
+        frac = _chain_share(chain, H, dx)
         loc = localised(inc, soil, wall_x, L, dx)
         if onset is None and loc:
             onset = r[1]
@@ -525,7 +530,7 @@ def analyse(directory, params=None, figures=True):
                    traced_fraction=frac, band_angle_deg=None,
                    principal_tilt_deg=None)
         if traced and was_traced:
-            a, line = band_angle(pts[band_chain(pts, H, dx, h)], H)
+            a, line = band_angle(pts[chain], H)
             if a is not None:
                 row["band_angle_deg"] = a
                 row["principal_tilt_deg"] = principal_tilt(soil, line, H, h)
@@ -802,11 +807,7 @@ def plot_band_angle(history, final_angle, final_displacement, ref, mode, png):
     if final_angle is not None:
         ax.plot([final_displacement], [final_angle], "ks", ms=6,
                 label=r"accumulated $\varepsilon^p_{acc}$, final")
-    for key, style, name in (("roscoe_angle", ":", "Roscoe"),
-                             ("arthur_angle", "-.", "Arthur"),
-                             ("coulomb_angle", "--", "Coulomb")):
-        ax.axhline(ref[key], color="gray", ls=style,
-                   label=r"%s %.2f$^\circ$" % (name, ref[key]))
+    reference_angle_lines(ax, ref)
     paper = PAPER_BAND.get(mode)
     if paper:
         ax.plot([paper[0]], [paper[1]], "r*", ms=10,
