@@ -49,6 +49,20 @@ Shear band (SPEC section 5)
     the first output whose increment has a chain of band centres, each
     within 2 h of the one below (:func:`band_chain`), in 90 % of the
     slices from 10 % to 90 % of H.
+Contour trace
+    A figure of the accumulated plastic strain shows the band later: the
+    band deforms along its whole length from the first millimetres, but
+    its strain builds up with the slip, fastest at the toe, so a contour
+    at a fixed level grows from the toe to the surface.
+    :func:`strain_traced` traces the band on the particles above a level
+    (the same chain, the same 90 %), and ``strain_traced_displacement``
+    records, per level of ``STRAIN_LEVELS``, the first output at which it
+    runs that far.  Pulled away (Table 1, dx 0.1, 0.01 m/s) the 0.05,
+    0.08 and 0.1 contours reach the surface at 0.045, 0.075 and 0.10 m
+    (the paper's band is fully traced at 0.08 m); pushed in, at 0.10,
+    0.15 and 0.20 m, and 0.5 at 0.525 m (the paper: 0.65 m), so no one
+    level gives both of the paper's displacements
+    (``benchmarks/band_contour_trace.py``).
 Deforming band
     At every output where the increment is traced so, as it was at the
     output before, the same surface fit on the chain's centres gives
@@ -234,15 +248,16 @@ def _region(soil, wall_x, length, dx):
 
 
 def band_centres(soil, wall_x, length, height, dx, h, zmin=0.05, zmax=0.95,
-                 values=None):
+                 values=None, floor=0.0):
     """Band centre points ``(x, y)`` per horizontal slice between ``zmin H``
     and ``zmax H`` (see module docstring), and the threshold used.
-    ``values`` replaces ``eps_acc_p`` (e.g. by its increment)."""
+    ``values`` replaces ``eps_acc_p`` (e.g. by its increment); ``floor``
+    raises the threshold to at least that value (a contour level)."""
     eps = soil.eps_acc_p if values is None else values
     reg = _region(soil, wall_x, length, dx) & (soil.y0 > 2 * dx)
     if not reg.any():
         return np.zeros((0, 2)), 0.0
-    thr = 0.5 * np.percentile(eps[reg], 99)
+    thr = max(0.5 * np.percentile(eps[reg], 99), floor)
     pts = []
     for y0 in np.arange(zmin * height, zmax * height, dx):
         row = reg & (soil.y >= y0) & (soil.y < y0 + dx)
@@ -366,6 +381,30 @@ def traced_fraction(pts, height, dx, h, lo=0.1, hi=0.9):
                         lo, hi)
 
 
+#: contour levels of the accumulated plastic strain at which the band's
+#: trace is recorded (``strain_traced_displacement``)
+STRAIN_LEVELS = (0.01, 0.02, 0.05, 0.1, 0.2, 0.5)
+
+
+def strain_traced(soil, wall_x, length, height, dx, h, levels=STRAIN_LEVELS):
+    """For each contour level of ``eps_acc_p``, whether the band reaches it
+    along its whole length: a chain of centres (:func:`band_chain`) of
+    slices whose strain peaks above the level, in a share ``TRACED`` of
+    the slices from 10 % to 90 % of H -- the band a contour plot of the
+    accumulated plastic strain at that level shows running from the toe to
+    the surface.  A field that does not concentrate (:func:`localised`)
+    has no band at any level."""
+    if not localised(soil.eps_acc_p, soil, wall_x, length, dx):
+        return [False] * len(levels)
+    out = []
+    for level in levels:
+        pts, _ = band_centres(soil, wall_x, length, height, dx, h,
+                              floor=level)
+        share = _chain_share(band_chain(pts, height, dx, h), height, dx)
+        out.append(bool(share >= TRACED))
+    return out
+
+
 def localised(values, soil, wall_x, length, dx):
     """The field concentrates: its maximum exceeds 5 times its mean."""
     reg = _region(soil, wall_x, length, dx)
@@ -453,10 +492,11 @@ def reference_delta(material, wall_friction):
 
 
 # -- the whole analysis ---------------------------------------------------------
-def analyse(directory, params=None, figures=True):
+def analyse(directory, params=None, figures=True, levels=STRAIN_LEVELS):
     """Recompute ``wall_force.csv``, the metrics and the figures of a run
     from its output files; returns the summary dict (also written by the
-    scene)."""
+    scene).  ``levels``: the contour levels of ``eps_acc_p`` for
+    ``strain_traced_displacement``."""
     if params is None:
         with open(os.path.join(directory, "params.json")) as f:
             params = json.load(f)
@@ -487,12 +527,20 @@ def analyse(directory, params=None, figures=True):
     # final state is written): an increment over a few steps says little
     close = _just_before_next(files)
     was_traced = False
+    # the first displacement at which the accumulated strain reaches each
+    # contour level along the whole band
+    level_at = {"%g" % lev: None for lev in levels}
     for f, skip in zip(files, close):
         data = load(f)
         r = force_row(force, data, V)
         rows.append(r)
         soil = data["arrays"]["soil"]
         heights.append(retained_height(soil, sign * r[1], dx))
+        if None in level_at.values():
+            for lev, ok in zip(levels, strain_traced(
+                    soil, sign * r[1], L, H, dx, h, levels)):
+                if ok and level_at["%g" % lev] is None:
+                    level_at["%g" % lev] = r[1]
         # (outputs land on their displacement to about 1e-4 of it)
         due = False
         while bound_at and r[1] >= bound_at[0] * (1.0 - 1e-3):
@@ -576,6 +624,7 @@ def analyse(directory, params=None, figures=True):
         metrics=dict(
             localisation_onset_displacement=onset,
             fully_traced_displacement=full,
+            strain_traced_displacement=level_at,
             band_angle_surface_deg=angle,
             band_threshold_eps=thr,
             final_wall_displacement=rows[-1][1],

@@ -402,3 +402,61 @@ def test_band_chain_passes_over_strays_but_not_a_second_band():
     k = np.flatnonzero(y >= 0.5 * H)[0]
     gap[k:k + 3, 0] -= 1.0
     assert traced_fraction(gap, H, dx, h) < 0.6
+
+
+def test_strain_traced_is_the_band_a_contour_plot_shows():
+    """geosph.retaining.strain_traced on a synthetic backfill (H 5 m, dx
+    0.1, h 0.15): a straight 52-degree band of Gaussian profile (0.2 m)
+    whose accumulated plastic strain falls from 0.1 at the toe to 0.05 at
+    the surface, as a band loaded from its toe does.  A contour at 0.05
+    shows it from the toe to above 82 % of H (the 90 % of the slices from
+    10 % to 90 % of H the trace asks for): traced; at 0.08 it ends at 40 %
+    of H, at 0.1 nowhere: not traced.  The same strain spread evenly over
+    the backfill concentrates nowhere: no band at any level."""
+    from types import SimpleNamespace
+    from geosph.retaining import strain_traced
+    H, L, dx, h = 5.0, 10.0, 0.1, 0.15
+    x, y = np.meshgrid(np.arange(0.5 * dx, L, dx), np.arange(0.5 * dx, H, dx))
+    x, y = x.ravel(), y.ravel()
+    along = 1.0 - 0.5 * y / H
+    off = x - (1.0 + y / np.tan(np.radians(52.0)))
+    band = 0.1 * along * np.exp(-0.5 * (off / 0.2) ** 2)
+
+    def soil(eps):
+        return SimpleNamespace(x=x, y=y, y0=y, eps_acc_p=eps)
+
+    assert strain_traced(soil(band), 0.0, L, H, dx, h,
+                         levels=(0.02, 0.05, 0.08, 0.1)) == [
+        True, True, False, False]
+    assert strain_traced(soil(np.full_like(x, 0.2)), 0.0, L, H, dx, h,
+                         levels=(0.02, 0.1)) == [False, False]
+
+
+def test_band_shows_in_a_strain_contour_long_after_it_deforms(active, passive):
+    """The band deforms from the toe to the surface within 10 mm of wall
+    movement (the trace of the strain increment, fully_traced), but a
+    contour of the accumulated plastic strain shows it running that far
+    only once the slip along it has built the strain up: the band seems to
+    propagate from the toe, where it deforms most, to the surface, as the
+    paper describes.  In a perfectly plastic band of fixed width the
+    strain grows in proportion to the slip, so each level is reached at a
+    wall movement about proportional to it: measured here, active 0.02 /
+    0.05 / 0.1 at 0.035 / 0.075 / 0.155 m (steps of 2.1x and 2.1x), passive
+    0.05 / 0.1 at 0.14 / 0.24 m; at the paper's setting active 0.045 m at
+    0.05 and 0.10 m at 0.1 (the paper's band is fully traced at 0.08 m),
+    passive 0.1 and 0.2 m.  Asserted: the 0.05 contour reaches the surface
+    at least 3x later than the deforming band (7.5x measured); from level
+    to level the displacement grows 1.5-3.5 times (the levels' ratios, 2.5
+    and 2, with no offset; the onset takes some off); and the pushed wall
+    needs at least 1.3x the pulled wall's movement at each level (1.9x and
+    1.6x measured; rigid wedges on bands at 36 and 52 deg slip 1.24 and
+    1.62 times the wall's movement, 1.31x apart from that alone; the
+    paper: the passive band needs more movement, as the Terzaghi and
+    Princeton tests)."""
+    ma, mp = active[1]["metrics"], passive[1]["metrics"]
+    la, lp = ma["strain_traced_displacement"], mp["strain_traced_displacement"]
+    assert la["0.05"] >= 3.0 * ma["fully_traced_displacement"]
+    for lo, hi in (("0.02", "0.05"), ("0.05", "0.1")):
+        assert 1.5 < la[hi] / la[lo] < 3.5, (lo, hi, la)
+    for level in ("0.05", "0.1"):
+        assert lp[level] > 1.3 * la[level], (level, la, lp)

@@ -1,0 +1,75 @@
+"""When a contour of the accumulated plastic strain shows the retaining
+wall's band running from the toe to the surface.
+
+geosph traces the band on the strain gained between two outputs, the band
+deforming now (``fully_traced_displacement``): it runs from the toe to the
+surface within 5-10 mm of wall movement.  The paper reads its figures of
+the accumulated plastic strain and reports the band fully traced at 0.08 m
+(active) and 0.65 m (passive).  A contour at a fixed level shows the band
+growing from the toe, where it deforms most, to the surface as slip builds
+its strain up, so the displacement at which it arrives depends on the
+level (``geosph.retaining.strain_traced``).  This script analyses finished
+retaining-wall runs again (none is run here) at the contour levels below
+and writes ``benchmarks/results/band_contour_trace.json``: per run the
+increment trace, the displacement at which each level's contour reaches
+the surface, and the highest level reached by the paper's displacement.
+
+    python benchmarks/band_contour_trace.py RUN_DIR [RUN_DIR ...]
+        [--result FILE]
+"""
+import argparse
+import json
+import os
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+LEVELS = (0.01, 0.02, 0.05, 0.08, 0.1, 0.2, 0.3, 0.5)
+#: fully traced [m] in the paper (section 4) and in Borja and Lai's FEM
+#: analysis it quotes
+PAPER = {"active": 0.08, "passive": 0.65}
+BORJA_LAI = {"active": 0.06, "passive": 0.2}
+
+
+def measured(d):
+    from geosph import retaining
+    s = retaining.analyse(d, figures=False, levels=LEVELS)
+    m, p = s["metrics"], s["parameters"]
+    at = m["strain_traced_displacement"]
+    mode = p["mode"]
+    by_paper = [float(k) for k, v in at.items()
+                if v is not None and v <= PAPER[mode] * (1 + 1e-3)]
+    return dict(run=os.path.relpath(d, os.path.dirname(HERE)), mode=mode,
+                dx=p["dx"], wall_velocity=p["wall_velocity"],
+                start=p.get("start"),
+                final_wall_displacement=m["final_wall_displacement"],
+                localisation_onset=m["localisation_onset_displacement"],
+                deforming_band_traced=m["fully_traced_displacement"],
+                contour_traced=at,
+                paper_fully_traced=PAPER[mode],
+                borja_lai_fully_traced=BORJA_LAI[mode],
+                highest_level_by_paper_displacement=(max(by_paper)
+                                                     if by_paper else None))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("runs", nargs="+", help="finished retaining-wall runs")
+    ap.add_argument("--result", default=os.path.join(
+        HERE, "results", "band_contour_trace.json"))
+    args = ap.parse_args(argv)
+    rows = [measured(d) for d in args.runs]
+    print("%-48s %-7s %5s %5s %6s  %s" % ("run", "mode", "dx", "v", "incr",
+                                         "contour level: displacement [m]"))
+    for r in rows:
+        print("%-48s %-7s %5g %5g %6.3f  %s" % (
+            r["run"][-48:], r["mode"], r["dx"], r["wall_velocity"],
+            r["deforming_band_traced"] or float("nan"),
+            "  ".join("%s:%s" % (k, "%.3f" % v if v is not None else "-")
+                      for k, v in r["contour_traced"].items())))
+    with open(args.result, "w") as f:
+        json.dump(dict(levels=LEVELS, paper=PAPER, borja_lai=BORJA_LAI,
+                       runs=rows), f, indent=1)
+    print("written:", args.result)
+
+
+if __name__ == "__main__":
+    main()
