@@ -15,11 +15,18 @@ increment trace, the displacement at which each level's contour reaches
 the surface, and the highest level reached by the paper's displacement.
 
     python benchmarks/band_contour_trace.py RUN_DIR [RUN_DIR ...]
-        [--result FILE]
+        [--result FILE] [--figure RUN_DIR PNG ...]
+
+``--figure RUN_DIR PNG`` (repeatable) draws, for one of the runs, the
+particles above the contour levels 0.05 and 0.1 at a third, two thirds
+and all of the movement at which each reaches the surface
+(``docs/retaining_wall_{active,passive}_band_contours.png``).
 """
 import argparse
 import json
 import os
+
+import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 LEVELS = (0.01, 0.02, 0.05, 0.08, 0.1, 0.2, 0.3, 0.5)
@@ -50,9 +57,53 @@ def measured(d):
                                                      if by_paper else None))
 
 
+def figure(row, png, levels=("0.05", "0.1")):
+    """The band as contours of ``eps_acc_p`` show it, growing from the toe
+    (see the module docstring)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from pysph.solver.utils import load
+    from geosph import retaining
+    d = os.path.join(os.path.dirname(HERE), row["run"])
+    files = retaining.output_files(d)
+    with open(os.path.join(d, "params.json")) as f:
+        p = json.load(f)
+    # the outputs' wall movement, as the analysis reads it (speed x time)
+    moved = [p["wall_velocity"] * float(load(f)["solver_data"]["t"])
+             for f in files]
+    width = min(p["length"], 8.0 if p["mode"] == "active" else 12.0)
+    fig, axes = plt.subplots(len(levels), 3, figsize=(12, 2.4 * len(levels)),
+                             squeeze=False)
+    for ax_row, key in zip(axes, levels):
+        arrive = row["contour_traced"][key]
+        for ax, share in zip(ax_row, (1 / 3, 2 / 3, 1.0)):
+            k = int(np.argmin([abs(m - share * arrive) for m in moved]))
+            soil = load(files[k])["arrays"]["soil"]
+            on = soil.eps_acc_p >= float(key)
+            ax.scatter(soil.x[~on], soil.y[~on], s=0.5, c="0.85",
+                       rasterized=True)
+            ax.scatter(soil.x[on], soil.y[on], s=1.5, c="k", rasterized=True)
+            ax.set_xlim(0.0, width)
+            ax.set_aspect("equal")
+            ax.set_title("eps_acc_p >= %s at %.3f m" % (key, moved[k]),
+                         fontsize=9)
+    fig.suptitle("%s wall, dx %g m, %g m/s: a contour of the accumulated "
+                 "plastic strain grows from the toe (the band deforms "
+                 "toe to surface from %.3f m)"
+                 % (p["mode"], p["dx"], p["wall_velocity"],
+                    row["deforming_band_traced"]), fontsize=10)
+    fig.tight_layout()
+    fig.savefig(png, dpi=90)
+    plt.close(fig)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("runs", nargs="+", help="finished retaining-wall runs")
+    ap.add_argument("--figure", nargs=2, metavar=("RUN_DIR", "PNG"),
+                    action="append", default=[],
+                    help="draw the contours of this run (one of RUN_DIR)")
     ap.add_argument("--result", default=os.path.join(
         HERE, "results", "band_contour_trace.json"))
     args = ap.parse_args(argv)
@@ -69,6 +120,13 @@ def main(argv=None):
         json.dump(dict(levels=LEVELS, paper=PAPER, borja_lai=BORJA_LAI,
                        runs=rows), f, indent=1)
     print("written:", args.result)
+    for run, png in args.figure:
+        row = [r for r, d in zip(rows, args.runs)
+               if os.path.realpath(d) == os.path.realpath(run)]
+        if not row:
+            raise SystemExit("--figure: %s is not among the runs" % run)
+        figure(row[0], png)
+        print("written:", png)
 
 
 if __name__ == "__main__":
