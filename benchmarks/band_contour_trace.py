@@ -1,25 +1,27 @@
 """When a contour of the accumulated plastic strain shows the retaining
-wall's band running from the toe to the surface.
+wall's band running from the toe to near the surface.
 
 geosph traces the band on the strain gained between two outputs, the band
 deforming now (``fully_traced_displacement``): it runs from the toe to the
-surface within 5-10 mm of wall movement.  The paper reads its figures of
-the accumulated plastic strain and reports the band fully traced at 0.08 m
-(active) and 0.65 m (passive).  A contour at a fixed level shows the band
-growing from the toe, where it deforms most, to the surface as slip builds
-its strain up, so the displacement at which it arrives depends on the
-level (``geosph.retaining.strain_traced``).  This script analyses finished
-retaining-wall runs again (none is run here) at the contour levels below
-and writes ``benchmarks/results/band_contour_trace.json``: per run the
-increment trace, the displacement at which each level's contour reaches
-the surface, and the highest level reached by the paper's displacement.
+surface within 5-10 mm of wall movement.  The paper's figures show the
+accumulated plastic strain (and the volumetric strain); it reports the band
+fully traced at 0.08 m (active) and 0.65 m (passive).  A contour at a fixed
+level shows the band growing from the toe, where its strain builds up fastest,
+towards the surface as the slip goes on, so the displacement at which it runs
+from the toe to near the surface (90 % of the slices from 10 % to 90 % of H)
+depends on the level (``geosph.retaining.strain_traced``).  This script
+analyses finished retaining-wall runs again (none is run here; the analysis
+rewrites each run's ``wall_force.csv``) at the levels of ``STRAIN_LEVELS`` and
+writes ``benchmarks/results/band_contour_trace.json``: per run the increment
+trace, the displacement at which each level's contour runs that far, and the
+highest level that does so by the paper's displacement.
 
     python benchmarks/band_contour_trace.py RUN_DIR [RUN_DIR ...]
         [--result FILE] [--figure RUN_DIR PNG ...]
 
 ``--figure RUN_DIR PNG`` (repeatable) draws, for one of the runs, the
 particles above the contour levels 0.05 and 0.1 at a third, two thirds
-and all of the movement at which each reaches the surface
+and all of the movement at which each runs that far
 (``docs/retaining_wall_{active,passive}_band_contours.png``).
 """
 import argparse
@@ -29,16 +31,15 @@ import os
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-LEVELS = (0.01, 0.02, 0.05, 0.08, 0.1, 0.2, 0.3, 0.5)
 #: fully traced [m] in the paper (section 4) and in Borja and Lai's FEM
-#: analysis it quotes
+#: analysis it quotes (their active wall is smooth)
 PAPER = {"active": 0.08, "passive": 0.65}
 BORJA_LAI = {"active": 0.06, "passive": 0.2}
 
 
 def measured(d):
     from geosph import retaining
-    s = retaining.analyse(d, figures=False, levels=LEVELS)
+    s = retaining.analyse(d, figures=False)
     m, p = s["metrics"], s["parameters"]
     at = m["strain_traced_displacement"]
     mode = p["mode"]
@@ -117,7 +118,8 @@ def main(argv=None):
             "  ".join("%s:%s" % (k, "%.3f" % v if v is not None else "-")
                       for k, v in r["contour_traced"].items())))
     with open(args.result, "w") as f:
-        json.dump(dict(levels=LEVELS, paper=PAPER, borja_lai=BORJA_LAI,
+        from geosph.retaining import STRAIN_LEVELS
+        json.dump(dict(levels=STRAIN_LEVELS, paper=PAPER, borja_lai=BORJA_LAI,
                        runs=rows), f, indent=1)
     print("written:", args.result)
     for run, png in args.figure:

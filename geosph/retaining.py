@@ -53,14 +53,15 @@ Contour trace
     A figure of the accumulated plastic strain shows the band later: the
     band deforms along its whole length from the first millimetres, but
     its strain builds up with the slip, fastest at the toe, so a contour
-    at a fixed level grows from the toe to the surface.
+    at a fixed level grows from the toe towards the surface.
     :func:`strain_traced` traces the band on the particles above a level
     (the same chain, the same 90 %), and ``strain_traced_displacement``
     records, per level of ``STRAIN_LEVELS``, the first output at which it
-    runs that far.  Pulled away (Table 1, dx 0.1, 0.01 m/s) the 0.05,
-    0.08 and 0.1 contours reach the surface at 0.045, 0.075 and 0.10 m
+    runs that far (to about 0.82-0.9 H).  Pulled away (Table 1, dx 0.1,
+    0.01 m/s) the 0.05, 0.08 and 0.1 contours do so at 0.045, 0.075 and
+    0.10 m
     (the paper's band is fully traced at 0.08 m); pushed in, at 0.10,
-    0.15 and 0.20 m, and 0.5 at 0.525 m (the paper: 0.65 m), so no one
+    0.15 and 0.20 m, and 0.5 at 0.525 m (the paper: 0.65 m): no one
     level gives both of the paper's displacements
     (``benchmarks/band_contour_trace.py``).
 Deforming band
@@ -103,6 +104,7 @@ from .materials import (DruckerPrager, arthur_angle, coulomb_angle,
 from .restart import one_per_step, output_count
 
 __all__ = ["MOBILE", "WallForce", "band_centres", "band_angle",
+           "strain_traced", "STRAIN_LEVELS",
            "limit_values", "at_rest_force", "retained_height",
            "mobilised_delta", "backfill_surface", "deformed_bound",
            "analyse"]
@@ -248,16 +250,19 @@ def _region(soil, wall_x, length, dx):
 
 
 def band_centres(soil, wall_x, length, height, dx, h, zmin=0.05, zmax=0.95,
-                 values=None, floor=0.0):
+                 values=None, threshold=None):
     """Band centre points ``(x, y)`` per horizontal slice between ``zmin H``
     and ``zmax H`` (see module docstring), and the threshold used.
-    ``values`` replaces ``eps_acc_p`` (e.g. by its increment); ``floor``
-    raises the threshold to at least that value (a contour level)."""
+    ``values`` replaces ``eps_acc_p`` (e.g. by its increment);
+    ``threshold`` replaces the rule relative to the field (half its 99th
+    percentile) by a fixed value, a contour level: then only particles
+    above it place and weight the centres."""
     eps = soil.eps_acc_p if values is None else values
     reg = _region(soil, wall_x, length, dx) & (soil.y0 > 2 * dx)
     if not reg.any():
         return np.zeros((0, 2)), 0.0
-    thr = max(0.5 * np.percentile(eps[reg], 99), floor)
+    thr = (0.5 * np.percentile(eps[reg], 99) if threshold is None
+           else threshold)
     pts = []
     for y0 in np.arange(zmin * height, zmax * height, dx):
         row = reg & (soil.y >= y0) & (soil.y < y0 + dx)
@@ -383,23 +388,24 @@ def traced_fraction(pts, height, dx, h, lo=0.1, hi=0.9):
 
 #: contour levels of the accumulated plastic strain at which the band's
 #: trace is recorded (``strain_traced_displacement``)
-STRAIN_LEVELS = (0.01, 0.02, 0.05, 0.1, 0.2, 0.5)
+STRAIN_LEVELS = (0.01, 0.02, 0.05, 0.08, 0.1, 0.2, 0.3, 0.5)
 
 
 def strain_traced(soil, wall_x, length, height, dx, h, levels=STRAIN_LEVELS):
-    """For each contour level of ``eps_acc_p``, whether the band reaches it
-    along its whole length: a chain of centres (:func:`band_chain`) of
-    slices whose strain peaks above the level, in a share ``TRACED`` of
-    the slices from 10 % to 90 % of H -- the band a contour plot of the
-    accumulated plastic strain at that level shows running from the toe to
-    the surface.  A field that does not concentrate (:func:`localised`)
-    has no band at any level."""
+    """For each contour level of ``eps_acc_p``, whether the band is above
+    it from the toe to near the surface: a chain of centres
+    (:func:`band_chain`; each the mean x of the particles above the level
+    near the slice's peak) in a share ``TRACED`` of the slices from 10 %
+    to 90 % of H, so the contour may end at about 0.82 H -- the band a
+    contour plot of the accumulated plastic strain at that level shows
+    running from the toe to the surface.  A field that does not
+    concentrate (:func:`localised`) has no band at any level."""
     if not localised(soil.eps_acc_p, soil, wall_x, length, dx):
         return [False] * len(levels)
     out = []
     for level in levels:
         pts, _ = band_centres(soil, wall_x, length, height, dx, h,
-                              floor=level)
+                              threshold=level)
         share = _chain_share(band_chain(pts, height, dx, h), height, dx)
         out.append(bool(share >= TRACED))
     return out
@@ -527,8 +533,8 @@ def analyse(directory, params=None, figures=True, levels=STRAIN_LEVELS):
     # final state is written): an increment over a few steps says little
     close = _just_before_next(files)
     was_traced = False
-    # the first displacement at which the accumulated strain reaches each
-    # contour level along the whole band
+    # the first displacement at which a contour of the accumulated strain
+    # at each level shows the band from the toe to near the surface
     level_at = {"%g" % lev: None for lev in levels}
     for f, skip in zip(files, close):
         data = load(f)

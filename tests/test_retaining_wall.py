@@ -410,7 +410,7 @@ def test_strain_traced_is_the_band_a_contour_plot_shows():
     whose accumulated plastic strain falls from 0.1 at the toe to 0.05 at
     the surface, as a band loaded from its toe does.  A contour at 0.05
     shows it from the toe to above 82 % of H (the 90 % of the slices from
-    10 % to 90 % of H the trace asks for): traced; at 0.08 it ends at 40 %
+    10 % to 90 % of H the trace asks for): traced; at 0.08 it ends at 35-40 %
     of H, at 0.1 nowhere: not traced.  The same strain spread evenly over
     the backfill concentrates nowhere: no band at any level."""
     from types import SimpleNamespace
@@ -430,33 +430,48 @@ def test_strain_traced_is_the_band_a_contour_plot_shows():
         True, True, False, False]
     assert strain_traced(soil(np.full_like(x, 0.2)), 0.0, L, H, dx, h,
                          levels=(0.02, 0.1)) == [False, False]
+    # a level is the contour at that level, whatever the field's peak: the
+    # band three times as strong (0.3 at the toe, 0.15 at the surface) and
+    # its lowest 1.5 m three times more again puts half the field's 99th
+    # percentile, the band detector's own threshold, at 0.28; the band is
+    # above 0.15 from the toe to the surface (traced) and above 0.2 only
+    # to 67 % of H (not)
+    strong = 3.0 * band * np.where(y < 1.5, 3.0, 1.0)
+    assert strain_traced(soil(strong), 0.0, L, H, dx, h,
+                         levels=(0.15, 0.2)) == [True, False]
 
 
 def test_band_shows_in_a_strain_contour_long_after_it_deforms(active, passive):
     """The band deforms from the toe to the surface within 10 mm of wall
     movement (the trace of the strain increment, fully_traced), but a
-    contour of the accumulated plastic strain shows it running that far
-    only once the slip along it has built the strain up: the band seems to
-    propagate from the toe, where it deforms most, to the surface, as the
-    paper describes.  In a perfectly plastic band of fixed width the
-    strain grows in proportion to the slip, so each level is reached at a
-    wall movement about proportional to it: measured here, active 0.02 /
-    0.05 / 0.1 at 0.035 / 0.075 / 0.155 m (steps of 2.1x and 2.1x), passive
-    0.05 / 0.1 at 0.14 / 0.24 m; at the paper's setting active 0.045 m at
-    0.05 and 0.10 m at 0.1 (the paper's band is fully traced at 0.08 m),
-    passive 0.1 and 0.2 m.  Asserted: the 0.05 contour reaches the surface
-    at least 3x later than the deforming band (7.5x measured); from level
-    to level the displacement grows 1.5-3.5 times (the levels' ratios, 2.5
-    and 2, with no offset; the onset takes some off); and the pushed wall
-    needs at least 1.3x the pulled wall's movement at each level (1.9x and
-    1.6x measured; rigid wedges on bands at 36 and 52 deg slip 1.24 and
-    1.62 times the wall's movement, 1.31x apart from that alone; the
-    paper: the passive band needs more movement, as the Terzaghi and
-    Princeton tests)."""
+    contour of the accumulated plastic strain shows it that far only once
+    the slip along it has built the strain up, and it grows from the toe,
+    where the strain builds up fastest, towards the surface, as the paper
+    describes its band (the soil above the band yields too, so the slip is
+    not that of a rigid wedge, uniform along the band).  Once the band has
+    formed its strain grows about in proportion to the wall's movement, so
+    each level is reached at a movement about in proportion to it.
+    Measured here: active 0.02 / 0.05 / 0.08 at 0.035 / 0.075 / 0.12 m
+    (2.14x and 1.60x for levels 2.5x and 1.6x apart), passive 0.05 / 0.08
+    at 0.14 / 0.18 m; at the paper's setting active 0.045 m at 0.05 and
+    0.075 m at 0.08 (the paper's band is fully traced at 0.08 m).
+    Asserted: the 0.05 contour arrives at least 3x later than the
+    deforming band's trace (7.5x measured); from level to level the
+    movement grows by 0.6-1.4 times the ratio of the levels (0.86 and 1.00
+    measured; the onset, at about 0.01 m, lowers it, and the 5 mm output
+    spacing quantises 0.035 m by 15 %); the pushed wall needs at least
+    1.3x the pulled wall's movement at each level (1.87x and 1.50x
+    measured).  1.3x is what the mean slip alone gives: a rigid wedge on
+    a band at 36 deg slips 1.24 times the wall's movement, at 52 deg 1.62
+    times; the paper, and the Terzaghi and Princeton tests it cites: the
+    passive band needs more movement."""
     ma, mp = active[1]["metrics"], passive[1]["metrics"]
     la, lp = ma["strain_traced_displacement"], mp["strain_traced_displacement"]
+    assert None not in (la["0.02"], la["0.05"], la["0.08"]), la
+    assert None not in (lp["0.05"], lp["0.08"]), lp
     assert la["0.05"] >= 3.0 * ma["fully_traced_displacement"]
-    for lo, hi in (("0.02", "0.05"), ("0.05", "0.1")):
-        assert 1.5 < la[hi] / la[lo] < 3.5, (lo, hi, la)
-    for level in ("0.05", "0.1"):
+    for lo, hi in (("0.02", "0.05"), ("0.05", "0.08")):
+        growth = (la[hi] / la[lo]) / (float(hi) / float(lo))
+        assert 0.6 < growth < 1.4, (lo, hi, la)
+    for level in ("0.05", "0.08"):
         assert lp[level] > 1.3 * la[level], (level, la, lp)

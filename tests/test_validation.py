@@ -32,12 +32,14 @@ def test_active_retaining_wall_paper_resolution(tmp_path):
         abs(m["band_angle_surface_deg"] - ref["coulomb_angle"])
     assert m["localisation_onset_displacement"] <= 0.02
     # the band deforms from the toe to the surface within 10 mm; a contour
-    # of its accumulated plastic strain at 0.05 / 0.1 reaches the surface
-    # at 0.045 / 0.10 m (measured 2026-12-14 on the 2026-12-13 run), on
-    # either side of the paper's "fully traced after 0.08 m"
+    # of its accumulated plastic strain at 0.05 / 0.08 / 0.1 shows it from
+    # the toe to near the surface at 0.045 / 0.075 / 0.10 m (measured
+    # 2026-12-14 on the 2026-12-13 run), about the paper's "fully traced
+    # after 0.08 m" at 0.08
     level = m["strain_traced_displacement"]
     assert m["fully_traced_displacement"] <= 0.0101
     assert level["0.05"] < 0.08 <= level["0.1"] * (1 + 1e-3)
+    assert abs(level["0.08"] - 0.08) <= 0.0101
     assert abs(m["Pn_final"] - ref["coulomb_Pn"]) < 0.15 * ref["coulomb_Pn"]
     # on the soil still against the wall (it subsides 13 cm) P_n is at the
     # kinematic bound of the friction it mobilises: 0.4 % above, measured
@@ -90,13 +92,14 @@ def test_passive_retaining_wall_paper_resolution(passive_wall):
     assert m["fully_traced_displacement"] is not None
     assert 25.0 < m["band_angle_surface_deg"] < ref["roscoe_angle"]
     # the pushed wall needs about twice the pulled wall's movement for a
-    # contour of the band's strain to reach the surface (0.05 / 0.1 at
-    # 0.10 / 0.20 m against 0.045 / 0.10 m, measured 2026-12-14 on the
-    # 2026-12-13 runs); the paper's 0.65 m is where the 0.5 contour arrives
-    # (0.525 m): geosph's passive band builds up sooner than the paper's
+    # contour of the band's strain to show it from the toe to near the
+    # surface (0.05 / 0.08 / 0.1 at 0.10 / 0.15 / 0.20 m against 0.045 /
+    # 0.075 / 0.10 m, measured 2026-12-14 on the 2026-12-13 runs; outputs
+    # every 25 mm after 0.1 m); the 0.5 contour arrives at 0.525 m, before
+    # the paper's 0.65 m
     level = m["strain_traced_displacement"]
-    assert 0.08 < level["0.05"] < 0.12 and 0.15 < level["0.1"] < 0.25
-    assert level["0.5"] is not None and level["0.5"] < 0.65
+    assert 0.08 < level["0.05"] < 0.13 and 0.15 < level["0.1"] < 0.25
+    assert level["0.5"] is not None and 0.45 < level["0.5"] < 0.65
 
 
 def test_passive_deforming_band_turns(passive_wall):
