@@ -259,11 +259,12 @@ def analyse(directory):
           "N/m" % (m["band_angle_surface_deg"], ref["arthur_angle"],
                    m["Pn_final"]))
     full = m["fully_traced_displacement"]
-    print("band deforming from the toe to the surface from %s; the "
-          "accumulated plastic strain reaches %s along the whole band" % (
+    print("band deforming from the toe to the surface from %s; contours "
+          "of the accumulated plastic strain carry it to near the surface "
+          "(level: from) %s" % (
               "%.3f m" % full if full is not None else "- (never)",
-              ", ".join("%s at %s" % (k, "%.3f m" % v if v is not None
-                                      else "- (never)")
+              ", ".join("%s: %s" % (k, "%.3f m" % v if v is not None
+                                    else "never")
                         for k, v in m["strain_traced_displacement"].items())))
     turning = [(b["wall_displacement"], b["band_angle_deg"])
                for b in summary["band_history"]

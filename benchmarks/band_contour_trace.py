@@ -7,22 +7,23 @@ surface within 5-10 mm of wall movement.  The paper's figures show the
 accumulated plastic strain (and the volumetric strain); it reports the band
 fully traced at 0.08 m (active) and 0.65 m (passive).  A contour at a fixed
 level shows the band growing from the toe, where its strain builds up fastest,
-towards the surface as the slip goes on, so the displacement at which it runs
-from the toe to near the surface (90 % of the slices from 10 % to 90 % of H)
-depends on the level (``geosph.retaining.strain_traced``).  This script
-analyses finished retaining-wall runs again (none is run here; the analysis
-rewrites each run's ``wall_force.csv``) at the levels of ``STRAIN_LEVELS`` and
-writes ``benchmarks/results/band_contour_trace.json``: per run the increment
-trace, the displacement at which each level's contour runs that far, and the
-highest level that does so by the paper's displacement.
+towards the surface as the slip goes on (pushed in: along the base, then up
+from it), so the displacement at which it carries the band over 90 % of the
+slices from 10 % to 90 % of H depends on the level
+(``geosph.retaining.strain_traced``).  This script analyses finished
+retaining-wall runs again (none is run here; the analysis rewrites each run's
+``wall_force.csv``) at the levels of ``STRAIN_LEVELS`` and writes
+``benchmarks/results/band_contour_trace.json``: per run the increment trace,
+the displacement at which each level's contour runs that far, and the highest
+level that does so by the paper's displacement.
 
     python benchmarks/band_contour_trace.py RUN_DIR [RUN_DIR ...]
         [--result FILE] [--figure RUN_DIR PNG ...]
 
 ``--figure RUN_DIR PNG`` (repeatable) draws, for one of the runs, the
-particles above the contour levels 0.05 and 0.1 at a third, two thirds
-and all of the movement at which each runs that far
-(``docs/retaining_wall_{active,passive}_band_contours.png``).
+particles above the contour levels 0.05, 0.1 and 0.5 (those it reached)
+at a third, two thirds and all of the movement at which each runs that
+far (``docs/retaining_wall_{active,passive}_band_contours.png``).
 """
 import argparse
 import json
@@ -58,9 +59,10 @@ def measured(d):
                                                      if by_paper else None))
 
 
-def figure(row, png, levels=("0.05", "0.1")):
+def figure(row, png, levels=("0.05", "0.1", "0.5")):
     """The band as contours of ``eps_acc_p`` show it, growing from the toe
-    (see the module docstring)."""
+    (see the module docstring): one row per level of ``levels`` that the
+    run reached."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -74,6 +76,10 @@ def figure(row, png, levels=("0.05", "0.1")):
     moved = [p["wall_velocity"] * float(load(f)["solver_data"]["t"])
              for f in files]
     width = min(p["length"], 8.0 if p["mode"] == "active" else 12.0)
+    levels = [k for k in levels if row["contour_traced"].get(k) is not None]
+    if not levels:
+        raise SystemExit("--figure: %s reaches none of the levels drawn"
+                         % row["run"])
     fig, axes = plt.subplots(len(levels), 3, figsize=(12, 2.4 * len(levels)),
                              squeeze=False)
     for ax_row, key in zip(axes, levels):
@@ -89,10 +95,12 @@ def figure(row, png, levels=("0.05", "0.1")):
             ax.set_aspect("equal")
             ax.set_title("eps_acc_p >= %s at %.3f m" % (key, moved[k]),
                          fontsize=9)
+    grows = ("from the toe" if p["mode"] == "active" else
+             "along the base, then up from it")
     fig.suptitle("%s wall, dx %g m, %g m/s: a contour of the accumulated "
-                 "plastic strain grows from the toe (the band deforms "
-                 "toe to surface from %.3f m)"
-                 % (p["mode"], p["dx"], p["wall_velocity"],
+                 "plastic strain grows %s\n(the band deforms from the toe "
+                 "to the surface from %.3f m)"
+                 % (p["mode"], p["dx"], p["wall_velocity"], grows,
                     row["deforming_band_traced"]), fontsize=10)
     fig.tight_layout()
     fig.savefig(png, dpi=90)

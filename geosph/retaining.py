@@ -394,8 +394,8 @@ STRAIN_LEVELS = (0.01, 0.02, 0.05, 0.08, 0.1, 0.2, 0.3, 0.5)
 def strain_traced(soil, wall_x, length, height, dx, h, levels=STRAIN_LEVELS):
     """For each contour level of ``eps_acc_p``, whether the band is above
     it from the toe to near the surface: a chain of centres
-    (:func:`band_chain`; each the mean x of the particles above the level
-    near the slice's peak) in a share ``TRACED`` of the slices from 10 %
+    (:func:`band_chain`; each the strain-weighted mean x of the particles
+    above the level near the slice's peak) in a share ``TRACED`` of the slices from 10 %
     to 90 % of H, so the contour may end at about 0.82 H -- the band a
     contour plot of the accumulated plastic strain at that level shows
     running from the toe to the surface.  A field that does not
@@ -542,10 +542,11 @@ def analyse(directory, params=None, figures=True, levels=STRAIN_LEVELS):
         rows.append(r)
         soil = data["arrays"]["soil"]
         heights.append(retained_height(soil, sign * r[1], dx))
-        if None in level_at.values():
-            for lev, ok in zip(levels, strain_traced(
-                    soil, sign * r[1], L, H, dx, h, levels)):
-                if ok and level_at["%g" % lev] is None:
+        pending = [lev for lev in levels if level_at["%g" % lev] is None]
+        if pending:
+            for lev, ok in zip(pending, strain_traced(
+                    soil, sign * r[1], L, H, dx, h, pending)):
+                if ok:
                     level_at["%g" % lev] = r[1]
         # (outputs land on their displacement to about 1e-4 of it)
         due = False

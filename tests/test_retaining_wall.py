@@ -458,10 +458,10 @@ def test_band_shows_in_a_strain_contour_long_after_it_deforms(active, passive):
     Asserted: the 0.05 contour arrives at least 3x later than the
     deforming band's trace (7.5x measured); from level to level the
     movement grows by 0.6-1.4 times the ratio of the levels (0.86 and 1.00
-    measured; the onset, at about 0.01 m, lowers it, and the 5 mm output
-    spacing quantises 0.035 m by 15 %); the pushed wall needs at least
-    1.3x the pulled wall's movement at each level (1.87x and 1.50x
-    measured).  1.3x is what the mean slip alone gives: a rigid wedge on
+    measured; the band's formation -- onset 0.005 m, trace 0.010 m --
+    lowers it, and the 5 mm output spacing quantises 0.035 m by 15 %);
+    the pushed wall needs at least 1.3x the pulled wall's movement at
+    each level (1.87x and 1.50x measured).  1.3x is what the mean slip alone gives: a rigid wedge on
     a band at 36 deg slips 1.24 times the wall's movement, at 52 deg 1.62
     times; the paper, and the Terzaghi and Princeton tests it cites: the
     passive band needs more movement."""
