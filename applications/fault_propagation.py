@@ -274,6 +274,10 @@ def analyse(directory):
     m = summary["metrics"]
     print("critical slip d_cr = %s m (d_cr/H = %s); final surface angle %s "
           "deg" % (m["d_cr"], m["d_cr_over_H"], m["theta_final_deg"]))
+    print("contours of the accumulated plastic strain join the tip to the "
+          "surface (level: slip) %s" % ", ".join(
+              "%s: %s" % (k, "%.2f m" % v if v is not None else "never")
+              for k, v in m["d_cr_contour"].items()))
     return summary
 
 

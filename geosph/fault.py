@@ -27,6 +27,13 @@ Band origin
     The first output slip at which the band joined to the tip contains a
     particle of the top row (the row that started at the surface).
     Its resolution is the output spacing, recorded in the summary.
+    ``d_cr_contour`` gives, per level of ``CONTOUR_LEVELS``, the first
+    output slip at which the particles whose accumulated plastic strain
+    is at least that level join the tip to the top row: the band reaching
+    the surface in a contour plot of ``eps_acc_p``.  It comes later: the
+    30-degree reverse fault at dx 1 m reaches d_cr at 1.9-2.0 m and its
+    0.01 contour at 2.1 m (0.05: 3.0-3.5 m), so the paper's 1.0 m is not
+    a reading of such a figure.
 Surface angle ``Theta`` and rupture position ``s``
     In each horizontal slice (height dx) between 5 % and 35 % of H below
     the surface, the centre of the synthetic band is the increment-weighted
@@ -71,6 +78,8 @@ BAND_FRACTION = 0.3
 WINDOW_SLIP = 0.0125
 #: near-surface window for the band angle, fractions of H below the surface
 WINDOW = (0.05, 0.35)
+#: contour levels of the accumulated plastic strain for ``d_cr_contour``
+CONTOUR_LEVELS = (0.01, 0.02, 0.05, 0.1, 0.2)
 
 
 def read_params(directory):
@@ -162,6 +171,18 @@ def top_row(soil, params):
     top = np.full(col.max() + 1, -np.inf)
     np.maximum.at(top, col, soil.y0)
     return soil.y0 > top[col] - 0.5 * dx
+
+
+def contour_reaches_surface(soil, params, slip, level):
+    """Whether the particles whose accumulated plastic strain is at least
+    ``level`` (away from the side walls) join the fault tip to the top row:
+    the band reaching the surface as a contour plot of ``eps_acc_p`` at
+    that level shows it."""
+    dx, L = params["dx"], params["length"]
+    inside = (soil.x0 > 3 * dx) & (soil.x0 < L - 3 * dx)
+    mask = (np.asarray(soil.eps_acc_p) >= level) & inside
+    joined = joined_to_tip(soil, mask, params, slip)
+    return bool(np.any(joined & top_row(soil, params)))
 
 
 def surface_height(soil, params):
@@ -285,9 +306,14 @@ def analyse(directory, params=None, figures=True):
     rows, prof = [], []
     d_cr = None
     start = None
+    contour = {"%g" % lev: None for lev in CONTOUR_LEVELS}
     for k, (slip, soil, wall) in enumerate(series):
         if slip <= 0:
             continue
+        for lev in CONTOUR_LEVELS:
+            if (contour["%g" % lev] is None
+                    and contour_reaches_surface(soil, params, slip, lev)):
+                contour["%g" % lev] = slip
         prev = _window_start(series, k, WINDOW_SLIP * H)
         inc = band_increment(soil, prev)
         band = band_mask(soil, inc, params)
@@ -328,6 +354,7 @@ def analyse(directory, params=None, figures=True):
     metrics = dict(
         d_cr=d_cr, d_cr_over_H=d_cr / H if d_cr is not None else None,
         d_cr_resolution=_resolution(rows, d_cr),
+        d_cr_contour=contour,
         band_start=start, theta_final_deg=band_last.get("theta_deg"),
         theta_first_deg=thetas[0] if thetas else None,
         theta_to_principal_final_deg=band_last.get("theta_to_principal_deg"),

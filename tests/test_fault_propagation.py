@@ -96,6 +96,16 @@ def test_reverse_fault_needs_more_slip_to_rupture(extension, contraction):
     assert de is not None and dc is not None
     # more than two output spacings apart, so not an artefact of sampling
     assert dc > de + 2 * extension[0]["metrics"]["d_cr_resolution"]
+    # the same read from contours of the accumulated plastic strain, as a
+    # figure shows the band reaching the surface: at 0.01 / 0.02 / 0.05
+    # measured 0.4 / 0.7 / 1.3 m in extension, 1.7 / 2.1 / 2.7 m in
+    # contraction (the extension run stops at 2 m, so 0.1 is not reached)
+    ce = extension[0]["metrics"]["d_cr_contour"]
+    cc = contraction[0]["metrics"]["d_cr_contour"]
+    for level in ("0.01", "0.02", "0.05"):
+        assert ce[level] is not None and cc[level] is not None, (ce, cc)
+        assert cc[level] > ce[level] + \
+            2 * extension[0]["metrics"]["d_cr_resolution"], (level, ce, cc)
 
 
 @pytest.mark.parametrize("which", ["extension", "contraction"])
