@@ -48,7 +48,7 @@ def measured(d):
                 if v is not None and v <= PAPER[mode] * (1 + 1e-3)]
     return dict(run=os.path.relpath(d, os.path.dirname(HERE)), mode=mode,
                 dx=p["dx"], wall_velocity=p["wall_velocity"],
-                start=p.get("start"),
+                start=p.get("start"), wall_friction=p.get("wall_friction"),
                 final_wall_displacement=m["final_wall_displacement"],
                 localisation_onset=m["localisation_onset_displacement"],
                 deforming_band_traced=m["fully_traced_displacement"],
