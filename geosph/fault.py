@@ -30,10 +30,10 @@ Band origin
     ``d_cr_contour`` gives, per level of ``CONTOUR_LEVELS``, the first
     output slip at which the particles whose accumulated plastic strain
     is at least that level join the tip to the top row: the band reaching
-    the surface in a contour plot of ``eps_acc_p``.  It comes later: the
-    30-degree reverse fault at dx 1 m reaches d_cr at 1.9-2.0 m and its
-    0.01 contour at 2.1 m (0.05: 3.0-3.5 m), so the paper's 1.0 m is not
-    a reading of such a figure.
+    the surface in a contour plot of ``eps_acc_p``.  The 30-degree reverse
+    fault at dx 1 m reaches d_cr at 1.9-2.0 m, its 0.001 contour at
+    1.6-1.7 m, 0.01 at 2.1 m, 0.05 at 3.0-3.5 m: no level gives the
+    paper's 1.0 m, so that is not a matter of reading such a figure.
 Surface angle ``Theta`` and rupture position ``s``
     In each horizontal slice (height dx) between 5 % and 35 % of H below
     the surface, the centre of the synthetic band is the increment-weighted
@@ -79,7 +79,7 @@ WINDOW_SLIP = 0.0125
 #: near-surface window for the band angle, fractions of H below the surface
 WINDOW = (0.05, 0.35)
 #: contour levels of the accumulated plastic strain for ``d_cr_contour``
-CONTOUR_LEVELS = (0.01, 0.02, 0.05, 0.1, 0.2)
+CONTOUR_LEVELS = (0.001, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2)
 
 
 def read_params(directory):

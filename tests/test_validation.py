@@ -195,14 +195,15 @@ def test_fault_contraction_30_critical_slip_paper(contraction_30):
 
 
 def test_fault_contraction_30_contour_reaches_surface_later(contraction_30):
-    """Read from a figure of the accumulated plastic strain, the band would
-    reach the surface later still: the 0.01 contour joins the tip to the
-    surface at 2.1 m (dx 1 m at 0.1 m/s and at the paper's 0.01 m/s;
-    d_cr 1.9 and 2.0 m; measured 2026-12-14 on the stored trade-off runs),
-    so the paper's 1.0 m is not a matter of reading such a figure."""
+    """Read from a figure of the accumulated plastic strain, the band
+    reaches the surface no sooner than 1.6 m at any level: the 0.001
+    contour joins the tip to the surface at 1.6-1.7 m, 0.01 at 2.1 m (dx
+    1 m at 0.1 m/s and at the paper's 0.01 m/s; d_cr 1.9 and 2.0 m;
+    measured 2026-12-14 on the stored trade-off runs), so the paper's
+    1.0 m is not a matter of reading such a figure."""
     m = contraction_30["metrics"]
     assert m["d_cr_contour"]["0.01"] >= m["d_cr"]
-    assert m["d_cr_contour"]["0.01"] > 1.5
+    assert m["d_cr_contour"]["0.001"] > 1.0 + 3 * m["d_cr_resolution"]
 
 
 def test_fault_contraction_30_band_rotates(contraction_30):
