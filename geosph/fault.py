@@ -125,12 +125,16 @@ def band_increment(soil, previous):
 def band_mask(soil, inc, params):
     """Band particles: increment above ``BAND_FRACTION`` of its 99th
     percentile, away from the side walls."""
-    dx, L = params["dx"], params["length"]
     ref = np.percentile(inc, 99.0)
     if not ref > 0:
         return np.zeros(len(inc), dtype=bool)
-    inside = (soil.x0 > 3 * dx) & (soil.x0 < L - 3 * dx)
-    return (inc > BAND_FRACTION * ref) & inside
+    return (inc > BAND_FRACTION * ref) & _away_from_side_walls(soil, params)
+
+
+def _away_from_side_walls(soil, params):
+    """Particles that started farther than 3 dx from the side walls."""
+    dx, L = params["dx"], params["length"]
+    return (soil.x0 > 3 * dx) & (soil.x0 < L - 3 * dx)
 
 
 def joined_to_tip(soil, mask, params, slip):
@@ -178,9 +182,8 @@ def contour_reaches_surface(soil, params, slip, level):
     ``level`` (away from the side walls) join the fault tip to the top row:
     the band reaching the surface as a contour plot of ``eps_acc_p`` at
     that level shows it."""
-    dx, L = params["dx"], params["length"]
-    inside = (soil.x0 > 3 * dx) & (soil.x0 < L - 3 * dx)
-    mask = (np.asarray(soil.eps_acc_p) >= level) & inside
+    mask = ((np.asarray(soil.eps_acc_p) >= level)
+            & _away_from_side_walls(soil, params))
     joined = joined_to_tip(soil, mask, params, slip)
     return bool(np.any(joined & top_row(soil, params)))
 
@@ -253,7 +256,7 @@ def marker_continuity(soil, params, band=None):
     col = np.floor(soil.x / width).astype(int)
     skip = set(col[band]) if band is not None else set()
     skip |= {c - 1 for c in skip} | {c + 1 for c in skip}
-    inside = (soil.x0 > 3 * dx) & (soil.x0 < params["length"] - 3 * dx)
+    inside = _away_from_side_walls(soil, params)
     worst = 0.0
     for k in range(1, int(params["markers"])):
         prev = None
@@ -388,8 +391,8 @@ def band_origin(soil, params, slip):
     """Where the band started: the largest accumulated plastic strain in
     the lower half of the layer (away from the side walls), at ``slip``
     (the critical slip).  Strain piles up longest where the band began."""
-    H, dx, L = params["height"], params["dx"], params["length"]
-    lower = (soil.y < 0.5 * H) & (soil.x0 > 3 * dx) & (soil.x0 < L - 3 * dx)
+    lower = (soil.y < 0.5 * params["height"]) & \
+        _away_from_side_walls(soil, params)
     i = int(np.argmax(np.where(lower, soil.eps_acc_p, -1.0)))
     tx, ty = tip_position(params, slip)
     return dict(slip=slip, x=float(soil.x[i]), y=float(soil.y[i]),

@@ -59,10 +59,9 @@ Contour trace
     records, per level of ``STRAIN_LEVELS``, the first output at which it
     runs that far (to about 0.82-0.9 H).  Pulled away (Table 1, dx 0.1,
     0.01 m/s) the 0.05, 0.08 and 0.1 contours do so at 0.045, 0.075 and
-    0.10 m
-    (the paper's band is fully traced at 0.08 m); pushed in, at 0.10,
-    0.15 and 0.20 m, and 0.5 at 0.525 m (the paper: 0.65 m): no one
-    level gives both of the paper's displacements
+    0.10 m (the paper's band is fully traced at 0.08 m); pushed in, at
+    0.10, 0.15 and 0.20 m, and 0.5 at 0.525 m (the paper: 0.65 m): no
+    one level gives both of the paper's displacements
     (``benchmarks/band_contour_trace.py``).
 Deforming band
     At every output where the increment is traced so, as it was at the
@@ -395,10 +394,10 @@ def strain_traced(soil, wall_x, length, height, dx, h, levels=STRAIN_LEVELS):
     """For each contour level of ``eps_acc_p``, whether the band is above
     it from the toe to near the surface: a chain of centres
     (:func:`band_chain`; each the strain-weighted mean x of the particles
-    above the level near the slice's peak) in a share ``TRACED`` of the slices from 10 %
-    to 90 % of H, so the contour may end at about 0.82 H -- the band a
-    contour plot of the accumulated plastic strain at that level shows
-    running from the toe to the surface.  A field that does not
+    above the level near the slice's peak) in a share ``TRACED`` of the
+    slices from 10 % to 90 % of H, so the contour may end at about 0.82 H
+    -- the band a contour plot of the accumulated plastic strain at that
+    level shows running from the toe to the surface.  A field that does not
     concentrate (:func:`localised`) has no band at any level."""
     if not localised(soil.eps_acc_p, soil, wall_x, length, dx):
         return [False] * len(levels)
