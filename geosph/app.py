@@ -25,6 +25,48 @@ from .restart import (PARTIAL, Interrupted, Interrupter, Snapshot,
                       install_atomic_output, latest_output, read_extra_state)
 from .validate import UserError
 
+
+#: PySPH's start-up lines that geosph's own lines restate: logged, not
+#: printed ("No of particles:" blocks too)
+BANNER_LOGGED_ONLY = ("Generating output in ", "Run took: ")
+
+
+class _CompileCounter(object):
+    """Counts the generated modules compyle compiles in this process."""
+
+    def __init__(self):
+        self.count = 0
+
+
+_COMPILES = _CompileCounter()
+
+
+def _watch_compiles():
+    """Count compiles where compyle decides them (``ExtModule.build``
+    compiles when forced or when its module is missing or stale), so the
+    count does not depend on the log level."""
+    from compyle.ext_module import ExtModule
+    if getattr(ExtModule.build, "geosph_counts", False):
+        return
+    build = ExtModule.build
+
+    def counted_build(self, force=False):
+        if force or self.should_recompile():
+            _COMPILES.count += 1
+        return build(self, force)
+    counted_build.geosph_counts = True
+    ExtModule.build = counted_build
+
+
+def setup_line(seconds, compiled):
+    """The set-up line geosph prints: its time, and whether it compiled
+    generated code (on any rank)."""
+    text = "geosph: set up in %.1f s" % seconds
+    if compiled:
+        text += (" (compiling the equations: a first run of this code or "
+                 "build; later runs reuse the compiled modules)")
+    return text
+
 __all__ = ["GeoApplication", "UserError", "option_value", "resume_elsewhere",
            "strip_options", "strip_run_location"]
 
@@ -420,6 +462,8 @@ class GeoApplication(Application):
     # -- running -------------------------------------------------------------
     def run(self, argv=None):
         """Set up and solve; bad input ends with one line and status 2."""
+        _watch_compiles()
+        self._compiles_at_start = _COMPILES.count
         try:
             self.setup(argv)
             self._restore_restart_state()
@@ -680,14 +724,52 @@ class GeoApplication(Application):
         every side (scenes with far-moving parts override)."""
         return padded_box(self.particles, pad=1.0, comm=self.mpi_comm)
 
+    def solve(self):
+        """PySPH's solve without its progress bar: geosph's own lines
+        (``geosph/progress.py``) say how far a stage is, and on a terminal
+        the bar's last frame would stay between them."""
+        solver = self.solver
+        solve = solver.solve
+        solver.solve = lambda show_progress=True: solve(show_progress=False)
+        try:
+            super().solve()
+        finally:
+            del solver.solve
+
     def _message(self, msg):
         """PySPH's messages: printed by rank 0 only (PySPH prints ranks 0
-        and 1, the same lines twice); every rank still logs them."""
+        and 1, the same lines twice, each behind "Rank N:"); every rank
+        still logs them.  Its start-up banner, which geosph's own lines
+        restate (the folder, the particle counts, the run's time), is
+        logged only; its set-up time is printed as one geosph line that
+        says when the equations were compiled in it; every printed line
+        begins with "geosph:"."""
+        from pysph.solver.application import logger
+        compiled = None
+        if msg.startswith("Setup took: "):
+            # every rank says this at the same point of the set-up; the
+            # rank that compiled may not be rank 0
+            compiled = _COMPILES.count > getattr(self, "_compiles_at_start",
+                                                 _COMPILES.count)
+            if self.mpi_comm is not None:
+                compiled = bool(self.mpi_comm.allreduce(int(compiled)))
         if self.num_procs > 1 and self.rank != 0:
-            from pysph.solver.application import logger
             logger.info("Rank %d: %s" % (self.rank, msg))
             return
-        super()._message(msg)
+        if msg.startswith(BANNER_LOGGED_ONLY) or "No of particles:" in msg:
+            logger.info(msg)
+            return
+        if compiled is not None:
+            logger.info(msg)
+            if not self.options.quiet:
+                print(setup_line(float(msg.split()[2]), compiled))
+            return
+        if not msg.startswith("geosph") and "\n" not in msg:
+            msg = "geosph: " + msg
+        # printed once, so without PySPH's "Rank 0:" under MPI
+        logger.info(msg)
+        if not self.options.quiet:
+            print(msg)
 
     def _setup_solver_callbacks(self, obj):
         super()._setup_solver_callbacks(obj)

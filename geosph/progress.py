@@ -136,12 +136,7 @@ class Progress:
 
     def _write(self, text):
         stream = self.stream or sys.stdout
-        try:
-            tty = stream.isatty()
-        except (AttributeError, ValueError):
-            tty = False
-        # on a terminal, overwrite PySPH's own progress bar line
-        stream.write(("\r%-79s\n" % text) if tty else text + "\n")
+        stream.write(text + "\n")
         stream.flush()
         self.lines += 1
 

@@ -14,8 +14,8 @@ from geosph.progress import Progress, format_duration
 
 GEOSPH = [sys.executable, "-m", "geosph.cli", "run", "geostatic_column"]
 LINE = re.compile(r"geosph: settling +(\d+)% \| step (\d+) \| t [0-9.e-]+ s "
-                  r"\| ([0-9.:]+(?: s)?) elapsed, ~([0-9.:]+(?: s)?) left "
-                  r"(?:\| KE/KE_peak ([0-9.e+-]+))?")
+                  r"\| ([0-9.:]+(?: s)?) elapsed, ~([0-9.:]+(?: s)?) left"
+                  r"(?: \| KE/KE_peak ([0-9.e+-]+))?")
 
 
 def run(args, mpi=0):
@@ -83,9 +83,71 @@ def test_mpi_prints_once_from_rank_0(tmp_path):
     assert "500 soil + 228 wall" in starts[0]
     steps = [int(m.group(2)) for m in map(LINE.search, out) if m]
     assert steps == list(range(10, 201, 10))      # each step once
-    # PySPH's own messages once too (it prints ranks 0 and 1)
-    assert not [l for l in out if l.startswith("Rank 1:")], out
-    assert [l for l in out if l.startswith("Rank 0:")], out
+    # PySPH's own messages once too (it prints ranks 0 and 1, each behind
+    # "Rank N:")
+    assert not [l for l in out if l.startswith("Rank ")], out
+    assert len([l for l in out if l.startswith("geosph: set up in ")]) == 1
+    assert len([l for l in out if l.startswith("geosph: output: ")]) == 1
+
+
+def test_pysph_banner_is_logged_not_printed(tmp_path):
+    """What PySPH prints at start-up and end (the output folder, a block
+    of particle counts, "Setup took", "Run took") geosph's own lines
+    restate: they go to the log only, and every printed line is geosph's."""
+    r = run(["-d", str(tmp_path), "--progress-every", "0", "--max-steps",
+             "30"])
+    assert r.returncode == 0, r.stderr[-2000:]
+    out = r.stdout.splitlines()
+    assert out and all(l.startswith("geosph: ") for l in out), out
+    for banner in ("Generating output in", "No of particles", "Setup took",
+                   "Run took"):
+        assert banner not in r.stdout
+    setup = [l for l in out if l.startswith("geosph: set up in ")]
+    assert len(setup) == 1
+    # the settling line restates the counts; the log keeps PySPH's lines
+    assert any("500 soil + 228 wall particles" in l for l in out)
+    log = open(os.path.join(str(tmp_path), "geostatic_column.log")).read()
+    for banner in ("Generating output in", "No of particles",
+                   "Setup took", "Run took"):
+        assert banner in log
+
+
+PRETEND = os.path.join(os.path.dirname(os.path.abspath(__file__)),
+                       "pretend_compile.py")
+
+
+@pytest.mark.parametrize("ranks, compiling_rank", [(0, 0), (2, 1)])
+def test_setup_line_notes_a_compile_on_any_rank(tmp_path, ranks,
+                                                compiling_rank):
+    """A set-up in which compyle compiled says so (under MPI also when
+    another rank than rank 0 compiled); one that loaded cached modules
+    does not."""
+    args = ["run", "geostatic_column", "--max-steps", "5",
+            "--progress-every", "0"]
+    cached = run(args[2:] + ["-d", str(tmp_path / "cached")], mpi=ranks)
+    assert cached.returncode == 0, cached.stderr[-2000:]
+    lines = [l for l in cached.stdout.splitlines()
+             if l.startswith("geosph: set up in")]
+    assert len(lines) == 1 and "compiling" not in lines[0]
+    cmd = [sys.executable, PRETEND] + args + ["-d", str(tmp_path / "new")]
+    if ranks:
+        cmd = ["mpirun", "--allow-run-as-root", "--oversubscribe", "-np",
+               str(ranks)] + cmd
+    env = dict(os.environ, OMP_NUM_THREADS="1",
+               GEOSPH_PRETEND_COMPILE_RANK=str(compiling_rank))
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    lines = [l for l in r.stdout.splitlines()
+             if l.startswith("geosph: set up in")]
+    assert len(lines) == 1 and "(compiling the equations" in lines[0]
+
+
+def test_setup_line_says_when_it_compiled():
+    from geosph.app import setup_line
+    assert setup_line(0.12, False) == "geosph: set up in 0.1 s"
+    assert setup_line(14.0, True).startswith(
+        "geosph: set up in 14.0 s (compiling the equations")
 
 
 def test_bad_interval_is_one_line_error(tmp_path):
@@ -175,3 +237,4 @@ def test_settling_fraction_on_log_scale():
                                     (3725, "1:02:05"), (None, "?")])
 def test_format_duration(s, text):
     assert format_duration(s) == text
+
