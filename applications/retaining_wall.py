@@ -15,6 +15,7 @@ Outputs: PySPH files, ``wall_force.csv``, ``summary.json`` and figures
 (``fields.png``, ``wall_force.png``, ``band.png``).  ``geosph analyse
 retaining_wall DIR`` recomputes them from the files.
 """
+import math
 import sys
 
 import numpy as np
@@ -69,7 +70,8 @@ def scene_options(parser):
                         "to which outputs are five times more frequent "
                         "(resolves onset and trace; default 0: uniform)")
     parser.add_argument("--outputs", type=int, default=None,
-                        help="number of outputs along the wall movement "
+                        help="number of outputs along the wall movement, "
+                        "evenly spaced in steps, the last at its end "
                         "(default 32)")
     fidelity.add_option(parser, "retaining_wall")
     parser.add_argument("--ke-ratio", type=float, default=1e-5,
@@ -145,8 +147,12 @@ class RetainingWall(StagedApplication):
                 s.configure_solver(tf=tf, pfreq=10 ** 9,
                                    output_at_times=d / o.wall_velocity)
                 return
+            # every ceil(per / dt) steps: --outputs of them reach the last
+            # step or pass it, so none lands a few steps before the final
+            # output (rounding down made a near-copy of it)
             per = o.wall_displacement / o.outputs / o.wall_velocity
-            s.configure_solver(tf=tf, pfreq=max(1, int(round(per / dt))))
+            every = max(1, math.ceil(per / dt - 1e-9))
+            s.configure_solver(tf=tf, pfreq=every)
 
     def geometry(self):
         """Soil and walls: the base reaches under the wall's whole travel."""

@@ -305,6 +305,21 @@ def test_band_angle_fit_is_not_flattened_by_scattered_centres(angle):
     assert angle - np.mean(old) > 0.3         # the bias the fit removes
 
 
+def test_outputs_are_evenly_spaced_to_the_last(tmp_path):
+    """--outputs N: the loading's files are one every ceil(per/dt) steps
+    and the last one at the end, none a few steps before it.  0.002 m at
+    0.01 m/s with dx 0.25 is 609 steps, 152.03 steps an output: rounding
+    down wrote steps 152 ... 608 and 609, a near-copy."""
+    from pysph.solver.utils import get_files
+    d = str(tmp_path / "rw")
+    r = geosph("run", "retaining_wall", "--mode", "active", "--dx", "0.25",
+               "--wall-displacement", "0.002", "--wall-velocity", "0.01",
+               "--outputs", "4", "-q", "--k0-start", "-d", d)
+    assert r.returncode == 0, r.stderr[-3000:]
+    steps = [int(f.rsplit("_", 1)[1].split(".")[0]) for f in get_files(d)]
+    assert steps == [0, 153, 306, 459, 609], steps
+
+
 @pytest.mark.parametrize("k0", ["jaky", "material", "0.7"])
 def test_k0_start_is_the_lithostatic_state(tmp_path, k0):
     """--k0-start (SPEC 3.11): sigma_v = -rho g depth at every particle,
