@@ -27,7 +27,7 @@ import sys
 
 
 from geosph import fault, fidelity, validate
-from geosph.app import UserError
+from geosph.app import UserError, say
 from geosph.geometry import (at_rest_stress, fault_basement, marker_layers,
                              rectangle, soil_array, wall_array,
                              wall_layers_needed)
@@ -290,8 +290,8 @@ def analyse(directory):
     figures again from the output files; ``summary.json`` updated."""
     summary = merge_summary(directory, fault.analyse(directory))
     m = summary["metrics"]
-    print(headline(summary))
-    print("contours of the accumulated plastic strain join the tip to the "
+    say(headline(summary))
+    say("contours of the accumulated plastic strain join the tip to the "
           "surface (level: slip) %s" % ", ".join(
               "%s: %s" % (k, "%.2f m" % v if v is not None else "never")
               for k, v in m["d_cr_contour"].items()))

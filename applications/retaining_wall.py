@@ -23,7 +23,7 @@ import numpy as np
 from geosph import fidelity
 from geosph import retaining as rw
 from geosph import validate
-from geosph.app import UserError
+from geosph.app import UserError, say
 from geosph.geometry import (PART_CODES, at_rest_stress, box_walls,
                              friction_coefficient, rectangle, soil_array,
                              wall_array, wall_layers_needed)
@@ -276,9 +276,9 @@ def analyse(directory):
     summary = merge_summary(directory, rw.analyse(directory))
     m = summary["metrics"]
     ref = summary["references"]
-    print(headline(summary))
+    say(headline(summary))
     full = m["fully_traced_displacement"]
-    print("band deforming from the toe to the surface from %s; contours "
+    say("band deforming from the toe to the surface from %s; contours "
           "of the accumulated plastic strain carry it to near the surface "
           "(level: from) %s" % (
               "%.3f m" % full if full is not None else "- (never)",
@@ -289,30 +289,30 @@ def analyse(directory):
                for b in summary["band_history"]
                if b.get("band_angle_deg") is not None]
     if turning:
-        print("band deforming now, angle at the surface: %.1f deg at %.3f m"
+        say("band deforming now, angle at the surface: %.1f deg at %.3f m"
               " to %.1f deg at %.3f m (band_angle.png)"
               % (turning[0][1], turning[0][0], turning[-1][1],
                  turning[-1][0]))
     if m.get("deforming_band_to_principal_final_deg") is not None:
-        print("  at %.3f m %.1f deg from the principal stress axis nearest "
+        say("  at %.3f m %.1f deg from the principal stress axis nearest "
               "the horizontal (Roscoe %.2f, Arthur %.2f, Coulomb %.2f)"
               % (m["deforming_band_final_displacement"],
                  m["deforming_band_to_principal_final_deg"],
                  ref["roscoe_angle"], ref["arthur_angle"],
                  ref["coulomb_angle"]))
     if "kinematic_Kn_mobilised_delta" in ref:
-        print("K_n on the retained height %.3f m: %.4f (curved mechanism at "
+        say("K_n on the retained height %.3f m: %.4f (curved mechanism at "
               "the mobilised delta %.1f deg: %.4f)" % (
                   m["retained_height_final"], m["Kn_retained_final"],
                   ref["kinematic_delta_deg"],
                   ref["kinematic_Kn_mobilised_delta"]))
     if "kinematic_Kn_flow_friction" in ref:
-        print("  (%.4f at the cone's plane-strain flow friction %.2f deg)"
+        say("  (%.4f at the cone's plane-strain flow friction %.2f deg)"
               % (ref["kinematic_Kn_flow_friction"],
                  ref["plane_strain_friction_deg"]))
     kind = rw.deformed_bound_name(summary["parameters"]["mode"])
     for b in summary.get("deformed_bound", []):
-        print("at %.3f m: P_n %.4g N/m, %s (%.3f m at the wall, "
+        say("at %.3f m: P_n %.4g N/m, %s (%.3f m at the wall, "
               "delta %.1f deg) %.4g N/m, ratio %.3f"
               % (b["wall_displacement"], b["Pn"], kind, b["wall_height"],
                  b["delta_deg"], b["bound_Pn"], b["Pn"] / b["bound_Pn"]))

@@ -25,7 +25,7 @@ import sys
 import numpy as np
 
 from geosph import validate
-from geosph.app import GeoApplication, UserError
+from geosph.app import GeoApplication, UserError, say
 from geosph.geometry import (at_rest_stress, box_walls, rectangle,
                              soil_array, wall_array, wall_layers_needed)
 from geosph.materials import DruckerPrager
@@ -209,7 +209,7 @@ def analyse(directory, quiet=False):
         math.tan(math.radians(params["angle"])))
     _plot(last, params, os.path.join(directory, "slope.png"), hist)
     if not quiet:
-        print("crest displacement %.4g m at t = %.3g s"
+        say("crest displacement %.4g m at t = %.3g s"
               % (hist[-1][1], hist[-1][0]))
     return summary
 

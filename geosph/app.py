@@ -26,6 +26,12 @@ from .restart import (PARTIAL, Interrupted, Interrupter, Snapshot,
 from .validate import UserError
 
 
+def say(text):
+    """Print one line of geosph's output, beginning with "geosph: " as
+    every line of a run does (analyses and exports too)."""
+    print("geosph: " + text)
+
+
 #: PySPH's start-up lines that geosph's own lines restate: logged, not
 #: printed ("No of particles:" blocks too)
 BANNER_LOGGED_ONLY = ("Generating output in ", "Run took: ")
@@ -602,11 +608,15 @@ class GeoApplication(Application):
         tf = s.tf if o.final_time is None else o.final_time
         max_steps = s.max_steps if o.max_steps is None else o.max_steps
         pfreq = s.pfreq if o.freq is None else o.freq
-        steps = max(0.0, math.ceil((tf - s.t) / dt)) + (o.n_damp or 0)
-        steps = min(steps, max(0, max_steps - s.count))
+        left = max(0, max_steps - s.count)
+        steps = min(max(0.0, math.ceil((tf - s.t) / dt)) + (o.n_damp or 0),
+                    left)
+        # each output time costs a step (the solver shortens a step to land
+        # on it): --max-steps bounds them too
         times = np.asarray(s.output_at_times, dtype=float)
-        n = steps // max(1, pfreq) + int(((times > s.t) &
-                                          (times <= tf)).sum()) + 2
+        n = steps // max(1, pfreq) + min(int(((times > s.t) &
+                                              (times <= tf)).sum()),
+                                         left) + 2
         if o.restart_file:
             n += 1
         arrays = self.particles if self.particles else self.estimate_arrays()

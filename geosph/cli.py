@@ -196,7 +196,7 @@ def export(args):
                          % (o.directory, type(e).__name__, e))
         return 2
     for path in written:
-        print("wrote %s" % path)
+        print("geosph: wrote %s" % path)
     return 0
 
 

@@ -106,6 +106,8 @@ PRESETS = {
         "_defaults": {"--slip": 12.0},
         "_timed": "the loading only (2 OpenMP threads), 4 m of slip from a "
                   "saved settled state",
+        # so --init-from a settled state is the set-up measured
+        "_timed_from_saved_state": True,
         "_measured_on": "2-core VM, 2 OpenMP threads",
         "fast": dict(
             options={"--dx": 2.0, "--slip-velocity": 0.5},
@@ -263,8 +265,11 @@ def expand_argv(scene, argv, out=sys.stdout):
         added += [k] if v is None else [k, _text(v)]
     if replaced:
         kept.append("--init-from (in place of %s)" % " ".join(replaced))
+    measured_from_state = (e["start"] == "settled" and
+                           PRESETS[scene].get("_timed_from_saved_state"))
     kept += [k for k in _STARTS if _given(argv, k) and
-             k not in e["options"] and not replaced]
+             k not in e["options"] and not replaced and
+             not (k == "--init-from" and measured_from_state)]
     kept += ["%s %s" % (k, _value(argv, k))
              for k, v in PRESETS[scene]["_study"].items()
              if _given(argv, k) and not _same(_value(argv, k), v)]

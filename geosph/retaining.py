@@ -859,7 +859,8 @@ def plot_band(soil, pts, line, angle, ref, H, L, png):
                     ref["arthur_angle"], ref["coulomb_angle"],
                     ref["roscoe_angle"]), fontsize=9)
     ax.set_aspect("equal")
-    ax.legend(fontsize=8, loc="lower right")
+    if len(pts) or line is not None:      # nothing to name before a band
+        ax.legend(fontsize=8, loc="lower right")
     fig.tight_layout()
     fig.savefig(png, dpi=110)
     plt.close(fig)

@@ -129,6 +129,10 @@ def _check_resume(resume, out, settle_dir, fname):
     of this scene to continue."""
     if os.path.realpath(resume) != os.path.realpath(out):
         _refuse(resume_elsewhere(os.path.abspath(resume), out))
+    if not os.path.isdir(out):
+        _refuse("--resume %s: %s (give the folder of the run to continue)"
+                % (out, "a file, not a folder" if os.path.exists(out)
+                   else "no such folder"))
     other = other_scene(out, fname)
     if other and not latest_output(out, fname):
         _refuse("--resume %s: this folder holds a run of %s, not of %s"

@@ -172,7 +172,16 @@ def fresh_output_dir(path, fname, overwrite=False, remove=True,
     ``overwrite`` remove them (when ``remove``: one process does) and
     what was made from them.  ``resume_dir``: the folder the message
     offers to ``--resume`` (default ``path``)."""
-    from .restart import output_count
+    from .restart import other_scene, output_count
+    other = other_scene(path, fname)
+    if other:
+        # its summary.json and params.json would be replaced, its output
+        # files left beside this run's
+        raise UserError(
+            "output folder %s holds a run of %s (%s.info); a %s run there "
+            "would replace that run's summary and parameters: give another "
+            "-d DIR (--overwrite replaces only a run of the same scene)"
+            % (path, other, other, fname))
     old = sorted((f for f in glob.glob(os.path.join(path, fname + "_*"))
                   if f.endswith((".hdf5", ".npz")) and
                   output_count(f) is not None), key=output_count)

@@ -110,6 +110,23 @@ def test_explicit_options_override_the_preset():
     assert fidelity.expand_argv("retaining_wall", ["-q"], out=None) == ["-q"]
 
 
+def test_init_from_is_named_only_where_the_timing_included_settling():
+    """The fault presets were timed from a saved settled state: a run
+    --init-from one is the set-up measured, with nothing to warn of; the
+    retaining wall's were timed with their settling, so --init-from
+    there is named."""
+    import io
+    for scene, level, named in (("fault_propagation", "fast", False),
+                                ("retaining_wall", "fast", True),
+                                ("retaining_wall", "paper", True)):
+        out = io.StringIO()
+        fidelity.expand_argv(scene, ["--fidelity", level, "--init-from",
+                                     "s/geostatic"], out=out)
+        said = out.getvalue()
+        assert ("given explicitly, not from the preset: --init-from"
+                in said) == named, (scene, level, said)
+
+
 def test_another_k0_is_named_as_not_from_the_preset():
     """balanced's errors were measured from Jaky's K0, which the preset
     passes: a run given its own --k0 is told the quoted errors are not

@@ -4,6 +4,7 @@ traceback, exit status 2, and nothing made (no particle file written).
 Most cases run in-process (the scene's ``main`` exits before any particle
 is made, so they cost milliseconds); two go through the real command line
 to show the whole path prints one line."""
+import json
 import os
 import subprocess
 import sys
@@ -331,6 +332,48 @@ def test_resume_of_another_scenes_run(tmp_path, capsys):
         "retaining_wall"), err
 
 
+@pytest.mark.parametrize("what", ["missing", "file"])
+def test_resume_of_no_folder_is_one_line(tmp_path, capsys, what):
+    target = tmp_path / "run"
+    if what == "file":
+        target.write_text("not a run")
+    for scene in ("retaining_wall", "fault_propagation"):
+        code, err = run_scene(scene, ["--resume", str(target)], capsys)
+        assert code == 2 and "Traceback" not in err
+        assert err.rstrip().endswith(
+            "--resume %s: %s (give the folder of the run to continue)"
+            % (target, {"missing": "no such folder",
+                        "file": "a file, not a folder"}[what])), err
+    assert os.path.exists(target) == (what == "file")
+
+
+@pytest.mark.parametrize("scene, args", [
+    ("retaining_wall", ["--dx", "0.25"]),
+    ("geostatic_column", []),
+])
+def test_a_run_into_another_scenes_folder_is_refused(tmp_path, capsys,
+                                                     scene, args):
+    """A folder holding another scene's run (its NAME.info): a new run
+    there would replace that run's summary.json and params.json, with
+    --overwrite too; refused before anything is written (a two-stage
+    scene's settling included)."""
+    other = ("fault_propagation" if scene == "retaining_wall"
+             else "slope_self_weight")
+    fake_output(str(tmp_path / ("%s_00100.hdf5" % other)))
+    (tmp_path / ("%s.info" % other)).write_text("{}")
+    (tmp_path / "summary.json").write_text('{"scene": "%s"}' % other)
+    before = sorted(os.listdir(tmp_path))
+    for extra in ([], ["--overwrite"]):
+        code, err = run_scene(scene, args + ["-d", str(tmp_path)] + extra,
+                              capsys)
+        assert code == 2, err
+        assert ("output folder %s holds a run of %s (%s.info)"
+                % (tmp_path, other, other)) in err, err
+    assert sorted(os.listdir(tmp_path)) == before
+    assert json.loads((tmp_path / "summary.json").read_text()) == {
+        "scene": other}
+
+
 def test_resume_with_other_settings_is_refused(tmp_path, capsys):
     """Resuming continues the same run: other settings are refused with the
     differences and the original options named; with the same settings
@@ -567,6 +610,27 @@ def test_planned_outputs_bound_the_files_written(tmp_path, capsys):
     assert n - 2 <= len(files) <= n, (n, files)
     size = os.path.getsize(out / files[-1]) / 1e3
     assert abs(size - float(m.group(2))) < 0.2 * size, (size, m.group(2))
+
+
+def test_planned_outputs_count_only_the_times_max_steps_reaches(tmp_path,
+                                                                capsys):
+    """Output times beyond what --max-steps reaches are not counted: 5e6
+    outputs on the fine schedule (3.8 TB, refused as a full run) with
+    --max-steps 2 write the first file and the last."""
+    out = tmp_path / "rw"
+    r = subprocess.run(
+        [sys.executable, "-m", "geosph.cli", "run", "retaining_wall", "--dx",
+         "0.25", "--k0-start", "--fine-until", "0.1", "--outputs", "5000000",
+         "--max-steps", "2", "-q", "-d", str(out)],
+        capture_output=True, text=True, timeout=300,
+        env=dict(os.environ, OMP_NUM_THREADS="1"))
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert sorted(f for f in os.listdir(out) if f.endswith(".hdf5")) == [
+        "retaining_wall_00000.hdf5", "retaining_wall_00002.hdf5"]
+    code, err = run_scene("retaining_wall", [
+        "--dx", "0.25", "--k0-start", "--fine-until", "0.1", "--outputs",
+        "5000000", "-q", "-d", str(tmp_path / "full")], capsys)
+    assert code == 2 and "this run would write about" in err, err
 
 
 @pytest.mark.parametrize("scene", ["geostatic_column", "retaining_wall"])

@@ -149,6 +149,10 @@ def test_analyse_recomputes_from_files(active):
     assert "K_n on the retained height %.3f m: %.4f" % (
         s["metrics"]["retained_height_final"],
         s["metrics"]["Kn_retained_final"]) in r.stdout
+    # geosph's lines, as a run's are
+    out = r.stdout.splitlines()
+    assert out and all(l.startswith("geosph: ") for l in out), out
+    assert "Warning" not in r.stderr, r.stderr[-2000:]
 
 
 def test_state_from_another_geometry_is_refused(active, tmp_path):
