@@ -29,6 +29,10 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 #: (dx [m], wall speed [m/s]) of the runs made here
 RUNS = ((0.25, 0.05), (0.2, 0.05), (0.15, 0.05))
+#: the backfill of a dx that does not divide the default 20 m x 5 m: the
+#: whole number of particles the runs of session 18 had (geosph now
+#: refuses a dx that does not divide the layer)
+BACKFILL = {0.15: ["--length", "19.95", "--height", "4.95"]}
 
 
 def run(d, dx, speed, threads):
@@ -36,7 +40,7 @@ def run(d, dx, speed, threads):
         return
     cmd = [sys.executable, "-m", "geosph.cli", "run", "retaining_wall", "-q",
            "--mode", "passive", "--dx", str(dx), "--wall-velocity",
-           str(speed), "-d", d, "--overwrite"]
+           str(speed), "-d", d, "--overwrite"] + BACKFILL.get(dx, [])
     if threads > 1:
         cmd.append("--openmp")
     env = dict(os.environ, OMP_NUM_THREADS=str(threads))

@@ -101,9 +101,11 @@ def open_fraction(name, value):
 
 
 def particles_across(name, length, dx, minimum=MIN_ACROSS):
-    """Number of particles ``round(length / dx)`` across a layer; a layer
-    with fewer than ``max(minimum, MIN_ACROSS)`` is refused with the
-    coarsest ``dx`` that would do."""
+    """Number of particles ``length / dx`` across a layer; a layer with
+    fewer than ``max(minimum, MIN_ACROSS)`` is refused with the coarsest
+    ``dx`` that would do, and one that ``dx`` does not divide (the layer
+    would be longer or shorter than asked) with a ``dx`` and a length
+    that fit."""
     length = positive(name, length, "m")
     dx = positive("--dx", dx, "m")
     minimum = max(int(minimum), MIN_ACROSS)
@@ -113,6 +115,13 @@ def particles_across(name, length, dx, minimum=MIN_ACROSS):
             "%s = %g m holds only %d particles at dx = %g m; at least %d "
             "are needed across a layer (use dx <= %g m)"
             % (name, length, n, dx, minimum, length / minimum))
+    if abs(length / dx - n) > 1e-6 * n:
+        # the layer would be n dx long, not the length asked for
+        raise UserError(
+            "%s = %g m is not a whole number of particles at dx = %g m "
+            "(%.4g); the layer would be %g m: give %s %g (%d particles) or "
+            "a --dx that divides %g m" % (name, length, dx, length / dx,
+                                          n * dx, name, n * dx, n, length))
     return n
 
 

@@ -42,6 +42,10 @@ COLUMN = [
     (["--dx", "0.3"], "--width = 1 m holds only 3 particles at dx = 0.3 m; "
      "at least 4 are needed across a layer (use dx <= 0.25 m)"),
     (["--height", "0.3"], "--height = 0.3 m holds only 3 particles"),
+    # a dx that does not divide the column: 1 m / 0.15 m = 6.67 particles
+    (["--dx", "0.15"], "--width = 1 m is not a whole number of particles at "
+     "dx = 0.15 m (6.667); the layer would be 1.05 m: give --width 1.05 (7 "
+     "particles) or a --dx that divides 1 m"),
     # the oedometer check needs 7 rows
     (["--height", "0.6"], "--height = 0.6 m holds only 6 particles at dx = "
      "0.1 m; at least 7 are needed across a layer (use dx <= 0.0857143 m)"),
@@ -99,6 +103,8 @@ WALL = [
     (["--length", "-10"], "--length -10 is invalid; valid: > 0 m"),
     (["--height", "0.3"], "--height = 0.3 m holds only 3 particles"),
     (["--dx", "1.2"], "--length = 10 m holds only 8 particles"),
+    (["--dx", "0.3"], "--length = 10 m is not a whole number of particles "
+     "at dx = 0.3 m (33.33); the layer would be 9.9 m: give --length 9.9"),
     (["--init-from", "somewhere", "--k0-start"],
      "--init-from and --k0-start exclude each other"),
     # Table 1 (phi 23.1, c 0): inside the cone for 0.5403 <= K0 <= 2.187

@@ -308,8 +308,9 @@ def test_opencl_fault_matches_cython(tmp_path):
     out = {}
     for key, extra in (("cython", []), ("opencl", ["--opencl"])):
         d = str(tmp_path / key)
-        r = _run(d, ["--k0-start"] + extra, scene="fault_propagation",
-                 dx="4")
+        # (dx 4 m does not divide the default 150 m: 38 particles along)
+        r = _run(d, ["--k0-start", "--length", "152"] + extra,
+                 scene="fault_propagation", dx="4")
         assert r.returncode == 0, r.stderr[-3000:]
         out[key] = load(os.path.join(d, "fault_propagation_%05d.hdf5"
                                      % STEPS))["arrays"]["soil"]
