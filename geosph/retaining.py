@@ -779,7 +779,7 @@ def plot_forces(rows, ref, mode, png, heights=None, height=None,
     d = np.array([r[1] for r in rows])
     pn = np.array([r[2] for r in rows]) / 1e3
     pv = np.array([r[3] for r in rows]) / 1e3
-    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    fig, ax = plt.subplots(1, 2, figsize=(10, 5.6))
     ax[0].plot(d, pn, "o-", ms=3, label="SPH")
     if heights is not None and mode == "active" and min(heights) > 0.0:
         ax[0].plot(d, pn * (height / np.asarray(heights)) ** 2, "s-", ms=2,
@@ -830,7 +830,9 @@ def plot_forces(rows, ref, mode, png, heights=None, height=None,
     ax[1].set_ylabel(r"$P_v$ [kN/m] (positive: soil drags the wall down)")
     for a in ax:
         a.set_xlabel("wall displacement [m]")
-        a.legend(fontsize=8)
+        # below the panel: inside it the list hid the reference lines
+        a.legend(fontsize=7, loc="upper center", ncol=2,
+                 bbox_to_anchor=(0.5, -0.16))
         a.grid(alpha=0.3)
     fig.suptitle("%s wall force" % mode, fontsize=10)
     fig.tight_layout()
