@@ -149,7 +149,8 @@ class RetainingWall(StagedApplication):
                 return
             # every ceil(per / dt) steps: --outputs of them reach the last
             # step or pass it, so none lands a few steps before the final
-            # output (rounding down made a near-copy of it)
+            # output (rounding down made a near-copy of it); the 1e-9
+            # keeps a ratio that is whole but for rounding as it is
             per = o.wall_displacement / o.outputs / o.wall_velocity
             every = max(1, math.ceil(per / dt - 1e-9))
             s.configure_solver(tf=tf, pfreq=every)

@@ -146,10 +146,7 @@ def one_per_step(files):
 
 def other_scene(directory, fname):
     """The scene whose run a folder holds when it is not ``fname`` (the
-    first other ``NAME.info`` there), or ``None`` (also for a folder that
-    does not exist)."""
-    if not os.path.isdir(directory):
-        return None
+    first other ``NAME.info`` there), or ``None``."""
     others = sorted(os.path.splitext(f)[0] for f in os.listdir(directory)
                     if f.endswith(".info") and f != fname + ".info")
     return others[0] if others else None
