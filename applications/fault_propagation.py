@@ -26,15 +26,18 @@ import math
 import sys
 
 
-from geosph import fault, fidelity, validate
-from geosph.app import UserError, say
-from geosph.geometry import (at_rest_stress, fault_basement, marker_layers,
-                             rectangle, soil_array, wall_array,
-                             wall_layers_needed)
-from geosph.materials import DruckerPrager
-from geosph.scheme import GeoScheme
-from geosph.stages import (StagedApplication, add_start_options, k0_choice,
-                           merge_summary, output_schedule, run_two_stage)
+from geosph.analysis import fault
+from geosph.run import fidelity, validate
+from geosph.core.errors import UserError
+from geosph.run.app import say
+from geosph.core.geometry import (at_rest_stress, fault_basement,
+                                  marker_layers, rectangle, soil_array,
+                                  wall_array, wall_layers_needed)
+from geosph.core.materials import DruckerPrager
+from geosph.core.scheme import GeoScheme
+from geosph.run.stages import (StagedApplication, add_start_options,
+                               k0_choice, merge_summary, output_schedule,
+                               run_two_stage)
 
 DESCRIPTION = ("blind fault through a weak layer (paper section 5): "
                "shear band from the fault tip, critical slip, surface "

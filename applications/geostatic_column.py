@@ -18,15 +18,15 @@ for any later run.  ``python applications/geostatic_column.py`` or
 import sys
 
 
-from geosph.app import GeoApplication
-from geosph import validate
-from geosph.validate import UserError
-from geosph.geometry import (box_walls, rectangle, soil_array, wall_array,
-                             wall_layers_needed)
-from geosph.materials import DruckerPrager
-from geosph.scheme import GeoScheme
-from geosph.settle import KineticEnergySettling, save_state
-from geosph import analysis
+from geosph.run.app import GeoApplication
+from geosph.run import validate
+from geosph.core.errors import UserError
+from geosph.core.geometry import (box_walls, rectangle, soil_array,
+                                  wall_array, wall_layers_needed)
+from geosph.core.materials import DruckerPrager
+from geosph.core.scheme import GeoScheme
+from geosph.run.settle import KineticEnergySettling, save_state
+from geosph.analysis import column as analysis
 
 DESCRIPTION = ("soil column settling under gravity in an oedometer; checks "
                "rho g z, K0 = nu/(1-nu) and the settlement")

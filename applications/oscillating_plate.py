@@ -31,12 +31,13 @@ import sys
 
 import numpy as np
 
-from geosph import validate
-from geosph.app import GeoApplication, UserError
-from geosph.geometry import rectangle, soil_array, wall_array, \
+from geosph.run import validate
+from geosph.run.app import GeoApplication
+from geosph.core.errors import UserError
+from geosph.core.geometry import rectangle, soil_array, wall_array, \
     wall_layers_needed
-from geosph.materials import DruckerPrager
-from geosph.scheme import GeoScheme
+from geosph.core.materials import DruckerPrager
+from geosph.core.scheme import GeoScheme
 
 DESCRIPTION = ("elastic plate clamped by a rough wall (oscillating-plate "
                "benchmark): bending period against beam theory")

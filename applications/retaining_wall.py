@@ -20,17 +20,19 @@ import sys
 
 import numpy as np
 
-from geosph import fidelity
-from geosph import retaining as rw
-from geosph import validate
-from geosph.app import UserError, say
-from geosph.geometry import (PART_CODES, at_rest_stress, box_walls,
-                             friction_coefficient, rectangle, soil_array,
-                             wall_array, wall_layers_needed)
-from geosph.materials import DruckerPrager
-from geosph.scheme import GeoScheme
-from geosph.stages import (StagedApplication, add_start_options, k0_choice,
-                           merge_summary, output_schedule, run_two_stage)
+from geosph.run import fidelity
+from geosph.analysis import retaining_wall as rw
+from geosph.run import validate
+from geosph.core.errors import UserError
+from geosph.run.app import say
+from geosph.core.geometry import (PART_CODES, at_rest_stress, box_walls,
+                                  friction_coefficient, rectangle, soil_array,
+                                  wall_array, wall_layers_needed)
+from geosph.core.materials import DruckerPrager
+from geosph.core.scheme import GeoScheme
+from geosph.run.stages import (StagedApplication, add_start_options,
+                               k0_choice, merge_summary, output_schedule,
+                               run_two_stage)
 
 DESCRIPTION = ("backfill behind a moving retaining wall (paper section 4): "
                "active/passive shear band, wall forces, band angle")

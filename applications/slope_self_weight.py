@@ -24,12 +24,13 @@ import sys
 
 import numpy as np
 
-from geosph import validate
-from geosph.app import GeoApplication, UserError, say
-from geosph.geometry import (at_rest_stress, box_walls, rectangle,
-                             soil_array, wall_array, wall_layers_needed)
-from geosph.materials import DruckerPrager
-from geosph.scheme import GeoScheme
+from geosph.run import validate
+from geosph.run.app import GeoApplication, say
+from geosph.core.errors import UserError
+from geosph.core.geometry import (at_rest_stress, box_walls, rectangle,
+                                  soil_array, wall_array, wall_layers_needed)
+from geosph.core.materials import DruckerPrager
+from geosph.core.scheme import GeoScheme
 
 DESCRIPTION = ("cut slope under its own weight (example scene): a "
                "cohesionless slope steeper than phi fails, a cohesive one "
@@ -183,7 +184,7 @@ def analyse(directory, quiet=False):
     """``geosph analyse slope_self_weight DIR``: ``crest.csv``,
     ``slope.png`` and the summary's metrics from the output files."""
     from pysph.solver.utils import get_files, load
-    from geosph.restart import one_per_step
+    from geosph.io.files import one_per_step
     files = one_per_step(get_files(directory, "slope_self_weight"))
     if not files:
         raise ValueError("no slope_self_weight output files in %s"

@@ -10,7 +10,7 @@ level shows the band growing from the toe, where its strain builds up fastest,
 towards the surface as the slip goes on (pushed in: along the base, then up
 from it), so the displacement at which it carries the band over 90 % of the
 slices from 10 % to 90 % of H depends on the level
-(``geosph.retaining.strain_traced``).  This script analyses finished
+(``geosph.analysis.retaining_wall.strain_traced``).  This script analyses finished
 retaining-wall runs again (none is run here; the analysis rewrites each run's
 ``wall_force.csv``) at the levels of ``STRAIN_LEVELS`` and writes
 ``benchmarks/results/band_contour_trace.json``: per run the increment trace,
@@ -39,7 +39,7 @@ BORJA_LAI = {"active": 0.06, "passive": 0.2}
 
 
 def measured(d):
-    from geosph import retaining
+    from geosph.analysis import retaining_wall as retaining
     s = retaining.analyse(d, figures=False)
     m, p = s["metrics"], s["parameters"]
     at = m["strain_traced_displacement"]
@@ -67,7 +67,7 @@ def figure(row, png, levels=("0.05", "0.1", "0.5")):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from pysph.solver.utils import load
-    from geosph import retaining
+    from geosph.analysis import retaining_wall as retaining
     d = os.path.join(os.path.dirname(HERE), row["run"])
     files = retaining.output_files(d)
     with open(os.path.join(d, "params.json")) as f:
@@ -126,7 +126,7 @@ def main(argv=None):
             "  ".join("%s:%s" % (k, "%.3f" % v if v is not None else "-")
                       for k, v in r["contour_traced"].items())))
     with open(args.result, "w") as f:
-        from geosph.retaining import STRAIN_LEVELS
+        from geosph.analysis.retaining_wall import STRAIN_LEVELS
         json.dump(dict(levels=STRAIN_LEVELS, paper=PAPER, borja_lai=BORJA_LAI,
                        runs=rows), f, indent=1)
     print("written:", args.result)

@@ -52,7 +52,7 @@ def _same_settings(d, regime):
 
 
 def measured(d):
-    from geosph import fault
+    from geosph.analysis import fault
     s = fault.analyse(d, figures=False)
     rows = [r for r in s["per_output"]
             if r["theta_to_principal_deg"] is not None]

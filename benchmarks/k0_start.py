@@ -61,7 +61,7 @@ def main(argv=None):
     p.add_argument("--json", default=os.path.join(study.RESULTS,
                                                   "k0_start.json"))
     a = p.parse_args(argv)
-    from geosph import retaining
+    from geosph.analysis import retaining_wall as retaining
     with open(os.path.join(study.RESULTS, "retaining_wall_refit.json")) as f:
         refit = json.load(f)
     ref, paper = refit["runs"]["reference"], refit["runs"]["paper"]
@@ -115,7 +115,7 @@ def main(argv=None):
         Pn_final=ref["Pn_final"], paper_band_angle=paper["band_angle"],
         paper_Pn_final=paper["Pn_final"]), threads=a.threads, rows=rows,
         runs={"balanced": b}, presets={"balanced": e})
-    from geosph.app import write_json
+    from geosph.run.app import write_json
     write_json(a.json, out)
     print("wrote %s" % a.json)
     return 0

@@ -2,7 +2,7 @@
 resolutions.
 
 Pushed in, the band that is deforming turns flatter as the wedge heaves
-(``geosph.retaining``, "Deforming band"); the angle of the accumulated
+(``geosph.analysis.retaining_wall``, "Deforming band"); the angle of the accumulated
 plastic strain mixes its stages.  This script runs the passive wall of
 Table 1 to 0.8 m at dx 0.25, 0.2 and 0.15 m and 0.05 m/s (1, 1.5 and 3
 minutes on 2 threads; a folder that already holds a completed run is
@@ -50,7 +50,7 @@ def run(d, dx, speed, threads):
 def measured(d):
     """The deforming band's angles of the run in ``d``, analysed afresh
     from its output files."""
-    from geosph import retaining
+    from geosph.analysis import retaining_wall as retaining
     s = retaining.analyse(d, figures=False)
     rows = [(b["wall_displacement"], b["band_angle_deg"],
              b["principal_tilt_deg"])

@@ -4,7 +4,7 @@ the band-angle fit x(y).
 The trade-off study (``retaining_wall_tradeoff.py``, 2026-12-12) measured
 its angles with a line fitted as y(x) to the band centres; each centre is
 the band's x in a slice of fixed height, so that fit was flattened by
-the centres' scatter (``geosph.retaining.band_angle``).  Its output files
+the centres' scatter (``geosph.analysis.retaining_wall.band_angle``).  Its output files
 were not kept.  This script reruns the four runs the fidelity presets
 stood on in session 13 -- the study's reference (dx 0.05, 0.01 m/s), the
 paper setting (dx 0.1, 0.01 m/s) and the then ``fast`` (dx 0.1, 0.1 m/s)
@@ -49,7 +49,7 @@ def measured(d):
     """Band angle and final ``P_n`` of the run in ``d``, analysed afresh
     from its output files (as ``geosph analyse`` does; its summary is
     left as it is)."""
-    from geosph import retaining
+    from geosph.analysis import retaining_wall as retaining
     m = retaining.analyse(d, figures=False)["metrics"]
     return m["band_angle_surface_deg"], m["Pn_final"]
 
@@ -119,7 +119,7 @@ def main(argv=None):
                  % (SHARE[name], e["inside_tolerance"])))
     out = dict(fit="x(y)", study_fit="y(x)", tolerance=tol, runs=rows,
                presets=presets)
-    from geosph.app import write_json
+    from geosph.run.app import write_json
     write_json(a.json, out)
     print("wrote %s" % a.json)
     return 0

@@ -81,7 +81,7 @@ def _in_mpi():
 
 
 def _material():
-    from geosph.materials import DruckerPrager
+    from geosph.core.materials import DruckerPrager
     return DruckerPrager(E=26e6, nu=0.3, rho=2000.0, phi=23.1, psi=10.6,
                          c=0.0)
 
@@ -96,7 +96,7 @@ def _lattice(scale=1):
     """Soil cell centres and the wall parts (base + both sides) of the
     backfill ``scale`` times as long and as high (``scale**2`` times the
     particles; the same dx, h and time step)."""
-    from geosph.geometry import box_walls, rectangle, wall_layers_needed
+    from geosph.core.geometry import box_walls, rectangle, wall_layers_needed
     w, hgt = _size(scale)
     x, y = rectangle(0.0, w, 0.0, hgt, DX)
     parts = box_walls(w, hgt, DX, wall_layers_needed(HDX))
@@ -187,7 +187,7 @@ class _BenchMixin:
         return self.comm.allreduce(value, op=getattr(MPI, op))
 
     def _report(self, soil_name, wall_name, evaluations, extra):
-        from geosph.gpu import on_device
+        from geosph.core.gpu import on_device
         o = self.options
         timed, total = self._bench_solve()
         timed = self._reduce(timed, "MAX")
@@ -277,9 +277,9 @@ class _BenchMixin:
 
 
 def _geosph_app():
-    from geosph.app import GeoApplication
-    from geosph.geometry import soil_array, wall_array
-    from geosph.scheme import GeoScheme
+    from geosph.run.app import GeoApplication
+    from geosph.core.geometry import soil_array, wall_array
+    from geosph.core.scheme import GeoScheme
 
     class GeosphThroughput(_BenchMixin, GeoApplication):
         description = "throughput benchmark: 10 m x 5 m K0 backfill"
@@ -467,7 +467,7 @@ def _configs(ranks):
         _cfg("as_omp2", "geosph 2 thr, artificial stress",
              extra=["--artificial-stress"], group="variants", **omp),
         # the ranks waiting the way MPI does (polling all the time) instead
-        # of geosph's poll-then-sleep (geosph.parallel)
+        # of geosph's poll-then-sleep (geosph.core.parallel)
         _cfg("geosph_mpi%d_poll" % ranks, "geosph mpirun -np %d, MPI's "
              "waiting" % ranks, ranks=ranks, extra=["--mpi-wait", "poll"],
              group="variants"),

@@ -38,7 +38,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, ROOT)
 
-from geosph import fidelity  # noqa: E402
+from geosph.run import fidelity
 
 #: the study's reference re-measured with the band fit x(y) (the study's
 #: own angles came from the fit y(x), flattened by the centres' scatter)

@@ -4,7 +4,7 @@
 ``geosph run NAME [PySPH and scene options]`` runs one (also under
 ``mpirun -np N geosph run NAME``); ``geosph analyse NAME DIR`` redoes a
 scene's analysis from its output files; ``geosph export DIR --format
-vtk|xdmf`` writes the output for ParaView (:mod:`geosph.export`).
+vtk|xdmf`` writes the output for ParaView (:mod:`geosph.io.export`).
 """
 import argparse
 import importlib.util
@@ -140,7 +140,7 @@ def _not_a_run_folder(name, directory):
     """Why ``directory`` is not the output folder of a run of scene
     ``name`` (``None`` when it is one): the analyses read its output files
     and its ``params.json``."""
-    from .restart import latest_output, other_scene
+    from geosph.io.files import latest_output, other_scene
     if not os.path.isdir(directory):
         return "no such folder"
     if latest_output(directory, name) is None:
@@ -185,7 +185,7 @@ def export(args):
     p.add_argument("-o", "--output", default=None, metavar="OUTDIR",
                    help="where to write (default DIR/vtk or DIR/xdmf)")
     o = p.parse_args(args)
-    from .export import export as run_export
+    from geosph.io.export import export as run_export
     try:
         written = run_export(o.directory, o.format, o.output)
     except (ValueError, OSError) as e:

@@ -25,11 +25,11 @@ import sys
 
 import numpy as np
 
-from geosph.app import GeoApplication
-from geosph.geometry import (box_walls, rectangle, soil_array, wall_array,
-                             wall_layers_needed)
-from geosph.materials import DruckerPrager
-from geosph.scheme import GeoScheme
+from geosph.run.app import GeoApplication
+from geosph.core.geometry import (box_walls, rectangle, soil_array,
+                                  wall_array, wall_layers_needed)
+from geosph.core.materials import DruckerPrager
+from geosph.core.scheme import GeoScheme
 
 G = 9.81
 

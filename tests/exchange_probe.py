@@ -1,20 +1,20 @@
 """A probe for tests/test_parallel.py (not collected by pytest); run it
 under ``mpirun -np N``: ``exchange_probe.py MODE order`` or
-``exchange_probe.py MODE late``, MODE one of geosph.parallel's wait modes.
+``exchange_probe.py MODE late``, MODE one of geosph.core.parallel's wait modes.
 
 ``order``: each rank makes a particle array of real particles and ghost slots and an
 export list in the form PySPH's parallel manager leaves it (particles in
 no order of destination, some of them sent to several ranks), and fills
 the ghost slots twice: with Zoltan's own exchange (``ZComm.Comm_Do``, the
 one PySPH places the ghosts with) and with
-:class:`geosph.parallel.GhostExchange` in the wait mode given as the first
+:class:`geosph.core.parallel.GhostExchange` in the wait mode given as the first
 argument.  Rank 0 prints ``OK <rank> <ghosts>`` for every rank where the
 two agree exactly (``DIFFER`` where not, and that rank exits 1).
 
 ``late``: rank 1 sends rank 0 a message and then a second one after
 sleeping 0.5 s, which rank 0 waits for with
-:func:`geosph.parallel.wait_all`, then both reduce with
-:func:`geosph.parallel.allreduce` after rank 1 sleeps another 0.5 s;
+:func:`geosph.core.parallel.wait_all`, then both reduce with
+:func:`geosph.core.parallel.allreduce` after rank 1 sleeps another 0.5 s;
 rank 0 prints ``WAIT <wall s> <cpu s>`` of its two waits.
 """
 import sys
@@ -25,7 +25,8 @@ from mpi4py import MPI
 from pysph.base.utils import get_particle_array
 from pyzoltan.core.zoltan_comm import ZComm
 
-from geosph.parallel import GhostExchange, allreduce, set_mpi_wait, wait_all
+from geosph.core.parallel import (GhostExchange, allreduce, set_mpi_wait,
+                                  wait_all)
 
 comm = MPI.COMM_WORLD
 rank, size = comm.Get_rank(), comm.Get_size()

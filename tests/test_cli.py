@@ -268,7 +268,7 @@ def test_particle_escaping_the_domain_stops_the_run(tmp_path):
     files = sorted(glob.glob(str(out / "geostatic_column_*.hdf5")))
     assert s["last_good_output"] == files[-1]
     last = load(files[-1])
-    from geosph.restart import Snapshot
+    from geosph.run.restart import Snapshot
     count = int(last["solver_data"]["count"])
     assert info["step"] - Snapshot.every <= count < info["step"]
     assert count % Snapshot.every == 0

@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from geosph.equations import drucker_prager_return, jaumann_elastic_trial
-from geosph.materials import DruckerPrager, rankine_ka
+from geosph.core.equations import drucker_prager_return, jaumann_elastic_trial
+from geosph.core.materials import DruckerPrager
+from geosph.analysis.references import rankine_ka
 
 
 def update(mat, sig, l, dt):
@@ -279,7 +280,7 @@ def test_at_rest_force_of_the_material_s_own_k0():
     nu/(1-nu) with a cohesion that keeps the whole height inside the cone;
     between the two where the cone is met part-way down (the integral of
     K(z) rho g z, checked against a fine sum of the closed-form K)."""
-    from geosph.retaining import at_rest_force
+    from geosph.analysis.retaining_wall import at_rest_force
     w, H = 2000.0 * 9.81, 5.0
     dp = dict(E=26e6, nu=0.3, rho=2000.0, phi=23.1, psi=10.6)
     sand = DruckerPrager(c=0.0, **dp)
@@ -311,7 +312,7 @@ def test_at_rest_stress_follows_the_material_s_ratio_with_depth():
     below it, particle by particle (a ratio taken at one depth, or from
     the wrong sign of sigma_v, shows); sigma_v = -rho g depth; Jaky's and a
     number as asked."""
-    from geosph.geometry import at_rest_stress
+    from geosph.core.geometry import at_rest_stress
     mat = DruckerPrager(E=26e6, nu=0.3, rho=2000.0, phi=23.1, psi=10.6,
                         c=5e3)
     w = 2000.0 * 9.81

@@ -1,13 +1,13 @@
 """Limit-analysis bounds of the passive and active earth pressure
-(geosph.earth_pressure): the limits they must reach, their order and the
+(geosph.analysis.earth_pressure): the limits they must reach, their order and the
 mechanisms' power balance and admissibility."""
 import math
 
 import numpy as np
 import pytest
 
-from geosph import earth_pressure as ep
-from geosph.materials import rankine_ka, rankine_kp
+from geosph.analysis import earth_pressure as ep
+from geosph.analysis.references import rankine_ka, rankine_kp
 
 TABLE1 = (23.1, 0.79 * 23.1)      # the paper's backfill and rough wall
 
@@ -171,8 +171,8 @@ def test_scene_references_skip_bounds_without_a_passive_wedge():
     """A rough wall behind phi = 55 (delta = 0.79 phi, phi + delta >= 90)
     has no passive wedge: the scene's references leave the bounds out
     instead of failing, and keep them for Table 1."""
-    from geosph.materials import DruckerPrager
-    from geosph.retaining import limit_values
+    from geosph.core.materials import DruckerPrager
+    from geosph.analysis.retaining_wall import limit_values
     steep = DruckerPrager(rho=2000, E=26e6, nu=0.3, phi=55, psi=10, c=0)
     assert "upper_bound_Pn" not in limit_values(steep, 5.0, "passive",
                                                 0.79 * 55)
@@ -236,8 +236,8 @@ def test_scene_references_carry_the_active_bound():
     """The active wall's references carry the curved mechanism (four
     blocks on the rigid base), between Coulomb's plane and Rankine's
     field; a cohesive backfill gets none (c = 0 mechanisms only)."""
-    from geosph.materials import DruckerPrager
-    from geosph.retaining import limit_values
+    from geosph.core.materials import DruckerPrager
+    from geosph.analysis.retaining_wall import limit_values
     table1 = DruckerPrager(rho=2000, E=26e6, nu=0.3, phi=23.1, psi=10.6, c=0)
     ref = limit_values(table1, 5.0, "active", TABLE1[1])
     half = 0.5 * 2000 * 9.81 * 25.0

@@ -102,7 +102,7 @@ def test_xdmf_of_a_parallel_run_is_named_after_the_run(tmp_path):
     """A 2-rank run's files carry the rank (NAME_0_00150): the series is
     NAME.xdmf, as the folder's NAME.info says, not NAME_0.xdmf; without
     an info file naming it a trailing number is part of the name."""
-    from geosph.export import run_name
+    from geosph.io.export import run_name
     (tmp_path / "retaining_wall.info").write_text("{}")
     files = [str(tmp_path / ("retaining_wall_0_%05d.hdf5" % i))
              for i in (0, 150)]
@@ -220,7 +220,7 @@ def test_a_new_export_replaces_the_earlier_one(run_dir, tmp_path):
     their names (ParaView's own saved series look like an export's);
     --overwrite of the run removes the files its exports wrote too."""
     import shutil
-    from geosph.export import export
+    from geosph.io.export import export
     run = tmp_path / "run"
     # (without the exports the other tests made of run_dir)
     shutil.copytree(run_dir, run, ignore=shutil.ignore_patterns("vtk",
@@ -250,7 +250,7 @@ def test_export_manifest_guards_other_files(tmp_path):
     A file another run's export overwrote leaves that run's list; a
     damaged or foreign manifest counts as empty (nothing is removed)."""
     import json
-    from geosph.export import MANIFEST, _record_export, remove_export
+    from geosph.io.export import MANIFEST, _record_export, remove_export
     out = tmp_path / "out"
     out.mkdir()
     for n in ("soil_00000.vtu", "soil.pvd", "x", "mine.vtu"):

@@ -181,7 +181,7 @@ def wall_run(tmp_path, mode, speed):
     r = subprocess.run(cmd, capture_output=True, text=True, env=env(),
                        timeout=1800)
     assert r.returncode == 0, r.stderr[-3000:]
-    from geosph.materials import DruckerPrager
+    from geosph.core.materials import DruckerPrager
     mat = DruckerPrager(E=26e6, nu=0.3, rho=2000.0, phi=23.1, psi=10.6, c=0)
     files = sorted(glob.glob(str(out / "retaining_wall_*.hdf5")))
     assert len(files) >= 5

@@ -62,7 +62,7 @@ def test_extension_band_shears_at_constant_volume(extension):
     a tenth of the associated value, and a band that has sheared (eps_acc_p
     of its particles above 0.05)."""
     from pysph.solver.utils import get_files, load as load_file
-    from geosph.materials import DruckerPrager
+    from geosph.core.materials import DruckerPrager
     s, d = extension
     m = s["params"]["material"]
     soil = load_file(get_files(str(d), "fault_propagation")[-1])[
@@ -202,7 +202,8 @@ def contraction_early_window(angle, r, dip):
 def test_angle_windows_exclude_the_neighbouring_references():
     """The angle windows above, fed the neighbouring reference (or the
     fault's dip), fail."""
-    from geosph.materials import arthur_angle, coulomb_angle, roscoe_angle
+    from geosph.analysis.references import (arthur_angle, coulomb_angle,
+                                            roscoe_angle)
     for active, check in ((True, extension_at_roscoe),
                           (False, contraction_early_window)):
         r = dict(coulomb_angle=coulomb_angle(30.0, active),
@@ -383,7 +384,7 @@ def test_rerun_into_the_same_folder(state):
 def test_output_schedule():
     """Five times finer up to fine_until, then regular, ending on the
     total (shared by the fault slip and the retaining wall's movement)."""
-    from geosph.stages import output_schedule
+    from geosph.run.stages import output_schedule
     s = output_schedule(12.0, 0.5, 3.0)
     assert np.allclose(s[:30], 0.1 * np.arange(1, 31))
     assert np.allclose(np.diff(s[29:]), 0.5) and s[-1] == pytest.approx(12)
@@ -399,7 +400,7 @@ def test_band_increment_follows_particles_not_file_order():
     run a critical slip 0.7 m off the serial run's, whose fields agree to
     round-off)."""
     from types import SimpleNamespace
-    from geosph.fault import band_increment
+    from geosph.analysis.fault import band_increment
     rng = np.random.default_rng(5)
     x0, y0 = np.meshgrid(np.arange(10.0), np.arange(4.0))
     x0, y0 = x0.ravel(), y0.ravel()

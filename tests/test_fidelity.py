@@ -7,8 +7,8 @@ import sys
 
 import pytest
 
-from geosph import fidelity
-from geosph.app import UserError
+from geosph.run import fidelity
+from geosph.core.errors import UserError
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

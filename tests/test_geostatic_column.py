@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from pysph.solver.utils import load
 
-from geosph.materials import DruckerPrager
+from geosph.core.materials import DruckerPrager
 from support import mpirun
 
 GEOSPH = [sys.executable, "-m", "geosph.cli"]
@@ -156,8 +156,8 @@ def test_saved_state_starts_a_loading_stage_at_rest(settled):
     equilibrium: the stress divergence balances gravity to within 1 % of g
     below the surface layer."""
     from pysph.tools.sph_evaluator import SPHEvaluator
-    from geosph.scheme import GeoScheme
-    from geosph.settle import load_state
+    from geosph.core.scheme import GeoScheme
+    from geosph.run.settle import load_state
     out, s = settled
     arrays, meta = load_state(str(out / "settled_state.hdf5"))
     mat = DruckerPrager(**meta["material"])

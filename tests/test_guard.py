@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from pysph.base.utils import get_particle_array
 
-from geosph.guard import RunGuard, Unstable
+from geosph.run.guard import RunGuard, Unstable
 
 
 class _App:

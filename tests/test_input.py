@@ -304,7 +304,7 @@ def test_folder_of_an_earlier_run_is_refused(tmp_path, capsys):
 
 
 def test_overwrite_removes_only_the_earlier_runs_files(tmp_path):
-    from geosph.validate import fresh_output_dir
+    from geosph.run.validate import fresh_output_dir
     d = tmp_path / "d"
     for n in ("scene_00000.hdf5", "scene_00010.hdf5", "summary.json",
               "params.json", "settled_state.hdf5", "settled_state.json",
@@ -498,7 +498,7 @@ def test_saved_state_meets_this_loading(tmp_path):
     loading's wall travel."""
     import numpy as np
     mod = _load(os.path.join(applications_dir(), "retaining_wall.py"))
-    from geosph import retaining as rw
+    from geosph.analysis import retaining_wall as rw
     app = mod.RetainingWall("load", state="settled", fname="retaining_wall")
     app.check_options(["--dx", "0.25", "--wall-friction", "20",
                        "--init-from", "settled", "-d", str(tmp_path)])

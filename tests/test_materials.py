@@ -3,8 +3,9 @@ import math
 
 import pytest
 
-from geosph.materials import (DruckerPrager, arthur_angle, coulomb_angle,
-                              rankine_ka, roscoe_angle)
+from geosph.core.materials import DruckerPrager
+from geosph.analysis.references import (arthur_angle, coulomb_angle,
+                                        rankine_ka, roscoe_angle)
 
 TABLE1 = dict(E=26e6, nu=0.3, rho=2000.0, phi=23.1, psi=10.6, c=0.0)
 

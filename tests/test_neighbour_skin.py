@@ -4,10 +4,10 @@ when particles have moved far enough."""
 import numpy as np
 from pysph.base.nnps import LinkedListNNPS
 
-from geosph.geometry import (box_walls, rectangle, soil_array, wall_array,
-                             wall_layers_needed)
-from geosph.materials import DruckerPrager
-from geosph.scheme import GeoScheme
+from geosph.core.geometry import (box_walls, rectangle, soil_array,
+                                  wall_array, wall_layers_needed)
+from geosph.core.materials import DruckerPrager
+from geosph.core.scheme import GeoScheme
 
 MAT = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=23.1, psi=10.6, c=0)
 DX = 0.1

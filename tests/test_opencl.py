@@ -24,7 +24,8 @@ STEPS = 40
 def _need_opencl():
     """Skip the test, saying why, unless an OpenCL device is there (the
     check ``--opencl`` makes before a run)."""
-    from geosph.validate import UserError, gpu_backend
+    from geosph.core.errors import UserError
+    from geosph.run.validate import gpu_backend
     try:
         gpu_backend(opencl=True)
     except UserError as e:
@@ -141,7 +142,7 @@ class _Solver:
     ("y", 7.5, "position (outside the domain x in [-1, 2], y in [-1, 2] m)"),
 ])
 def test_guard_reads_the_device(device_soil, prop, value, quantity):
-    from geosph.guard import RunGuard, Unstable
+    from geosph.run.guard import RunGuard, Unstable
     guard = RunGuard(_App([device_soil]), ["soil"], vmax=100.0,
                      box=(-1.0, 2.0, -1.0, 2.0))
     guard(_Solver())                       # clean: passes
@@ -154,7 +155,7 @@ def test_guard_reads_the_device(device_soil, prop, value, quantity):
 
 
 def test_kinetic_energy_is_summed_on_the_device(device_soil):
-    from geosph.settle import KineticEnergySettling
+    from geosph.run.settle import KineticEnergySettling
     ke = KineticEnergySettling(_App([device_soil]), ["soil"])
     # host: u = 0.3, v = -0.2 everywhere; the device gets a faster particle
     # and a ghost (tag 1) that must not count
@@ -165,7 +166,7 @@ def test_kinetic_energy_is_summed_on_the_device(device_soil):
 
 
 def test_snapshot_copies_the_device_state(device_soil):
-    from geosph.restart import Snapshot
+    from geosph.run.restart import Snapshot
     device_soil.set_output_arrays(["x", "y", "u", "v", "m", "s11"])
     snap = Snapshot(_App([device_soil]))
     _on_device_only(device_soil, "s11", 4, -3e4)
@@ -183,7 +184,7 @@ def test_saved_state_is_reset_in_an_opencl_run(device_soil, tmp_path):
     pulls the device copy over the host's."""
     from compyle.config import get_config
     from pysph.solver.utils import dump, load
-    from geosph.settle import save_state
+    from geosph.run.settle import save_state
     pa = device_soil
     for p in ("eps_acc_p", "eps_vol", "ux", "uy", "x0", "y0"):
         pa.add_property(p)

@@ -1,4 +1,4 @@
-"""Two MPI ranks reproduce a serial run (geosph.parallel), on both loading
+"""Two MPI ranks reproduce a serial run (geosph.core.parallel), on both loading
 scenes; the ghost exchange places the ghosts where PySPH's own exchange
 does, on three ranks; a rank waiting for a late one sleeps (by default) or
 polls (``--mpi-wait poll``).
@@ -125,13 +125,13 @@ def test_refresh_sends_what_changed(monkeypatch):
     (Leaving ``rho`` out of the start-of-step set, or making the halo one
     kernel radius deep instead of two, makes test_two_ranks_match_serial
     fail.)"""
-    from geosph.materials import DruckerPrager
-    from geosph.parallel import written_props
-    from geosph.scheme import GeoScheme
-    import geosph.scheme
+    from geosph.core.materials import DruckerPrager
+    from geosph.core.parallel import written_props
+    from geosph.core.scheme import GeoScheme
+    import geosph.core.scheme
     # assemble as on two ranks (MPI may already be initialised, serially,
     # by an earlier test of the session)
-    monkeypatch.setattr(geosph.scheme, "_mpi_size", lambda: 2)
+    monkeypatch.setattr(geosph.core.scheme, "_mpi_size", lambda: 2)
     m = DruckerPrager(rho=1700.0, E=12e6, nu=0.3, phi=30.0, psi=0.0, c=0.0)
     sc = GeoScheme(["soil"], ["wall"], m, 0.1)
     groups = sc.get_equations()
@@ -153,7 +153,7 @@ def test_cell_order_keeps_ghosts_and_renumbers():
     moved with them, the ghosts untouched, and ``new_index[old]`` right
     (the ghost exchange maps PySPH's export lists with it)."""
     from pysph.base.utils import get_particle_array
-    from geosph.parallel import order_real_particles
+    from geosph.core.parallel import order_real_particles
     rng = np.random.default_rng(3)
     x, y = rng.uniform(0, 4, 60), rng.uniform(0, 2, 60)
     pa = get_particle_array(name="soil", x=x, y=y, h=0.1, m=np.arange(60.0))

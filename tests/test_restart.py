@@ -144,7 +144,7 @@ def test_a_write_that_dies_leaves_no_output_file(tmp_path, monkeypatch):
     never appears, the file already there stays intact."""
     from pysph.base.utils import get_particle_array
     from pysph.solver import output
-    from geosph.restart import atomic_dump
+    from geosph.run.restart import atomic_dump
     pa = get_particle_array(name="soil", x=np.arange(10.0), y=np.ones(10))
     good = atomic_dump(str(tmp_path / "run_00000"), [pa], dict(t=0.0))
     real = output.HDFOutput._set_properties
@@ -194,8 +194,8 @@ def test_snapshot_keeps_the_callbacks_memory_of_its_own_step():
     criterion's memory as it was at that state's step, not at the failing
     step: a run resumed from it must not count the steps between twice."""
     from types import SimpleNamespace
-    from geosph.restart import Snapshot
-    from geosph.settle import KineticEnergySettling
+    from geosph.run.restart import Snapshot
+    from geosph.run.settle import KineticEnergySettling
     ke = KineticEnergySettling.__new__(KineticEnergySettling)
     ke.history, ke.peak, ke.below = [(20, 0.1, 5.0)], 5.0, 0
     ke.settled, ke.settled_time = False, None
@@ -217,7 +217,7 @@ def test_a_resumed_run_steps_at_its_own_time_step(tmp_path):
     """Continued to a later --tf, a finished run steps at the CFL bound
     a h / c, not at the file's last step (shortened to land on the old
     --tf)."""
-    from geosph.materials import DruckerPrager
+    from geosph.core.materials import DruckerPrager
     # the column's defaults: Table 1 with c = 1 MPa, h = 1.5 dx, cfl 0.1
     bound = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=23.1, psi=10.6,
                           c=1e6).critical_dt(1.5 * 0.2, 0.1)
@@ -240,9 +240,9 @@ def test_a_resumed_run_steps_at_its_own_time_step(tmp_path):
 def test_a_second_signal_stops_at_once_and_quietly(tmp_path):
     """Ctrl-C twice: the first asks for a stop at the next step boundary,
     the second stops at once with one line (no traceback), status 130."""
-    from geosph.restart import Interrupter
+    from geosph.run.restart import Interrupter
     code = ("import os, signal, time\n"
-            "from geosph.restart import Interrupter\n"
+            "from geosph.run.restart import Interrupter\n"
             "i = Interrupter()\n"
             "i.install()\n"
             "os.kill(os.getpid(), signal.SIGINT)\n"
@@ -312,7 +312,7 @@ def test_one_output_per_step_after_a_resume_on_other_ranks(tmp_path):
     """A 2-rank run resumed serially writes its restart step again under
     the serial name; the analyses and the export read one file per step
     (the later one), so no wall-force row or band increment is doubled."""
-    from geosph.restart import one_per_step
+    from geosph.io.files import one_per_step
     names = ["rw_0_00000.hdf5", "rw_0_02150.hdf5", "rw_02150.hdf5",
              "rw_04000.hdf5"]
     for i, n in enumerate(names):
@@ -392,7 +392,7 @@ def test_a_refused_resume_keeps_the_info_file(tmp_path):
     command); a run refused after set-up (here: a restart file written by
     another scene) puts the folder's own back."""
     import h5py
-    from geosph.restart import STATE_GROUP, read_extra_state
+    from geosph.run.restart import STATE_GROUP, read_extra_state
     d = tmp_path / "run"
     run(["-d", str(d), "--max-steps", "5"])
     info = (d / "geostatic_column.info").read_bytes()

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from geosph.materials import DruckerPrager
+from geosph.core.materials import DruckerPrager
 
 GEOSPH = [sys.executable, "-m", "geosph.cli"]
 COARSE = ["--dx", "0.25", "--wall-velocity", "0.05", "-q"]
@@ -258,7 +258,7 @@ PASSIVE_DX_ERROR = 0.026
 
 def passive_force_in_bracket(pn, ref):
     """The passive force at the end of the push lies in the limit-analysis
-    bracket of ``geosph.earth_pressure`` (lower bound from a statically
+    bracket of ``geosph.analysis.earth_pressure`` (lower bound from a statically
     admissible field, upper bound from the four-block mechanism, both at
     the references' wall friction), the lower edge widened by the
     discretisation error.  The bracket (772-831 kN/m at Table 1) excludes
@@ -316,7 +316,7 @@ def test_band_angle_fit_is_not_flattened_by_scattered_centres(angle):
     (53.1 deg) and passive (36.2 deg) angles the mean is within 0.2 deg
     of the true angle.  The earlier fit y(x) was flattened by the scatter
     (least squares against a noisy x): 1.4 deg at 53.1, 0.4 at 36.2."""
-    from geosph.retaining import band_angle
+    from geosph.analysis.retaining_wall import band_angle
     H, dx = 5.0, 0.1
     y = np.arange(0.05 * H, 0.95 * H, dx) + 0.5 * dx
     rng = np.random.default_rng(7)
@@ -392,8 +392,8 @@ def test_heaved_bound_of_a_level_lattice_and_a_dilated_heave():
     less than that heaved surface filled with soil of the initial density
     would."""
     from pysph.base.utils import get_particle_array
-    from geosph.earth_pressure import passive_upper_bound
-    from geosph.retaining import G, deformed_bound
+    from geosph.analysis.earth_pressure import passive_upper_bound
+    from geosph.analysis.retaining_wall import G, deformed_bound
     dx, H, L, phi = 0.1, 5.0, 20.0, 23.1
     delta = 0.79 * phi
     x, y = np.meshgrid(np.arange(dx / 2, L, dx), np.arange(dx / 2, H, dx))
@@ -415,14 +415,14 @@ def test_heaved_bound_of_a_level_lattice_and_a_dilated_heave():
 
 
 def test_band_chain_passes_over_strays_but_not_a_second_band():
-    """The trace's chain (geosph.retaining.band_chain) on synthetic centres
+    """The trace's chain (geosph.analysis.retaining_wall.band_chain) on synthetic centres
     of a 30-degree band (dx 0.1, h 0.15, H 5, centres scattered by 0.05 m):
     a stray centre at the bottom (the pushed wall's toe) or in the middle is
     passed over and the band counts as traced (chained from the lowest
     centre, as before session 18, the toe's stray cut off the whole band);
     a band whose upper fifth is a second band 1 m away, or with three
     slices in the middle off it, is not traced."""
-    from geosph.retaining import band_chain, traced_fraction
+    from geosph.analysis.retaining_wall import band_chain, traced_fraction
     H, dx, h = 5.0, 0.1, 0.15
     y = np.arange(0.05 * H, 0.95 * H, dx) + 0.5 * dx
     rng = np.random.default_rng(3)
@@ -450,7 +450,7 @@ def test_band_chain_passes_over_strays_but_not_a_second_band():
 
 
 def test_strain_traced_is_the_band_a_contour_plot_shows():
-    """geosph.retaining.strain_traced on a synthetic backfill (H 5 m, dx
+    """geosph.analysis.retaining_wall.strain_traced on a synthetic backfill (H 5 m, dx
     0.1, h 0.15): a straight 52-degree band of Gaussian profile (0.2 m)
     whose accumulated plastic strain falls from 0.1 at the toe to 0.05 at
     the surface, as a band loaded from its toe does.  A contour at 0.05
@@ -459,7 +459,7 @@ def test_strain_traced_is_the_band_a_contour_plot_shows():
     of H, at 0.1 nowhere: not traced.  The same strain spread evenly over
     the backfill concentrates nowhere: no band at any level."""
     from types import SimpleNamespace
-    from geosph.retaining import strain_traced
+    from geosph.analysis.retaining_wall import strain_traced
     H, L, dx, h = 5.0, 10.0, 0.1, 0.15
     x, y = np.meshgrid(np.arange(0.5 * dx, L, dx), np.arange(0.5 * dx, H, dx))
     x, y = x.ravel(), y.ravel()
@@ -487,7 +487,7 @@ def test_strain_traced_is_the_band_a_contour_plot_shows():
 
 
 def test_surface_angle_only_for_a_band():
-    """geosph.retaining.surface_angle on the synthetic backfill of the
+    """geosph.analysis.retaining_wall.surface_angle on the synthetic backfill of the
     test above: the 52-degree band gives 52 deg (within 1.5: a straight
     line fitted to slice centres); the same band grown from the toe to
     only a quarter of H (a band still forming, or a backfill that has
@@ -495,7 +495,8 @@ def test_surface_angle_only_for_a_band():
     line can be fitted to the centres of the first (it has specks of
     strain near the surface)."""
     from types import SimpleNamespace
-    from geosph.retaining import band_angle, band_centres, surface_angle
+    from geosph.analysis.retaining_wall import (band_angle, band_centres,
+                                                surface_angle)
     H, L, dx, h = 5.0, 10.0, 0.1, 0.15
     x, y = np.meshgrid(np.arange(0.5 * dx, L, dx), np.arange(0.5 * dx, H, dx))
     x, y = x.ravel(), y.ravel()
@@ -562,7 +563,7 @@ def _figures_of(directory, tmp_path, monkeypatch):
     kept: ``{file name: matplotlib Figure}`` and the summary."""
     import shutil
     import matplotlib.figure
-    from geosph.retaining import analyse
+    from geosph.analysis.retaining_wall import analyse
     copy = tmp_path / "run"
     shutil.copytree(directory, copy)
     figures = {}
@@ -622,7 +623,7 @@ def test_force_file_against_the_output_files(mode, request):
     the difference grows with the movement), so 12 % is allowed: a file
     holding P_v (40 % of P_n) or the other mode's force fails."""
     from pysph.solver.utils import load
-    from geosph.retaining import MOBILE, output_files
+    from geosph.analysis.retaining_wall import MOBILE, output_files
     d, s = request.getfixturevalue(mode)
     dx = s["parameters"]["dx"]
     rows = np.genfromtxt(os.path.join(d, "wall_force.csv"), delimiter=",",
@@ -648,11 +649,11 @@ def test_force_file_against_the_output_files(mode, request):
         assert pn == pytest.approx(r["Pn_N_per_m"], rel=0.12), (f, pn)
 
 
-#: Table 1's references (geosph.retaining.limit_values; the summaries of
+#: Table 1's references (geosph.analysis.retaining_wall.limit_values; the summaries of
 #: both CI-size runs hold the same)
 def _table1(mode):
-    from geosph.materials import DruckerPrager
-    from geosph.retaining import limit_values, reference_delta
+    from geosph.core.materials import DruckerPrager
+    from geosph.analysis.retaining_wall import limit_values, reference_delta
     mat = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=23.1, psi=10.6, c=0)
     return limit_values(mat, 5.0, mode, reference_delta(mat, None))
 

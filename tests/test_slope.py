@@ -37,7 +37,7 @@ def test_cohesive_slope_stands(cohesive):
     between a quarter and twice that size (a slope that does not move at
     all fails, and so does one creeping by millimetres), and every soil
     particle's movement under twice it."""
-    from geosph.materials import DruckerPrager
+    from geosph.core.materials import DruckerPrager
     m = cohesive["parameters"]["material"]
     mat = DruckerPrager(E=m["E"], nu=m["nu"], rho=m["rho"], phi=m["phi"],
                         psi=m["psi"], c=m["c"])

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 from pysph.tools.sph_evaluator import SPHEvaluator
 
-from geosph.geometry import (box_walls, rectangle, soil_array, wall_array,
-                             wall_layers_needed)
-from geosph.materials import DruckerPrager
-from geosph.scheme import GeoScheme
+from geosph.core.geometry import (box_walls, rectangle, soil_array,
+                                  wall_array, wall_layers_needed)
+from geosph.core.materials import DruckerPrager
+from geosph.core.scheme import GeoScheme
 
 G = 9.81
 MAT = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=23.1, psi=10.6, c=0)
@@ -152,7 +152,7 @@ def test_wall_contact_leaves_the_lattice_at_rest_alone():
     """The resting column in its box: every soil particle is a lattice
     spacing or more from every wall particle, beyond the contact's range
     (CONTACT_DISTANCE dx), so the step is bitwise that without the term."""
-    from geosph.scheme import CONTACT_DISTANCE
+    from geosph.core.scheme import CONTACT_DISTANCE
     out = []
     for r in (CONTACT_DISTANCE, 0.0):
         soil, wall = column()
@@ -172,7 +172,7 @@ def test_wall_contact_pushes_soil_out_of_the_wall(depth):
     is equal and
     opposite (the wall, as destination, feels its reaction)."""
     from pysph.sph.equation import Group
-    from geosph.equations import WallContact
+    from geosph.core.equations import WallContact
     dx = 0.1
     s = GeoScheme(["soil"], ["wall"], MAT, dx=dx)
     soil = soil_array("soil", [0.0], [depth * dx], MAT, dx)
@@ -183,7 +183,7 @@ def test_wall_contact_pushes_soil_out_of_the_wall(depth):
             if p not in pa.properties:
                 pa.add_property(p)
     r0, D = s.contact_range(), s.contact_strength()
-    from geosph.scheme import CONTACT_DISTANCE
+    from geosph.core.scheme import CONTACT_DISTANCE
     assert r0 == pytest.approx(CONTACT_DISTANCE * dx)
     assert 8.0 * D / r0 ** 2 == pytest.approx(MAT.sound_speed ** 2 / dx ** 2)
     eqs = [Group(equations=[
@@ -564,8 +564,8 @@ def test_bonded_walls_keep_the_kinematics_and_strain_their_own_stress():
     (as :class:`WallStressExtrapolation` gives it), then advanced with the
     soil's constitutive law from their own velocity gradient.  A bonded
     wall that is not declared rough is refused."""
-    from geosph import equations as eq
-    from geosph.scheme import extrapolated_wall_stress
+    from geosph.core import equations as eq
+    from geosph.core.scheme import extrapolated_wall_stress
     dt = 1e-4
 
     def one(rough):
@@ -678,7 +678,8 @@ def test_plastic_strain_of_a_pass_is_the_stress_point_return():
     run by hand -- eps_acc_p += dlam sqrt(1 + 3 alpha_psi^2), once (the
     size of eps_acc_p is what no band-angle test sees) -- and eps_vol
     += dt tr(d)."""
-    from geosph.equations import drucker_prager_return, jaumann_elastic_trial
+    from geosph.core.equations import (drucker_prager_return,
+                                       jaumann_elastic_trial)
     sig0 = np.array([-60e3, -80e3, -60e3, 5e3])       # s00, s11, s22, s01
     assert MAT.yield_function(*sig0) < 0
     A = np.array([[1.0, 0.3], [-0.3, -1.1]])          # l = dv_a/dx_b, 1/s

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from pysph.solver.utils import get_files, load
 
-from geosph import viewer
+from geosph.io import viewer
 
 GEOSPH = [sys.executable, "-m", "geosph.cli"]
 ENV = dict(os.environ, OMP_NUM_THREADS="1")

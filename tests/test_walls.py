@@ -6,7 +6,7 @@ let soft soil through a wall: at the foot of the collapsing column of Bui
 et al. (2008) (E = 0.84 MPa) a particle sank 0.3 dx into a rough floor
 within 0.07 s, on until it lost its neighbours and fell out of the
 domain; dropped into a box at E = 0.1 MPa, soil left it through the
-corner.  :class:`geosph.equations.WallContact` keeps it out.  Each test
+corner.  :class:`geosph.core.equations.WallContact` keeps it out.  Each test
 asserts, at every probe (every 10 or 25 steps): no soil centre more than
 ``PENETRATION = 0.25 dx`` beyond a wall face (the first wall row lies
 0.5 dx beyond it), the soil's mass and particle count as at the start,

@@ -4,7 +4,7 @@ Each check either returns the (possibly converted) value or raises
 :class:`UserError` with one line that names the option, the value, the
 valid range and, where there is one, what would work.  Scenes call these
 from ``consume_user_options`` so that bad input stops the run before any
-particle is made or any step is taken; :class:`geosph.app.GeoApplication`
+particle is made or any step is taken; :class:`geosph.run.app.GeoApplication`
 reports the error as ``geosph: error: ...`` and exits with status 2.
 
 Limits that come from the scheme rather than from the meaning of an
@@ -21,16 +21,14 @@ import os
 import shutil
 import tempfile
 
-__all__ = ["UserError", "MIN_ACROSS", "MAX_WALL_MACH", "MAX_CFL",
+from geosph.core.errors import UserError
+
+__all__ = ["MIN_ACROSS", "MAX_WALL_MACH", "MAX_CFL",
            "positive", "non_negative", "at_least", "open_fraction",
            "particles_across", "exclusive", "writable_dir", "wall_speed",
            "cfl_factor", "contact", "omp_schedule", "gpu_backend",
-           "output_file", "fresh_output_dir", "output_volume",
+           "fresh_output_dir", "output_volume",
            "size_text", "at_rest_ratio"]
-
-
-class UserError(ValueError):
-    """Bad input: reported as one line, no traceback, exit status 2."""
 
 
 #: fewest particles across a soil layer: the kernel support is
@@ -152,28 +150,6 @@ def writable_dir(path, what="output folder"):
     return path
 
 
-def output_file(name, path):
-    """``path`` is a PySPH output file that can be read (``--restart-file``,
-    ``--init-from``, a file to export); returns its absolute path."""
-    path = os.path.abspath(path)
-    if not os.path.isfile(path):
-        raise UserError("%s %s does not exist" % (name, path))
-    if not path.endswith((".hdf5", ".npz")):
-        raise UserError("%s %s is not a PySPH output file (.hdf5 or .npz)"
-                        % (name, path))
-    from pysph.solver.utils import load
-    try:
-        data = load(path)
-        ok = "arrays" in data and "solver_data" in data
-    except Exception as e:      # h5py, numpy and PySPH's own errors
-        raise UserError("%s %s cannot be read (%s: %s); it may be cut off "
-                        "or not a PySPH output file"
-                        % (name, path, type(e).__name__, e))
-    if not ok:
-        raise UserError("%s %s holds no particle arrays" % (name, path))
-    return path
-
-
 def fresh_output_dir(path, fname, overwrite=False, remove=True,
                      resume_dir=None, keep=()):
     """Refuse an output folder that holds output files of an earlier run
@@ -181,7 +157,7 @@ def fresh_output_dir(path, fname, overwrite=False, remove=True,
     ``overwrite`` remove them (when ``remove``: one process does) and
     what was made from them.  ``resume_dir``: the folder the message
     offers to ``--resume`` (default ``path``)."""
-    from .restart import other_scene, output_count
+    from geosph.io.files import other_scene, output_count
     other = other_scene(path, fname)
     if other:
         # its summary.json and params.json would be replaced, its output
@@ -217,7 +193,7 @@ def fresh_output_dir(path, fname, overwrite=False, remove=True,
         except FileNotFoundError:
             pass
     # and what `geosph export` made of them in its default folders
-    from .export import remove_export
+    from geosph.io.export import remove_export
     for fmt in ("vtk", "xdmf"):
         remove_export(os.path.join(path, fmt), path)
         try:
@@ -266,7 +242,7 @@ def wall_speed(name, speed, material, allow_zero=False):
 def at_rest_ratio(value, material, depth, g=9.81, name="--k0"):
     """The lateral ratio of a K0 start: ``jaky`` (``1 - sin(phi)``),
     ``material`` (the ratio this material takes at rest under oedometric
-    loading, :meth:`~geosph.materials.DruckerPrager.k0_oedometric`: what a
+    loading, :meth:`~geosph.core.materials.DruckerPrager.k0_oedometric`: what a
     settling stage gives) or a number.  A state outside the yield cone
     anywhere down to ``depth`` is refused: its first step would be a
     plastic collapse onto the cone, not a start at rest.  Returns
@@ -312,7 +288,7 @@ def cfl_factor(value):
 def contact(name, value):
     """A wall contact: ``rough``, ``free`` or a friction angle in degrees
     (``0 <= delta < 90``); returns the friction coefficient."""
-    from .geometry import friction_coefficient
+    from geosph.core.geometry import friction_coefficient
     try:
         return friction_coefficient(value)
     except ValueError as e:

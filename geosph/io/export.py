@@ -28,7 +28,7 @@ Each particle array carries every quantity the output file stores, plus
   where the array has a displacement, and ``velocity`` (``u, v, 0``).
 
 The derived fields are computed by :func:`derived_fields`, which the
-viewer configuration (:mod:`geosph.viewer`) uses as well.
+viewer configuration (:mod:`geosph.io.viewer`) uses as well.
 
 Units are SI (:data:`UNITS`; masses per metre of out-of-plane thickness,
 the runs being plane strain).  The XDMF files say so for every field (an
@@ -45,8 +45,8 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 from pysph.solver.utils import get_files, load
 
-from .analysis import mean_stress, von_mises_q
-from .restart import one_per_step
+from geosph.io.fields import mean_stress, von_mises_q
+from geosph.io.files import one_per_step
 
 __all__ = ["point_data", "derived_fields", "export", "export_vtk",
            "export_xdmf", "write_vtu", "remove_export", "output_files",
@@ -82,7 +82,7 @@ def output_files(path):
     """The PySPH output files of a run folder (by its ``.info`` file, in
     step order), or ``[path]`` for a single file; ``ValueError`` if none."""
     if os.path.isfile(path):
-        from .validate import output_file
+        from geosph.io.files import output_file
         return [output_file("geosph export", path)]
     if not os.path.isdir(path):
         raise ValueError("%s is neither an output folder nor a file" % path)

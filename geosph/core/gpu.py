@@ -3,7 +3,7 @@
 Three things:
 
 1. :func:`push_initial_state` (called by
-   :meth:`geosph.scheme.GeoScheme.setup_properties`, i.e. once the scene
+   :meth:`geosph.core.scheme.GeoScheme.setup_properties`, i.e. once the scene
    has made its particles).  On a GPU backend a particle array copies its
    properties to the device when it is made and when a property is added;
    values set on the host afterwards (the initial stress, a wall's
@@ -12,7 +12,7 @@ Three things:
    zeros.  All properties are pushed again, with the number of real
    particles (zero for an array read from a file).
 2. :func:`enable_gpu_workarounds` (called by
-   :class:`geosph.scheme.SymplecticEuler` when it is handed a GPU neighbour
+   :class:`geosph.core.scheme.SymplecticEuler` when it is handed a GPU neighbour
    search).  PySPH 1.0b2's GPU neighbour search
    (``ZOrderGPUNNPS.set_context``) casts a one-element device array
    fetched with ``Array.get()`` to an integer.  NumPy 2 refuses that

@@ -1,7 +1,7 @@
 """Progress of a running stage: what runs, how far it is, time left, and
 the quantity that tells whether the run is going well.
 
-Every :class:`geosph.app.GeoApplication` gets a :class:`Progress`
+Every :class:`geosph.run.app.GeoApplication` gets a :class:`Progress`
 post-step callback (nothing to do in a scene).  It prints, from rank 0
 only and not at all with ``-q``::
 
@@ -15,7 +15,7 @@ attribute.  The live quantity comes from the scene's
 ``progress_quantity(t)`` method (``t``: the simulated time reached), which
 returns ``(label, value, fraction_done)`` or ``None`` for the default:
 
-* while settling (a :class:`geosph.settle.KineticEnergySettling` stored as
+* while settling (a :class:`geosph.run.settle.KineticEnergySettling` stored as
   ``app.settling``): ``KE/KE_peak``, with the fraction done measured on a
   log scale between 1 and the stage's ``ke_ratio`` (the damped kinetic
   energy falls exponentially, so this fraction grows about linearly in
@@ -87,7 +87,7 @@ class Progress:
 
     Parameters
     ----------
-    app : the running :class:`geosph.app.GeoApplication`
+    app : the running :class:`geosph.run.app.GeoApplication`
     every : seconds of wall-clock time between lines (0: at every check)
     quiet : print nothing (``-q``)
     stream : where to write (default ``sys.stdout``)
@@ -175,7 +175,7 @@ class Progress:
             # rank 0's clock decides (a reduction, waited for as
             # --mpi-wait says)
             from mpi4py import MPI
-            from .parallel import allreduce
+            from geosph.core.parallel import allreduce
             due = allreduce(comm, bool(due) and comm.Get_rank() == 0,
                             MPI.MAX) > 0.0
         if not due:
@@ -205,7 +205,6 @@ class Progress:
             return
         label, value = self.quantity(solver.t, solver.tf)
         # a stage the step limit ended before its end time is not done
-        from .app import reached_end
         limit = getattr(solver, "max_steps", None)
         cut = (limit is not None and solver.count >= limit
                and not reached_end(solver))
@@ -216,3 +215,8 @@ class Progress:
                            else "done", solver.count,
                            format_duration(time.time() - self.start),
                            self._value(label, value)))
+
+
+def reached_end(solver):
+    """Whether ``solver`` stands at its final time (to round-off)."""
+    return solver.tf - solver.t <= 1e-9 * max(1.0, abs(solver.tf))

@@ -15,11 +15,13 @@ import sys
 
 import numpy as np
 
-from . import fidelity
-from .app import (GeoApplication, UserError, resume_elsewhere, strip_options,
-                  write_json)
-from .restart import latest_output, other_scene
-from .settle import KineticEnergySettling, check_state, load_state, save_state
+from geosph.run import fidelity
+from geosph.run.app import (GeoApplication, resume_elsewhere, strip_options,
+                            write_json)
+from geosph.core.errors import UserError
+from geosph.io.files import latest_output, other_scene
+from geosph.run.settle import (KineticEnergySettling, check_state, load_state,
+                               save_state)
 
 __all__ = ["StagedApplication", "run_two_stage", "strip_options",
            "add_start_options", "k0_choice",
@@ -54,7 +56,7 @@ def state_file(path):
 def run_two_stage(cls, argv, fname, default_dir):
     """Run scene ``cls``: settle (unless ``--init-from``/``--k0-start``),
     then load; returns the loading application.  ``fname`` names the
-    scene in :data:`geosph.fidelity.PRESETS` (``--fidelity``).
+    scene in :data:`geosph.run.fidelity.PRESETS` (``--fidelity``).
 
     Every option is checked, as the loading stage will see it, before the
     settling starts.  ``--resume DIR`` continues an interrupted run:
@@ -174,7 +176,8 @@ def k0_choice(options, material, depth, g=9.81):
     the paper describes for Table 1's backfill: "at K0 condition all
     points within the backfill yield from imposing the gravity load
     alone" -- on the cone, where Jaky's 0.608 lies inside it."""
-    from .validate import UserError, at_rest_ratio, exclusive
+    from geosph.core.errors import UserError
+    from geosph.run.validate import at_rest_ratio, exclusive
     exclusive(options, "--init-from", "--k0-start")
     if not options.k0_start:
         if options.k0 is not None:
@@ -269,7 +272,7 @@ class StagedApplication(GeoApplication):
     def load_saved_state(self):
         """Particle arrays of :attr:`state`, refused (:class:`UserError`)
         when it was made for another scene, material or geometry."""
-        from .validate import output_file
+        from geosph.io.files import output_file
         output_file("--init-from", self.state)
         arrays, meta = load_state(self.state)
         if not meta:
@@ -307,7 +310,7 @@ class StagedApplication(GeoApplication):
         raise NotImplementedError
 
     def progress_quantity(self, t):
-        """Live quantity of :mod:`geosph.progress`: the amount of loading
+        """Live quantity of :mod:`geosph.run.progress`: the amount of loading
         while loading (the default, KE/KE_peak, while settling)."""
         if self.stage != "load":
             return None

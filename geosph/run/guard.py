@@ -18,7 +18,7 @@ import numpy as np
 from compyle.api import annotate
 from compyle.profile import profile_ctx
 
-from .gpu import device_reduction, on_device
+from geosph.core.gpu import device_reduction, on_device
 
 __all__ = ["RunGuard", "Unstable", "padded_box"]
 
@@ -185,7 +185,7 @@ class RunGuard:
         if comm is not None:
             # one small reduction; the details travel only when needed
             from mpi4py import MPI
-            from .parallel import allreduce
+            from geosph.core.parallel import allreduce
             with profile_ctx("RunGuard.allreduce"):
                 bad = allreduce(comm, problem is not None, MPI.MAX) > 0.0
             if bad:

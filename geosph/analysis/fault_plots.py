@@ -5,7 +5,9 @@ import os
 
 import numpy as np
 
-from .analysis import mean_stress, reference_angle_lines, von_mises_q
+from geosph.io.fields import mean_stress, von_mises_q
+from geosph.analysis.fields import reference_angle_lines
+from geosph.analysis.references import band_angles
 
 __all__ = ["all_figures", "fields_figure", "stress_figure",
            "profiles_figure", "band_angle_figure", "band_growth_figure"]
@@ -172,9 +174,9 @@ def band_angle_figure(path, params, rows):
     principal stress axis in the band, and of the band as the accumulated
     plastic strain shows it, with the Coulomb, Arthur and Roscoe
     angles."""
-    from .fault import references
     plt = _plt()
-    ref = references(params)
+    ref = band_angles(params["material"]["phi"], params["material"]["psi"],
+                      params["regime"] == "extension")
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for key, style, label in (
             ("theta_deg", "o-", "from the horizontal"),

@@ -61,7 +61,7 @@ def soil_array(name, x, y, material, dx, hdx=1.5, stress=None):
     y = np.asarray(y, dtype=float)
     pa = get_particle_array(name=name, x=x, y=y, m=material.rho * dx * dx,
                             rho=material.rho, h=hdx * dx)
-    from .scheme import SOIL_PROPS
+    from geosph.core.scheme import SOIL_PROPS
     for p in SOIL_PROPS:
         if p not in pa.properties:
             pa.add_property(p)
@@ -79,9 +79,9 @@ def at_rest_stress(material, depth, k0="material", g=9.81):
     ``sigma_xx = sigma_zz = K0 sigma_v``, no shear, as the tuple
     ``(s00, s11, s22, s01)`` of :func:`soil_array`.  ``k0``:
     ``"material"`` (the material's own at-rest ratio at each depth,
-    :meth:`~geosph.materials.DruckerPrager.k0_oedometric`), ``"jaky"``
+    :meth:`~geosph.core.materials.DruckerPrager.k0_oedometric`), ``"jaky"``
     (``1 - sin(phi)``) or a number (checked by
-    :func:`geosph.validate.at_rest_ratio`)."""
+    :func:`geosph.run.validate.at_rest_ratio`)."""
     sv = -material.rho * g * np.asarray(depth, dtype=float)
     if k0 == "jaky":
         k = material.k0_jaky
@@ -195,7 +195,7 @@ def wall_array(name, parts, rho, dx, hdx=1.5, contact=None, velocity=None,
     c = {k: np.concatenate(v) for k, v in cols.items()}
     pa = get_particle_array(name=name, x=c["x"], y=c["y"], m=rho * dx * dx,
                             rho=rho, h=hdx * dx)
-    from .scheme import WALL_PROPS
+    from geosph.core.scheme import WALL_PROPS
     for p in WALL_PROPS:
         if p not in pa.properties:
             pa.add_property(p)

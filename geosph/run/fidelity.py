@@ -133,7 +133,7 @@ PRESETS = {
 
 def preset(scene, level):
     """The entry of ``level`` for ``scene``; a clear error otherwise."""
-    from .app import UserError
+    from geosph.core.errors import UserError
     table = PRESETS.get(scene)
     if table is None:
         raise UserError("--fidelity: no presets for scene %r yet (scenes "
@@ -242,7 +242,7 @@ def expand_argv(scene, argv, out=sys.stdout):
     for i, a in enumerate(argv):
         if a == "--fidelity":
             if i + 1 >= len(argv):
-                from .app import UserError
+                from geosph.core.errors import UserError
                 raise UserError("--fidelity needs a value: %s"
                                 % "|".join(LEVELS))
             level = argv[i + 1]

@@ -16,7 +16,7 @@ import numpy as np
 from compyle.api import annotate
 from pysph.solver.utils import dump, load
 
-from .gpu import device_reduction, on_device
+from geosph.core.gpu import device_reduction, on_device
 
 __all__ = ["KineticEnergySettling", "save_state", "load_state",
            "reset_accumulators", "check_state"]
@@ -35,7 +35,7 @@ class KineticEnergySettling:
 
     Parameters
     ----------
-    app : the running :class:`geosph.app.GeoApplication`
+    app : the running :class:`geosph.run.app.GeoApplication`
     arrays : names of the soil arrays whose kinetic energy is measured
     ke_ratio : the stage ends when ``KE < ke_ratio * max(KE)``
     check_every : steps between measurements

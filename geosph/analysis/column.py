@@ -1,58 +1,12 @@
-"""Post-processing that reads PySPH output files: geostatic checks and plots.
-
-Nothing here touches a running solver; every function takes a file name.
+"""The geostatic column's checks and figure, from an output file: vertical
+stress against the overburden, the lateral ratio against ``nu/(1-nu)``,
+settlement against the oedometric value.
 """
 import numpy as np
-from pysph.solver.utils import load
 
-__all__ = ["load_arrays", "geostatic_checks", "plot_geostatic",
-           "mean_stress", "von_mises_q", "principal_axis_tilt",
-           "reference_angle_lines"]
+from geosph.io.fields import load_arrays
 
-
-def load_arrays(fname):
-    """``{name: ParticleArray}`` of an output file."""
-    return load(fname)["arrays"]
-
-
-def mean_stress(pa):
-    """``p = tr(sigma)/3`` (tension positive) including ``sigma_zz``."""
-    return (pa.s00 + pa.s11 + pa.s22) / 3.0
-
-
-def von_mises_q(pa):
-    """``q = sqrt(3/2 s:s)`` of the plane-strain stress."""
-    p = mean_stress(pa)
-    ss = ((pa.s00 - p) ** 2 + (pa.s11 - p) ** 2 + (pa.s22 - p) ** 2 +
-          2.0 * pa.s01 ** 2)
-    return np.sqrt(1.5 * ss)
-
-
-def principal_axis_tilt(pa, mask):
-    """Inclination [deg, counter-clockwise, within +-45] of the in-plane
-    principal stress axis nearest the horizontal, averaged over the
-    particles of ``pa`` selected by ``mask`` (``None`` if none is).  Each
-    particle's axes are a direction modulo 90 deg, averaged on four times
-    the angle.  The Coulomb, Arthur and Roscoe expressions give a band's
-    angle from these axes, which tilt where the surface or the loading is
-    not level (a heaving wedge, a monocline, near a fault's tip)."""
-    if not np.any(mask):
-        return None
-    sxx, syy, sxy = pa.s00[mask], pa.s11[mask], pa.s01[mask]
-    four = 2.0 * np.arctan2(2.0 * sxy, sxx - syy)
-    return float(np.degrees(0.25 * np.arctan2(np.mean(np.sin(four)),
-                                              np.mean(np.cos(four)))))
-
-
-def reference_angle_lines(ax, ref, digits=2):
-    """Horizontal lines at the Roscoe, Arthur and Coulomb angles of
-    ``ref`` (keys ``roscoe_angle``, ``arthur_angle``, ``coulomb_angle``)
-    on a matplotlib axis, labelled with ``digits`` decimals."""
-    for key, style, name in (("roscoe_angle", ":", "Roscoe"),
-                             ("arthur_angle", "-.", "Arthur"),
-                             ("coulomb_angle", "--", "Coulomb")):
-        ax.axhline(ref[key], color="gray", ls=style,
-                   label=r"%s %.*f$^\circ$" % (name, digits, ref[key]))
+__all__ = ["geostatic_checks", "plot_geostatic", "GEOSTATIC_MARGIN"]
 
 
 #: rows (of dx) between the free surface or the base and the particles the
@@ -78,7 +32,7 @@ def geostatic_checks(fname, height, dx, material, g=9.81,
     * ``lateral_ratio``: ``|K - K_ref| / K_ref`` with ``K`` the mean of
       ``sigma_xx/sigma_yy`` over interior particles and ``K_ref`` the mean
       of the material's own at-rest ratio at their depths
-      (:meth:`~geosph.materials.DruckerPrager.k0_oedometric`: the elastic
+      (:meth:`~geosph.core.materials.DruckerPrager.k0_oedometric`: the elastic
       ``nu/(1-nu)``, or the ratio on the yield cone where the elastic
       state would lie outside it -- a cohesionless Table 1 column yields
       under its own weight and rests at 0.540, not 0.429);
@@ -87,7 +41,7 @@ def geostatic_checks(fname, height, dx, material, g=9.81,
       that row's depth ``z`` (``= dx/2``):
       ``rho g (H^2 - z^2) / (2 M)`` while the column stays elastic, with
       the cone's oedometric tangent below the depth where it yields
-      (:meth:`~geosph.materials.DruckerPrager.oedometric_settlement`).
+      (:meth:`~geosph.core.materials.DruckerPrager.oedometric_settlement`).
     """
     soil = load_arrays(fname)["soil"]
     rho = material.rho

@@ -4,7 +4,7 @@ Every geosph run writes a ``mayavi_config.py`` into its output folder (the
 PySPH hook :meth:`Application.customize_output`); ``pysph view DIR`` runs
 it.  It calls :func:`configure`, which
 
-* adds the derived quantities of :func:`geosph.export.derived_fields` --
+* adds the derived quantities of :func:`geosph.io.export.derived_fields` --
   ``p`` (mean stress, tension positive), ``pressure = -p``, ``q`` and
   ``displacement_magnitude`` -- to the scalar menu of each particle array,
   beside the stored ones (``s00, s01, s11, s22``, ``eps_acc_p``,
@@ -19,7 +19,7 @@ The viewer needs Mayavi and a Qt binding: ``pip install geosph[viewer]``
 """
 import os
 
-from .export import derived_fields
+from geosph.io.export import derived_fields
 
 __all__ = ["CONFIG", "write_config", "configure", "DERIVED"]
 
@@ -32,7 +32,7 @@ CONFIG = '''\
 # It adds p, pressure = -p, q and displacement_magnitude to the scalar menu
 # and colours the soil by pressure.  Edit freely: geosph never overwrites it.
 try:
-    from geosph.viewer import configure
+    from geosph.io.viewer import configure
 except ImportError as e:
     print("geosph viewer configuration skipped: %s" % e)
 else:

@@ -30,7 +30,7 @@ Deformed backfill
     pulled away, the backfill subsides at the wall.
     :func:`deformed_bound` prices the curved mechanism on the deformed
     state of an output: the kinematic bound
-    (:func:`geosph.earth_pressure.passive_upper_bound_on`, ``..
+    (:func:`geosph.analysis.earth_pressure.passive_upper_bound_on`, ``..
     active_lower_bound_on``) with the top corner where the surface meets
     the wall, the surface of the particles' columns, and the blocks'
     weights summed from the particles (dilated soil is lighter than
@@ -96,15 +96,17 @@ import os
 import numpy as np
 from pysph.solver.utils import get_files, load
 
-from .analysis import principal_axis_tilt, reference_angle_lines
-from .earth_pressure import (Surface, active_lower_bound,
-                             active_lower_bound_on, coulomb_k,
-                             mechanism_corners, mechanism_force,
-                             passive_lower_bound,
-                             passive_upper_bound, passive_upper_bound_on)
-from .materials import (DruckerPrager, arthur_angle, coulomb_angle,
-                        rankine_ka, rankine_kp, roscoe_angle)
-from .restart import one_per_step, output_count
+from geosph.analysis.fields import principal_axis_tilt, reference_angle_lines
+from geosph.analysis.earth_pressure import (Surface, active_lower_bound,
+                                            active_lower_bound_on, coulomb_k,
+                                            mechanism_corners,
+                                            mechanism_force,
+                                            passive_lower_bound,
+                                            passive_upper_bound,
+                                            passive_upper_bound_on)
+from geosph.core.materials import DruckerPrager
+from geosph.analysis.references import band_angles, rankine_ka, rankine_kp
+from geosph.io.files import one_per_step, output_count
 
 __all__ = ["MOBILE", "WallForce", "band_centres", "band_angle",
            "strain_traced", "STRAIN_LEVELS",
@@ -151,10 +153,10 @@ class WallForce:
             from pysph.base.kernels import WendlandQuintic
             from pysph.sph.equation import Group
             from pysph.tools.sph_evaluator import SPHEvaluator
-            from .equations import (MomentumEquation,
-                                    MonaghanArtificialViscosity,
-                                    WallContact)
-            from .scheme import GeoScheme
+            from geosph.core.equations import (MomentumEquation,
+                                               MonaghanArtificialViscosity,
+                                               WallContact)
+            from geosph.core.scheme import GeoScheme
             scheme = GeoScheme(["soil"], ["wall"], self.material, self.dx)
             eqs = [Group(equations=[
                 MomentumEquation(dest="wall", sources=["soil"], gx=0.0,
@@ -204,11 +206,11 @@ def mobilised_delta(pn, pv):
 
 def backfill_surface(soil, wall_x, dx, length):
     """The backfill's surface in front of the wall face at ``wall_x``, as a
-    :class:`geosph.earth_pressure.Surface` in units of the retained height
+    :class:`geosph.analysis.earth_pressure.Surface` in units of the retained height
     ``H_w`` (:func:`retained_height`), and ``H_w``: the top particle of
     each column dx wide, plus dx/2, from 2 dx off the face (nearer, the
     columns make ``H_w``) to the far wall, seen from the top corner
-    (:meth:`~geosph.earth_pressure.Surface.seen_from_top`: where the
+    (:meth:`~geosph.analysis.earth_pressure.Surface.seen_from_top`: where the
     surface drops from soil dragged up the wall, the shadow behind that
     soil is filled)."""
     hw = retained_height(soil, wall_x, dx)
@@ -470,7 +472,7 @@ def at_rest_force(material, height, n=400):
 
 
 def curved_active_kn(phi, delta):
-    """The curved active mechanism's ``K_n`` (geosph.earth_pressure), as
+    """The curved active mechanism's ``K_n`` (geosph.analysis.earth_pressure), as
     the scene's references use it: four blocks on the wall's rigid base
     (16 raise it by 0.02 % for Table 1)."""
     return active_lower_bound(phi, delta, n=4, depth_limit=0.0)
@@ -492,12 +494,10 @@ def limit_values(material, height, mode, delta):
         at_rest_jaky_Pn=material.k0_jaky * half,
         at_rest_elastic_Pn=material.k0_elastic * half,
         at_rest_material_Pn=at_rest_force(material, height),
-        coulomb_angle=coulomb_angle(phi, active),
-        roscoe_angle=roscoe_angle(psi, active),
-        arthur_angle=arthur_angle(phi, psi, active))
+        **band_angles(phi, psi, active))
     tan_d = math.tan(math.radians(delta))
     if active and material.c == 0.0 and 0.0 <= delta <= phi:
-        # the curved active mechanism (geosph.earth_pressure): a kinematic
+        # the curved active mechanism (geosph.analysis.earth_pressure): a kinematic
         # lower bound of the associated soil's active force, at or above
         # Coulomb's plane; Rankine's field, admissible at a rough wall, is
         # a static upper bound
@@ -507,7 +507,7 @@ def limit_values(material, height, mode, delta):
     if (not active and material.c == 0.0 and 0.0 <= delta <= phi
             and phi + delta < 90.0):
         # the passive force of the curved failure surface, bracketed by
-        # limit analysis (geosph.earth_pressure); the wall stands on a
+        # limit analysis (geosph.analysis.earth_pressure); the wall stands on a
         # rigid base, so the mechanism stays above it.  Four blocks: 16
         # lower the upper bound by 0.13 % for Table 1 and take about 20
         # times as long

@@ -2,7 +2,7 @@
 settling stage and the run summary.
 
 A scene subclasses :class:`GeoApplication`, builds its particles with
-:mod:`geosph.geometry`, its scheme with :class:`geosph.scheme.GeoScheme`,
+:mod:`geosph.core.geometry`, its scheme with :class:`geosph.core.scheme.GeoScheme`,
 and writes what it measured with :meth:`GeoApplication.write_summary`.
 """
 import argparse
@@ -17,13 +17,15 @@ import numpy as np
 from compyle.config import get_config
 from pysph.solver.application import Application
 
-from . import validate
-from .guard import RunGuard, Unstable, padded_box
-from .parallel import MPI_WAIT_MODES, SPIN_S, set_mpi_wait
-from .progress import add_progress_options, attach_progress
-from .restart import (PARTIAL, Interrupted, Interrupter, Snapshot,
-                      install_atomic_output, latest_output, read_extra_state)
-from .validate import UserError
+from geosph.run import validate
+from geosph.run.guard import RunGuard, Unstable, padded_box
+from geosph.core.parallel import MPI_WAIT_MODES, SPIN_S, set_mpi_wait
+from geosph.run.progress import (add_progress_options, attach_progress,
+                                 reached_end)
+from geosph.run.restart import (PARTIAL, Interrupted, Interrupter, Snapshot,
+                                install_atomic_output, read_extra_state)
+from geosph.io.files import latest_output, output_file
+from geosph.core.errors import UserError
 
 
 def say(text):
@@ -166,7 +168,7 @@ class GeoApplication(Application):
     # -- options -----------------------------------------------------------
     def _setup_argparse(self):
         super()._setup_argparse()
-        # the ghosts are refreshed by message (geosph.parallel) and the
+        # the ghosts are refreshed by message (geosph.core.parallel) and the
         # walls' groups also run on ghost walls, so the halo needs two
         # kernel radii (plus the skin): two layers of cells one kernel
         # radius wide (the halo is rebuilt rarely, so the partition is
@@ -194,7 +196,7 @@ class GeoApplication(Application):
             help="how an MPI rank waits for the others: 'sleep' polls for "
             "up to %g ms, then sleeps between polls (default: on a VM a "
             "rank polling for a late one makes the hypervisor take more CPU "
-            "time, geosph.parallel); 'poll' uses MPI's own waiting"
+            "time, geosph.core.parallel); 'poll' uses MPI's own waiting"
             % (1e3 * SPIN_S))
         add_progress_options(self.arg_parse)
         self.arg_parse.add_argument(
@@ -237,7 +239,7 @@ class GeoApplication(Application):
         self.check_resumed_params()
 
     #: set by a driver that checks the options of a stage it will resume
-    #: (:func:`geosph.stages.run_two_stage`)
+    #: (:func:`geosph.run.stages.run_two_stage`)
     resuming = False
 
     def run_params(self):
@@ -369,7 +371,7 @@ class GeoApplication(Application):
         if o.resume:
             self._find_resume_file(o)
         if o.restart_file:
-            validate.output_file("--resume" if o.resume else
+            output_file("--resume" if o.resume else
                                  "--restart-file", o.restart_file)
         self._note_output_folder()
         # every rank looks before any makes it (bounded wait)
@@ -870,8 +872,8 @@ class GeoApplication(Application):
     def _create_particles(self, particle_factory, *args, **kw):
         def factory(*a, **k):
             # GPU backends: the host values the scene set must reach the
-            # device before PySPH's first pull (geosph.gpu)
-            from .gpu import push_initial_state
+            # device before PySPH's first pull (geosph.core.gpu)
+            from geosph.core.gpu import push_initial_state
             arrays = particle_factory(*a, **k)
             push_initial_state(arrays)
             return arrays
@@ -892,8 +894,8 @@ class GeoApplication(Application):
         self.scheme.setup_properties(self.particles)
 
     def customize_output(self):
-        """Write the ``pysph view`` configuration (:mod:`geosph.viewer`)."""
-        from .viewer import write_config
+        """Write the ``pysph view`` configuration (:mod:`geosph.io.viewer`)."""
+        from geosph.io.viewer import write_config
         write_config(self)
 
     def finish(self):
@@ -920,7 +922,7 @@ class GeoApplication(Application):
         if comm is None:
             return value
         from mpi4py import MPI
-        from .parallel import allreduce
+        from geosph.core.parallel import allreduce
         total = allreduce(comm, value, MPI.SUM)     # waits as --mpi-wait says
         return int(total) if isinstance(value, (int, np.integer)) else total
 
@@ -989,11 +991,6 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
                 isinstance(action, argparse._StoreFalseAction)):
             return text
         return super()._get_help_string(action)
-
-
-def reached_end(solver):
-    """Whether ``solver`` stands at its final time (to round-off)."""
-    return solver.tf - solver.t <= 1e-9 * max(1.0, abs(solver.tf))
 
 
 def _wait_for_ranks(comm, timeout):

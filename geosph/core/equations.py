@@ -555,7 +555,7 @@ class WallContact(Equation):
         \frac{x_{iw}}{r^2}\quad (r = |x_{iw}| < r_0),
 
     zero for ``r >= r_0``.  The mass factor makes the pair force
-    symmetric, so the wall feels the opposite force (``geosph.retaining``'s
+    symmetric, so the wall feels the opposite force (``geosph.analysis.retaining_wall``'s
     wall force includes it); for equal masses it is Monaghan's force.
 
     The stress boundary (:class:`WallStressExtrapolation` in the momentum
@@ -575,7 +575,7 @@ class WallContact(Equation):
     in the fault (``scheme.CONTACT_DISTANCE``); a soil 260 times softer
     (E = 0.1 MPa, 15 % self-weight strain) settles into its range.  ``D`` sets the stiffness at ``r0``, ``8 D / r0^2`` per metre
     of approach; the scheme gives it the soil's own lattice stiffness,
-    ``c^2 / dx^2`` (:meth:`geosph.scheme.GeoScheme.contact_strength`).
+    ``c^2 / dx^2`` (:meth:`geosph.core.scheme.GeoScheme.contact_strength`).
     """
 
     def __init__(self, dest, sources, r0, D):

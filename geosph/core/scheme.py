@@ -4,7 +4,7 @@ A step is three groups: two neighbour passes over the soil and a short
 one over the walls (``benchmarks/README.md`` says where the time goes):
 
 1. kinematics -- the velocity every wall particle shows the soil
-   (:class:`~geosph.equations.WallVelocity`; for walls declared rough
+   (:class:`~geosph.core.equations.WallVelocity`; for walls declared rough
    their prescribed velocity, with no neighbour loop), then for the soil the
    velocity gradient with the Bonet-Lok matrix summed in the same loop,
    continuity from it, and in ``post_loop`` the Drucker-Prager stress
@@ -16,7 +16,7 @@ one over the walls (``benchmarks/README.md`` says where the time goes):
 3. momentum -- stress divergence and gravity with artificial viscosity
    (plus artificial stress only when the material has cohesion, plus
    damping only in the settling stage), and where there are walls the
-   soil's contact with them (:class:`~geosph.equations.WallContact`: a
+   soil's contact with them (:class:`~geosph.core.equations.WallContact`: a
    repulsion that acts only on a soil particle closer to a wall particle
    than ``contact_distance * dx``, which the stress boundary alone does
    not prevent).
@@ -30,7 +30,7 @@ cached across the groups and, with a Verlet skin, across steps
 (:class:`SymplecticEuler`).
 
 Under MPI the soil's groups run on real particles only and the ghosts
-receive what they wrote (:mod:`geosph.parallel`); the walls' groups run on
+receive what they wrote (:mod:`geosph.core.parallel`); the walls' groups run on
 the ghost walls too, so the halo is two kernel radii deep; it is kept
 across steps like the neighbour lists.
 
@@ -48,9 +48,9 @@ from pysph.sph.integrator import EulerIntegrator
 from pysph.sph.integrator_step import IntegratorStep
 from pysph.sph.scheme import Scheme
 
-from . import equations as eq
-from .parallel import (GroupSync, ghost_inputs, restrict, source_props,
-                       stepped_props, written_props)
+from geosph.core import equations as eq
+from geosph.core.parallel import (GroupSync, ghost_inputs, restrict,
+                                  source_props, stepped_props, written_props)
 
 __all__ = ["GeoScheme", "SoilStep", "WallStep", "SymplecticEuler",
            "SOIL_PROPS", "WALL_PROPS", "OUTPUT_PROPS", "NEIGHBOUR_SKIN",
@@ -61,7 +61,7 @@ __all__ = ["GeoScheme", "SoilStep", "WallStep", "SymplecticEuler",
 NEIGHBOUR_SKIN = 0.1
 
 #: range of the soil's contact with wall particles, fraction of dx
-#: (:class:`~geosph.equations.WallContact`): settling and the walls' push
+#: (:class:`~geosph.core.equations.WallContact`): settling and the walls' push
 #: bring a soil particle to 0.983 dx of a wall particle at the closest in
 #: the retaining wall (dx = 0.25 m, active), and the reverse fault's
 #: hanging wall, pushing soil round its corner, to 0.69 dx (CI size, 10 m
@@ -97,7 +97,7 @@ OUTPUT_PROPS = {
 
 def extrapolated_wall_stress(wall, soils, h, gravity=(0.0, -9.81)):
     """The soil's stress extrapolated to the particles of ``wall`` as
-    :class:`~geosph.equations.WallStressExtrapolation` does (Shepard
+    :class:`~geosph.core.equations.WallStressExtrapolation` does (Shepard
     average with the Wendland quintic kernel of ``h``, plus the weight of
     the soil between, a wall at rest), from the arrays' current values:
     ``(s00, s01, s11, s22)``."""
@@ -186,7 +186,7 @@ class SymplecticEuler(EulerIntegrator):
     step at 5,000 particles (``benchmarks/README.md``).  Under MPI the same
     skin decides when PySPH's parallel manager rebuilds the halo; between
     rebuilds the ghosts' values are refreshed by message
-    (:mod:`geosph.parallel`).  A GPU search keeps its own lists.
+    (:mod:`geosph.core.parallel`).  A GPU search keeps its own lists.
     """
 
     #: skin as a fraction of h (0: search every step, PySPH's default)
@@ -203,8 +203,8 @@ class SymplecticEuler(EulerIntegrator):
         """Keep PySPH's neighbour search (CPU: with the skin bookkeeping)."""
         from pysph.base.nnps_base import NNPS
         if not isinstance(nnps, NNPS):
-            # a GPU backend (--opencl, --cuda): see geosph.gpu
-            from .gpu import enable_gpu_workarounds
+            # a GPU backend (--opencl, --cuda): see geosph.core.gpu
+            from geosph.core.gpu import enable_gpu_workarounds
             enable_gpu_workarounds()
         super().set_nnps(nnps)
 
@@ -220,9 +220,9 @@ class SymplecticEuler(EulerIntegrator):
     def _skin_check(self, comm=None):
         """The skin bookkeeping (made on first use): the search, and under
         MPI the halo, reach ``skin * h`` further; the lists are stale once a
-        particle has moved half of that (:class:`geosph.parallel.SkinCheck`,
+        particle has moved half of that (:class:`geosph.core.parallel.SkinCheck`,
         collective under MPI)."""
-        from .parallel import SkinCheck
+        from geosph.core.parallel import SkinCheck
         check = getattr(self, "_check", None)
         if check is None:
             nnps = self.nnps
@@ -241,8 +241,8 @@ class SymplecticEuler(EulerIntegrator):
     def _update_halo(self):
         """MPI: rebuild the halo and the lists when the skin is used up
         (with the real particles put back in cell order), otherwise refresh
-        the ghosts' values (:mod:`geosph.parallel`)."""
-        from .parallel import GhostExchange, order_real_particles
+        the ghosts' values (:mod:`geosph.core.parallel`)."""
+        from geosph.core.parallel import GhostExchange, order_real_particles
         pm, nnps = self.parallel_manager, self.nnps
         check = self._skin_check(pm.comm)
         exchange = getattr(self, "_exchange", None)
@@ -296,7 +296,7 @@ class GeoScheme(Scheme):
     Parameters
     ----------
     soils, walls : lists of particle array names
-    material : :class:`geosph.materials.DruckerPrager`
+    material : :class:`geosph.core.materials.DruckerPrager`
     dx : initial particle spacing [m]
     hdx : smoothing-length factor ``k_h`` (``h = hdx * dx``)
     gravity : ``(gx, gy)`` [m/s^2]
@@ -311,12 +311,12 @@ class GeoScheme(Scheme):
         ``h`` (0 = search every step; see :class:`SymplecticEuler`)
     contact_distance : range ``r0`` of the soil's contact with wall
         particles as a fraction of ``dx``
-        (:class:`~geosph.equations.WallContact`; below 1, so that the
+        (:class:`~geosph.core.equations.WallContact`; below 1, so that the
         lattice at rest, a wall particle ``dx`` from the soil, is outside
         it)
     rough_walls : names of wall arrays all of whose particles are rough
         (no slip, ``mu < 0``): they show the soil their prescribed
-        velocity (:class:`~geosph.equations.RoughWallVelocity`, no
+        velocity (:class:`~geosph.core.equations.RoughWallVelocity`, no
         neighbour loop) and need no friction check; checked against the
         particles in :meth:`setup_properties`
     bonded_walls : names of rough walls (also in ``rough_walls``) bonded to
@@ -325,7 +325,7 @@ class GeoScheme(Scheme):
         wall particle strains it), so the wall resists every motion of the
         soil relative to it, where a stress extrapolated from the soil
         does not resist the odd-even motion of the columns next to the
-        wall (:class:`~geosph.equations.WallStressExtrapolation`): a clamp
+        wall (:class:`~geosph.core.equations.WallStressExtrapolation`): a clamp
         (``applications/oscillating_plate.py``).  Their initial stress,
         where a scene gives them none, is the soil's extrapolated to them
         (:func:`extrapolated_wall_stress`).  Not for walls whose stress
@@ -361,7 +361,7 @@ class GeoScheme(Scheme):
         self.contact_distance = contact_distance
         self.bonded_walls = list(bonded_walls)
         #: the ``post`` callables of the groups under MPI, and what the
-        #: ghosts receive at the start of a step (geosph.parallel)
+        #: ghosts receive at the start of a step (geosph.core.parallel)
         self.ghost_syncs = []
         self.ghost_step_props = {}
         self.solver = None
@@ -441,7 +441,7 @@ class GeoScheme(Scheme):
 
         Under MPI (more than one rank) the soil's groups run on real
         particles and the ghosts get what they wrote by message
-        (:mod:`geosph.parallel`); the walls' velocity then has a group of
+        (:mod:`geosph.core.parallel`); the walls' velocity then has a group of
         its own, and the walls' groups run on the ghost walls too."""
         mat = self.material
         gx, gy = self.gravity
@@ -553,11 +553,11 @@ class GeoScheme(Scheme):
         return groups
 
     def contact_range(self):
-        """``r0`` of :class:`~geosph.equations.WallContact` [m]."""
+        """``r0`` of :class:`~geosph.core.equations.WallContact` [m]."""
         return self.contact_distance * self.dx
 
     def contact_strength(self):
-        """``D`` of :class:`~geosph.equations.WallContact` [m^2/s^2]:
+        """``D`` of :class:`~geosph.core.equations.WallContact` [m^2/s^2]:
         its stiffness at ``r0``, ``8 D / r0^2``, is the soil lattice's
         ``c^2 / dx^2`` (a particle pressed by ``delta`` against a neighbour
         ``dx`` away carries the stress ``M delta / dx`` and, of mass
@@ -648,6 +648,6 @@ class GeoScheme(Scheme):
                                   if p in pa.properties])
         self._start_bonded_walls(particles)
         # on a GPU backend the device copies are made before the scene sets
-        # its initial values on the host: send them (geosph.gpu)
-        from .gpu import push_initial_state
+        # its initial values on the host: send them (geosph.core.gpu)
+        from geosph.core.gpu import push_initial_state
         push_initial_state(particles)

@@ -27,7 +27,7 @@ its soil neighbours on the rank and computes its owner's values, so the
 ranks need not meet after those groups (the start-of-step refresh also
 carries what those groups read on their own particles and do not
 compute: the walls' prescribed motion, normals, friction; see
-:meth:`geosph.scheme.GeoScheme.get_equations`).  The halo (which
+:meth:`geosph.core.scheme.GeoScheme.get_equations`).  The halo (which
 particles are ghosts, and where they sit in the arrays) is rebuilt with
 PySPH's parallel manager only when the Verlet skin of the neighbour lists
 is used up (some particle anywhere has moved half the skin since the last

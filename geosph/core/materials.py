@@ -14,40 +14,13 @@ particles or PySPH.
 import math
 from dataclasses import dataclass, field
 
-__all__ = ["DruckerPrager", "plane_strain_alpha", "rankine_ka", "rankine_kp",
-           "coulomb_angle", "roscoe_angle", "arthur_angle"]
+__all__ = ["DruckerPrager", "plane_strain_alpha"]
 
 
 def plane_strain_alpha(angle_deg):
     """``sqrt(2) tan(a) / sqrt(9 + 12 tan^2 a)`` for an angle in degrees."""
     t = math.tan(math.radians(angle_deg))
     return math.sqrt(2.0) * t / math.sqrt(9.0 + 12.0 * t * t)
-
-
-def rankine_ka(phi_deg):
-    """Rankine active earth-pressure coefficient ``(1 - sin phi)/(1 + sin phi)``."""
-    s = math.sin(math.radians(phi_deg))
-    return (1.0 - s) / (1.0 + s)
-
-
-def rankine_kp(phi_deg):
-    """Rankine passive earth-pressure coefficient ``(1 + sin phi)/(1 - sin phi)``."""
-    return 1.0 / rankine_ka(phi_deg)
-
-
-def coulomb_angle(phi_deg, active=True):
-    """Coulomb band angle from the horizontal, ``45 +/- phi/2`` degrees."""
-    return 45.0 + (0.5 if active else -0.5) * phi_deg
-
-
-def roscoe_angle(psi_deg, active=True):
-    """Roscoe band angle from the horizontal, ``45 +/- psi/2`` degrees."""
-    return 45.0 + (0.5 if active else -0.5) * psi_deg
-
-
-def arthur_angle(phi_deg, psi_deg, active=True):
-    """Arthur band angle from the horizontal, ``45 +/- (phi + psi)/4`` degrees."""
-    return 45.0 + (0.25 if active else -0.25) * (phi_deg + psi_deg)
 
 
 def _check(name, value, ok, valid):

@@ -17,7 +17,6 @@ restart.
   at the next step boundary: a final output is written and the run can be
   continued from it (``--resume DIR``).
 """
-import glob
 import json
 import os
 import signal
@@ -26,12 +25,10 @@ import sys
 import numpy as np
 from pysph.solver.utils import dump
 
-from .gpu import on_device
+from geosph.core.gpu import on_device
 
 __all__ = ["atomic_dump", "install_atomic_output", "read_extra_state",
-           "latest_output", "other_scene", "output_count", "Snapshot",
-           "Interrupter",
-           "Interrupted"]
+           "Snapshot", "Interrupter", "Interrupted"]
 
 PARTIAL = ".partial"
 STATE_GROUP = "geosph"
@@ -119,47 +116,6 @@ def install_atomic_output(solver, extra_state=None):
 
     solver.dump_output = dump_output
     return solver
-
-
-def output_count(path):
-    """The step number in a PySPH output name ``<fname>_<count>.<ext>``,
-    or ``None`` for another file (``settled_state.hdf5``)."""
-    stem = os.path.splitext(os.path.basename(path))[0]
-    tail = stem.rsplit("_", 1)[-1]
-    return int(tail) if tail.isdigit() else None
-
-
-def one_per_step(files):
-    """``files`` (output files in step order) with one file per step: a
-    run resumed on another number of ranks writes the step it resumes
-    from again under the new name (``NAME_0_02150`` then ``NAME_02150``),
-    which an analysis would count twice; the one written last is kept."""
-    by_step = {}
-    for f in files:
-        n = output_count(f)
-        old = by_step.get(n)
-        if old is None or os.path.getmtime(f) >= os.path.getmtime(old):
-            by_step[n] = f
-    return [by_step[n] for n in sorted(by_step, key=lambda n: (n is None,
-                                                               n or 0))]
-
-
-def other_scene(directory, fname):
-    """The scene whose run a folder holds when it is not ``fname`` (the
-    first other ``NAME.info`` there), or ``None``."""
-    others = sorted(os.path.splitext(f)[0] for f in os.listdir(directory)
-                    if f.endswith(".info") and f != fname + ".info")
-    return others[0] if others else None
-
-
-def latest_output(directory, fname):
-    """The output file of ``fname`` with the highest step in
-    ``directory``, or ``None``."""
-    files = [f for f in glob.glob(os.path.join(directory, fname + "_*"))
-             if f.endswith((".hdf5", ".npz")) and output_count(f) is not None]
-    if not files:
-        return None
-    return max(files, key=output_count)
 
 
 class Snapshot:
@@ -312,7 +268,7 @@ class Interrupter:
             if solver.count % self.every:
                 return
             from mpi4py import MPI
-            from .parallel import allreduce
+            from geosph.core.parallel import allreduce
             signum = int(allreduce(self.comm, signum, MPI.MAX))
         if signum:
             raise Interrupted(signum)

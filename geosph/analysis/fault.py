@@ -71,9 +71,9 @@ import numpy as np
 from pysph.solver.utils import get_files, load
 from scipy.spatial import cKDTree
 
-from .analysis import principal_axis_tilt
-from .materials import arthur_angle, coulomb_angle, roscoe_angle
-from .restart import one_per_step
+from geosph.analysis.fields import principal_axis_tilt
+from geosph.analysis.references import band_angles
+from geosph.io.files import one_per_step
 
 __all__ = ["load_series", "tip_position",
            "band_increment", "joined_to_tip", "surface_band",
@@ -329,9 +329,7 @@ def marker_continuity(soil, params, band=None):
 def references(params):
     active = params["regime"] == "extension"
     m = params["material"]
-    return dict(coulomb_angle=coulomb_angle(m["phi"], active),
-                roscoe_angle=roscoe_angle(m["psi"], active),
-                arthur_angle=arthur_angle(m["phi"], m["psi"], active),
+    return dict(band_angles(m["phi"], m["psi"], active),
                 p=params["height"] / math.tan(math.radians(params["dip"])))
 
 
@@ -429,7 +427,7 @@ def analyse(directory, params=None, figures=True):
                               window_fraction_of_H=list(WINDOW),
                               cole_lade=COLE_LADE_NOTE))
     if figures:
-        from . import fault_plots
+        from geosph.analysis import fault_plots
         summary["figures"] = fault_plots.all_figures(directory, params,
                                                      series, prof, rows)
     return summary
