@@ -21,7 +21,6 @@ and figures (``fields.png``, whose first panel shows the marker layers,
 ``stress.png``, ``profiles.png``).  ``geosph analyse fault_propagation
 DIR`` recomputes them from the files.
 """
-import argparse
 import math
 import sys
 
@@ -33,20 +32,23 @@ from geosph.run.app import say
 from geosph.core.geometry import (at_rest_stress, fault_basement,
                                   marker_layers, rectangle, soil_array,
                                   wall_array, wall_layers_needed)
-from geosph.core.materials import DruckerPrager
-from geosph.core.scheme import GeoScheme
+from geosph.core.scheme import NO_PERIODIC_OUTPUT, GeoScheme
+from geosph.run.material_options import (add_material_options,
+                                         material_from,
+                                         retire_option)
 from geosph.run.stages import (StagedApplication, add_start_options,
                                k0_choice, merge_summary, output_schedule,
-                               run_two_stage)
+                               run_two_stage, settle_time)
 
 DESCRIPTION = ("blind fault through a weak layer (paper section 5): "
                "shear band from the fault tip, critical slip, surface "
                "rupture and displacement")
 
-#: Table 2 of the paper (cohesionless group; c and psi are options)
-TABLE2 = dict(E=20.16e6, nu=0.3, rho=1800.0, phi=30.0)
+#: Table 2 of the paper: the layer's material, cohesionless and
+#: non-dilatant (the paper's other groups: --cohesion 100e3, --psi 11),
+#: and the layer's height and length [m]
+TABLE2 = dict(E=20.16e6, nu=0.3, rho=1800.0, phi=30.0, psi=0.0, c=0.0)
 HEIGHT, LENGTH = 40.0, 150.0
-G = 9.81
 
 
 def scene_options(parser):
@@ -58,15 +60,12 @@ def scene_options(parser):
     parser.add_argument("--dip", type=float, default=30.0,
                         help="blind fault dip theta [deg] (paper: 30, 45, "
                         "60; default 30)")
-    # in kPa, as Table 2, under a name that says so: the other scenes'
-    # --cohesion is in Pa, and a value copied between them is 1000x off
-    parser.add_argument("--cohesion-kpa", type=float, default=0.0,
-                        dest="cohesion",
-                        help="cohesion c [kPa] (paper: 0 or 100)")
-    parser.add_argument("--cohesion", type=float, default=None,
-                        dest="cohesion_pa", help=argparse.SUPPRESS)
-    parser.add_argument("--dilation", type=float, default=0.0,
-                        help="dilation angle psi [deg] (paper: 0 or 11)")
+    add_material_options(parser, TABLE2, notes=dict(
+        c="paper: 0 or 100e3", psi="paper: 0 or 11"))
+    retire_option(parser, "--cohesion-kpa", "give --cohesion in Pa (e.g. "
+                  "--cohesion 100e3 for 100 kPa)")
+    retire_option(parser, "--dilation", "give the dilation angle as --psi "
+                  "[deg]")
     parser.add_argument("--slip", type=float, default=None,
                         help="final fault slip d [m] (default 12)")
     parser.add_argument("--slip-velocity", type=float, default=0.01,
@@ -94,11 +93,6 @@ def scene_options(parser):
                         "ke_ratio * peak KE (default 1e-5)")
 
 
-def material(o):
-    """Table 2 with the run's cohesion and dilation."""
-    return dict(TABLE2, c=o.cohesion * 1e3, psi=o.dilation)
-
-
 class FaultPropagation(StagedApplication):
     description = DESCRIPTION
     output_option = "--output-every"
@@ -107,30 +101,20 @@ class FaultPropagation(StagedApplication):
         scene_options(group)
 
     def create_scheme(self):
-        return GeoScheme(soils=["soil"], walls=["wall"],
-                         material=DruckerPrager(**TABLE2, c=0.0, psi=0.0),
-                         dx=1.0, damping=self.damping,
+        return GeoScheme(soils=["soil"], walls=["wall"], damping=self.damping,
                          rough_walls=["wall"])   # the basement sticks
 
-    # Material (Table 2) and geometry, checked before anything runs.
+    # Material (Table 2 by default) and geometry, checked before anything
+    # runs.
     def consume_user_options(self):
         o = self.options
+        self.scheme.material = material_from(o)
         if o.final_time is not None:
             raise UserError("--tf conflicts with --slip and --slip-velocity, "
                             "which set the duration; give those instead")
         if o.slip is None:
             o.slip = 12.0
         validate.positive("--slip", o.slip, "m")
-        if o.cohesion_pa is not None:
-            raise UserError("--cohesion: this scene takes the cohesion in "
-                            "kPa, as Table 2, with --cohesion-kpa (e.g. "
-                            "--cohesion-kpa 100; the other scenes' "
-                            "--cohesion is in Pa)")
-        validate.non_negative("--cohesion-kpa", o.cohesion, "kPa")
-        if not 0.0 <= o.dilation <= TABLE2["phi"]:
-            raise UserError("--dilation %g is invalid; valid: 0 <= psi <= "
-                            "phi = %g deg (the friction angle of Table 2)"
-                            % (o.dilation, TABLE2["phi"]))
         validate.positive("--output-every", o.output_every, "m")
         validate.non_negative("--fine-until", o.fine_until, "m")
         validate.at_least("--markers", o.markers, 1)
@@ -145,8 +129,7 @@ class FaultPropagation(StagedApplication):
         o.x_tip = round(0.5 * o.length / o.dx) * o.dx
         if self.stage == "load":
             self.check_slip(o)
-        self.scheme.material = DruckerPrager(**material(o))
-        k0_choice(o, self.scheme.material, o.height, G)
+        k0_choice(o, self.scheme.material, o.height)
         self.scheme.dx = o.dx
         validate.wall_speed("--slip-velocity", o.slip_velocity,
                             self.scheme.material)
@@ -177,11 +160,12 @@ class FaultPropagation(StagedApplication):
         super().configure_scheme()
         o, s = self.options, self.scheme
         if self.stage == "settle":
-            tf = max(40.0 * o.height / s.material.sound_speed, 1.0)
-            s.configure_solver(tf=tf, pfreq=10 ** 9)
+            s.configure_solver(tf=settle_time(o.height, s.material),
+                               pfreq=NO_PERIODIC_OUTPUT)
             return
         slips = output_schedule(o.slip, o.output_every, o.fine_until)
-        s.configure_solver(tf=o.slip / o.slip_velocity, pfreq=10 ** 9,
+        s.configure_solver(tf=o.slip / o.slip_velocity,
+                           pfreq=NO_PERIODIC_OUTPUT,
                            output_at_times=slips / o.slip_velocity)
 
     def hanging_velocity(self):
@@ -217,14 +201,15 @@ class FaultPropagation(StagedApplication):
         x, y = rectangle(0.0, o.length, 0.0, o.height, o.dx)
         stress = None
         if o.k0_start:
-            stress = at_rest_stress(mat, o.height - y, o.k0, G)
+            stress = at_rest_stress(mat, o.height - y, o.k0)
         pa = soil_array("soil", x, y, mat, o.dx, s.hdx, stress=stress)
         pa.add_property("layer", data=marker_layers(y, o.height, o.markers))
         return pa
 
     def state_metadata(self):
         o = self.options
-        return dict(scene="fault_propagation", material=material(o),
+        return dict(scene="fault_propagation",
+                    material=self.scheme.material.as_dict(),
                     length=o.length, height=o.height, dx=o.dx,
                     hdx=self.scheme.hdx, markers=o.markers)
 
@@ -249,12 +234,12 @@ class FaultPropagation(StagedApplication):
     # Results.
     def loading_params(self):
         o = self.options
-        return dict(regime=o.regime, dip=o.dip, cohesion_kPa=o.cohesion,
-                    dilation=o.dilation, slip=o.slip,
+        return dict(regime=o.regime, dip=o.dip, slip=o.slip,
                     slip_velocity=o.slip_velocity, dx=o.dx,
                     hdx=self.scheme.hdx, length=o.length,
                     height=o.height, x_tip=o.x_tip, markers=o.markers,
-                    material=material(o), cfl=self.scheme.cfl,
+                    material=self.scheme.material.as_dict(),
+                    cfl=self.scheme.cfl,
                     kernel_correction=self.scheme.kernel_correction,
                     artificial_stress=self.scheme.uses_artificial_stress(),
                     start="k0" if o.k0_start else "settled", k0=o.k0,

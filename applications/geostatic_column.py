@@ -20,13 +20,16 @@ import sys
 
 from geosph.run.app import GeoApplication
 from geosph.run import validate
-from geosph.core.errors import UserError
 from geosph.core.geometry import (box_walls, rectangle, soil_array,
                                   wall_array, wall_layers_needed)
-from geosph.core.materials import DruckerPrager
 from geosph.core.scheme import GeoScheme
+from geosph.run.material_options import add_material_options, material_from
 from geosph.run.settle import KineticEnergySettling, save_state
 from geosph.analysis import column as analysis
+
+#: Table 1's stiffness and density, cohesive enough to stay elastic (the
+#: material options' defaults)
+MATERIAL = dict(E=26e6, nu=0.3, rho=2000.0, phi=23.1, psi=10.6, c=1e6)
 
 DESCRIPTION = ("soil column settling under gravity in an oedometer; checks "
                "rho g z, K0 = nu/(1-nu) and the settlement")
@@ -45,43 +48,16 @@ class GeostaticColumn(GeoApplication):
                            help="column height H [m] (default 5)")
         group.add_argument("--dx", type=float, default=0.1,
                            help="particle spacing [m] (default 0.1)")
-        group.add_argument("--E", type=float, default=26e6,
-                           help="Young's modulus [Pa] (default 26e6)")
-        group.add_argument("--nu", type=float, default=0.3,
-                           help="Poisson's ratio (default 0.3)")
-        group.add_argument("--rho", type=float, default=2000.0,
-                           help="density [kg/m^3] (default 2000)")
-        group.add_argument("--phi", type=float, default=23.1,
-                           help="friction angle [deg] (default 23.1)")
-        group.add_argument("--psi", type=float, default=10.6,
-                           help="dilation angle [deg] (default 10.6)")
-        group.add_argument("--cohesion", type=float, default=1e6,
-                           help="cohesion [Pa]; the default 1 MPa keeps the "
-                           "column elastic")
+        add_material_options(group, MATERIAL, notes=dict(
+            c="1 MPa keeps the column elastic"))
         group.add_argument("--rough-walls", action="store_true",
                            default=False,
                            help="rough side walls instead of free-slip")
         group.add_argument("--ke-ratio", type=float, default=1e-6,
                            help="settling ends when KE < ke_ratio * peak KE")
 
-    # Material: Table 1 stiffness and density; cohesion sets elastic or not.
-    def material(self):
-        o = self.options
-        if o.psi > o.phi >= 0.0:
-            # most likely --phi given and --psi left at Table 1's 10.6
-            raise UserError("--psi %g exceeds --phi %g: the dilation angle "
-                            "is at most the friction angle (--psi defaults "
-                            "to Table 1's 10.6); give --psi <= %g"
-                            % (o.psi, o.phi, o.phi))
-        return DruckerPrager(E=o.E, nu=o.nu, rho=o.rho, phi=o.phi, psi=o.psi,
-                             c=o.cohesion)
-
     def create_scheme(self):
-        # placeholder material; the real one is set from the options
-        mat = DruckerPrager(E=26e6, nu=0.3, rho=2000.0, phi=23.1, psi=10.6,
-                            c=1e6)
-        return GeoScheme(soils=["soil"], walls=["wall"], material=mat,
-                         dx=0.1, damping=0.1)
+        return GeoScheme(soils=["soil"], walls=["wall"], damping=0.1)
 
     def consume_user_options(self):
         o = self.options
@@ -96,7 +72,7 @@ class GeostaticColumn(GeoApplication):
         o.height = validate.particles_across("--height", o.height, o.dx,
                                              minimum=rows) * o.dx
         validate.open_fraction("--ke-ratio", o.ke_ratio)
-        self.scheme.material = self.material()
+        self.scheme.material = material_from(o)
         self.scheme.dx = o.dx
 
     def configure_scheme(self):
@@ -142,7 +118,7 @@ class GeostaticColumn(GeoApplication):
         o, mat = self.options, self.scheme.material
         last = self.output_files[-1]
         checks = analysis.geostatic_checks(last, height=o.height, dx=o.dx,
-                                           material=mat, g=9.81)
+                                           material=mat)
         self.settling.write_history(self.output_path("settling.csv"))
         state = save_state(last, self.output_path("settled_state.hdf5"),
                            metadata=dict(scene="geostatic_column",
@@ -157,7 +133,7 @@ class GeostaticColumn(GeoApplication):
         summary.update(stats)
         self.write_summary(summary)
         analysis.plot_geostatic(last, checks, self.output_path(
-            "geostatic_column.png"), height=o.height, material=mat, g=9.81)
+            "geostatic_column.png"), height=o.height, material=mat)
         self._message("summary: %s" % self.output_path("summary.json"))
         for k, v in checks["relative_errors"].items():
             self._message("  %-22s relative error %.3g" % (k, v))

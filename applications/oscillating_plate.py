@@ -33,14 +33,17 @@ import numpy as np
 
 from geosph.run import validate
 from geosph.run.app import GeoApplication
-from geosph.core.errors import UserError
 from geosph.core.geometry import rectangle, soil_array, wall_array, \
     wall_layers_needed
-from geosph.core.materials import DruckerPrager
-from geosph.core.scheme import GeoScheme
+from geosph.core.scheme import NO_PERIODIC_OUTPUT, GeoScheme
+from geosph.run.material_options import add_material_options, material_from
 
 DESCRIPTION = ("elastic plate clamped by a rough wall (oscillating-plate "
                "benchmark): bending period against beam theory")
+
+#: the plate's material (the material options' defaults), as PySPH's
+#: example: no friction, and a cohesion that keeps it elastic
+MATERIAL = dict(E=2e6, nu=0.3975, rho=1000.0, phi=0.0, psi=0.0, c=1e9)
 
 #: beta L of the first bending mode: clamped-free and free-free
 BETA_L = {"wall": 1.875, "embedded": 1.875, "free": 4.730}
@@ -150,15 +153,12 @@ class OscillatingPlate(GeoApplication):
             "from the soil (the paper's walls)")
         add("--layers", type=int, default=None,
             help="wall layers (default: enough to fill the kernel)")
-        add("--E", type=float, default=2e6, help="Young's modulus [Pa]")
-        add("--nu", type=float, default=0.3975, help="Poisson's ratio")
-        add("--rho", type=float, default=1000.0, help="density [kg/m^3]")
+        add_material_options(group, MATERIAL, notes=dict(
+            c="1 GPa keeps the plate elastic"))
 
     def create_scheme(self):
-        mat = DruckerPrager(E=2e6, nu=0.3975, rho=1000.0, phi=0.0, c=1e9)
-        return GeoScheme(soils=["plate"], walls=["wall"], material=mat,
-                         dx=0.002, gravity=(0.0, 0.0), rough_walls=["wall"],
-                         bonded_walls=["wall"])
+        return GeoScheme(soils=["plate"], walls=["wall"], gravity=(0.0, 0.0),
+                         rough_walls=["wall"], bonded_walls=["wall"])
 
     def consume_user_options(self):
         o = self.options
@@ -168,11 +168,7 @@ class OscillatingPlate(GeoApplication):
                                              o.dx) * o.dx
         o.thickness = validate.particles_across("--thickness", o.thickness,
                                                 o.dx) * o.dx
-        try:
-            mat = DruckerPrager(E=o.E, nu=o.nu, rho=o.rho, phi=0.0, c=1e9)
-        except ValueError as e:
-            raise UserError(str(e))
-        self.scheme.material = mat
+        self.scheme.material = material_from(o)
         self.scheme.dx = o.dx
         if o.wall_contact == "rough":
             self.scheme.bonded_walls = []
@@ -189,7 +185,7 @@ class OscillatingPlate(GeoApplication):
     def configure_scheme(self):
         super().configure_scheme()
         tf = self.options.periods * self.theory()
-        self.scheme.configure_solver(tf=tf, pfreq=10 ** 9)
+        self.scheme.configure_solver(tf=tf, pfreq=NO_PERIODIC_OUTPUT)
 
     def create_particles(self):
         o, s = self.options, self.scheme

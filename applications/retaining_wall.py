@@ -28,19 +28,20 @@ from geosph.run.app import say
 from geosph.core.geometry import (PART_CODES, at_rest_stress, box_walls,
                                   friction_coefficient, rectangle, soil_array,
                                   wall_array, wall_layers_needed)
-from geosph.core.materials import DruckerPrager
-from geosph.core.scheme import GeoScheme
+from geosph.core.scheme import NO_PERIODIC_OUTPUT, GeoScheme
+from geosph.run.material_options import (add_material_options,
+                                         material_from)
 from geosph.run.stages import (StagedApplication, add_start_options,
                                k0_choice, merge_summary, output_schedule,
-                               run_two_stage)
+                               run_two_stage, settle_time)
 
 DESCRIPTION = ("backfill behind a moving retaining wall (paper section 4): "
                "active/passive shear band, wall forces, band angle")
 
-#: Table 1 of the paper
+#: Table 1 of the paper: the backfill's material (the material options'
+#: defaults) and height [m]
 TABLE1 = dict(E=26e6, nu=0.3, rho=2000.0, phi=23.1, psi=10.6, c=0.0)
 HEIGHT = 5.0
-G = 9.81
 
 
 def scene_options(parser):
@@ -66,6 +67,7 @@ def scene_options(parser):
                         "passive)")
     parser.add_argument("--height", type=float, default=HEIGHT,
                         help="backfill height H [m] (default 5)")
+    add_material_options(parser, TABLE1)
     add_start_options(parser, "the backfill")
     parser.add_argument("--fine-until", type=float, default=0.0,
                         dest="fine_until", help="wall displacement [m] up "
@@ -89,13 +91,13 @@ class RetainingWall(StagedApplication):
         scene_options(group)
 
     def create_scheme(self):
-        return GeoScheme(soils=["soil"], walls=["wall"],
-                         material=DruckerPrager(**TABLE1), dx=0.1,
-                         damping=self.damping)
+        return GeoScheme(soils=["soil"], walls=["wall"], damping=self.damping)
 
-    # Material (Table 1) and geometry, checked before anything runs.
+    # Material (Table 1 by default) and geometry, checked before anything
+    # runs.
     def consume_user_options(self):
         o = self.options
+        self.scheme.material = material_from(o)
         if o.final_time is not None:
             raise UserError("--tf conflicts with --wall-displacement and "
                             "--wall-velocity, which set the duration; give "
@@ -111,7 +113,7 @@ class RetainingWall(StagedApplication):
             o.wall_displacement = 0.16 if o.mode == "active" else 0.8
         validate.positive("--wall-displacement", o.wall_displacement, "m")
         validate.wall_speed("--wall-velocity", o.wall_velocity,
-                            DruckerPrager(**TABLE1))
+                            self.scheme.material)
         validate.at_least("--outputs", o.outputs, 2)
         validate.non_negative("--fine-until", o.fine_until, "m")
         validate.open_fraction("--ke-ratio", o.ke_ratio)
@@ -129,8 +131,7 @@ class RetainingWall(StagedApplication):
                             "than half the backfill length %g m; use a "
                             "longer --length or a smaller displacement"
                             % (o.wall_displacement, o.length))
-        self.scheme.material = DruckerPrager(**TABLE1)
-        k0_choice(o, self.scheme.material, o.height, G)
+        k0_choice(o, self.scheme.material, o.height)
         self.scheme.dx = o.dx
 
     def configure_scheme(self):
@@ -138,15 +139,15 @@ class RetainingWall(StagedApplication):
         o, s = self.options, self.scheme
         dt = o.time_step or s.get_timestep()   # the step the run will take
         if self.stage == "settle":
-            tf = max(40.0 * o.height / s.material.sound_speed, 1.0)
-            self.scheme.configure_solver(tf=tf, pfreq=10 ** 9)
+            s.configure_solver(tf=settle_time(o.height, s.material),
+                               pfreq=NO_PERIODIC_OUTPUT)
         else:
             tf = o.wall_displacement / o.wall_velocity
             if o.fine_until > 0:
                 d = output_schedule(o.wall_displacement,
                                     o.wall_displacement / o.outputs,
                                     o.fine_until)
-                s.configure_solver(tf=tf, pfreq=10 ** 9,
+                s.configure_solver(tf=tf, pfreq=NO_PERIODIC_OUTPUT,
                                    output_at_times=d / o.wall_velocity)
                 return
             # every ceil(per / dt) steps: --outputs of them reach the last
@@ -164,7 +165,7 @@ class RetainingWall(StagedApplication):
         x, y = rectangle(0.0, o.length, 0.0, o.height, o.dx)
         stress = None
         if o.k0_start:
-            stress = at_rest_stress(mat, o.height - y, o.k0, G)
+            stress = at_rest_stress(mat, o.height - y, o.k0)
         soil = soil_array("soil", x, y, mat, o.dx, s.hdx, stress=stress)
         layers = wall_layers_needed(s.hdx)
         parts = box_walls(o.length, o.height, o.dx, layers,
@@ -178,7 +179,8 @@ class RetainingWall(StagedApplication):
 
     def state_metadata(self):
         o = self.options
-        return dict(scene="retaining_wall", material=TABLE1,
+        return dict(scene="retaining_wall",
+                    material=self.scheme.material.as_dict(),
                     length=o.length, height=o.height, dx=o.dx,
                     hdx=self.scheme.hdx)
 
@@ -241,7 +243,8 @@ class RetainingWall(StagedApplication):
                     wall_velocity=o.wall_velocity,
                     wall_displacement=o.wall_displacement,
                     wall_friction=o.wall_friction, length=o.length,
-                    height=o.height, material=TABLE1,
+                    height=o.height,
+                    material=self.scheme.material.as_dict(),
                     start="k0" if o.k0_start else "settled", k0=o.k0,
                     init_from=self.state_record(),
                     cfl=self.scheme.cfl, fidelity=o.fidelity,

@@ -29,13 +29,15 @@ from geosph.run.app import GeoApplication, say
 from geosph.core.errors import UserError
 from geosph.core.geometry import (at_rest_stress, box_walls, rectangle,
                                   soil_array, wall_array, wall_layers_needed)
-from geosph.core.materials import DruckerPrager
 from geosph.core.scheme import GeoScheme
+from geosph.run.material_options import add_material_options, material_from
 
 DESCRIPTION = ("cut slope under its own weight (example scene): a "
                "cohesionless slope steeper than phi fails, a cohesive one "
                "stands")
-G = 9.81
+#: the slope's material (the material options' defaults): Table 1's
+#: stiffness and density, a friction angle below the face's 45 deg
+MATERIAL = dict(E=26e6, nu=0.3, rho=2000.0, phi=20.0, psi=0.0, c=0.0)
 #: crest particles: the top row within this many metres of the crest edge
 CREST_WIDTH = 0.5
 
@@ -60,22 +62,14 @@ class SlopeSelfWeight(GeoApplication):
         add("--runout", type=float, default=3.0,
             help="length of base beyond the toe [m] (default 3)")
         add("--dx", type=float, default=0.1, help="particle spacing [m]")
-        add("--E", type=float, default=26e6, help="Young's modulus [Pa]")
-        add("--nu", type=float, default=0.3, help="Poisson's ratio")
-        add("--rho", type=float, default=2000.0, help="density [kg/m^3]")
-        add("--phi", type=float, default=20.0, help="friction angle [deg]")
-        add("--psi", type=float, default=0.0, help="dilation angle [deg]")
-        add("--cohesion", type=float, default=0.0, help="cohesion [Pa]")
+        add_material_options(group, MATERIAL)
         add("--k0", default="material", help="at-rest ratio "
             "sigma_h/sigma_v of the start: 'material' (the default: the "
             "material's own at-rest ratio, on its cone where nu/(1-nu) "
             "lies outside), 'jaky' (1 - sin(phi)) or a number")
 
     def create_scheme(self):
-        # the material is replaced by the one the options give
-        return GeoScheme(soils=["soil"], walls=["wall"], dx=0.1,
-                         material=DruckerPrager(E=26e6, nu=0.3, rho=2000.0,
-                                                phi=20.0))
+        return GeoScheme(soils=["soil"], walls=["wall"])
 
     def consume_user_options(self):
         o = self.options
@@ -88,11 +82,8 @@ class SlopeSelfWeight(GeoApplication):
                                             minimum=5) * o.dx
         o.runout = validate.particles_across("--runout", o.runout, o.dx,
                                              minimum=3) * o.dx
-        self.scheme.material = DruckerPrager(E=o.E, nu=o.nu, rho=o.rho,
-                                             phi=o.phi, psi=o.psi,
-                                             c=o.cohesion)
-        o.k0 = validate.at_rest_ratio(o.k0, self.scheme.material, o.height,
-                                      G)
+        self.scheme.material = material_from(o)
+        o.k0 = validate.at_rest_ratio(o.k0, self.scheme.material, o.height)
         self.scheme.dx = o.dx
 
     def configure_scheme(self):
@@ -110,7 +101,7 @@ class SlopeSelfWeight(GeoApplication):
         x, y, surface = x[keep], y[keep], surface[keep]
         # at-rest stress under the local overburden
         soil = soil_array("soil", x, y, mat, o.dx, s.hdx,
-                          stress=at_rest_stress(mat, surface - y, o.k0, G))
+                          stress=at_rest_stress(mat, surface - y, o.k0))
         layers = wall_layers_needed(s.hdx)
         parts = box_walls(toe + o.runout, o.height, o.dx, layers,
                           right=False, top_extra=0.5 * o.height)

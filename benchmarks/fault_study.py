@@ -102,8 +102,9 @@ def ensure_state(group, dx, threads):
     st = os.path.join(d, "geostatic", "settled_state.hdf5")
     if not os.path.exists(st):
         g = GROUPS[group]
-        rc, wall = _run(["--dx", str(dx), "--cohesion-kpa", str(g["cohesion"]),
-                         "--dilation", str(g["dilation"]), "--slip", "0.1",
+        rc, wall = _run(["--dx", str(dx),
+                         "--cohesion", str(1e3 * g["cohesion"]),
+                         "--psi", str(g["dilation"]), "--slip", "0.1",
                          "--slip-velocity", "1", "--output-every", "0.5"],
                         d, threads)
         if rc != 0 or not os.path.exists(st):
@@ -121,7 +122,7 @@ def run_case(regime, dip, group, dx, velocity, slip, threads):
     g = GROUPS[group]
     state = ensure_state(group, dx, threads)
     rc, wall = _run(["--regime", regime, "--dip", str(dip), "--dx", str(dx),
-                     "--cohesion-kpa", str(g["cohesion"]), "--dilation",
+                     "--cohesion", str(1e3 * g["cohesion"]), "--psi",
                      str(g["dilation"]), "--slip", str(slip),
                      "--slip-velocity", str(velocity), "--init-from", state],
                     d, threads)

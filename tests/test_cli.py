@@ -146,15 +146,16 @@ def test_export_of_a_file_that_is_not_output(tmp_path):
 
 
 @pytest.mark.parametrize("args,needle", [
-    (["--nu", "0.5"], "nu (Poisson's ratio) = 0.5 is invalid"),
-    (["--E", "-1"], "E (Young's modulus) = -1 is invalid"),
-    (["--phi", "95"], "phi (friction angle) = 95"),
+    (["--nu", "0.5"], "--nu = 0.5 is invalid"),
+    (["--E", "-1"], "--E = -1 is invalid"),
+    (["--phi", "95"], "--phi = 95"),
     (["--psi", "30"], "--psi 30 exceeds --phi 23.1"),
-    # --psi left at its default: the message says so
-    (["--phi", "0"], "--psi defaults to Table 1's 10.6); give --psi <= 0"),
-    (["--E", "26"], "E (Young's modulus) = 26 Pa is below 100000 Pa"),
-    (["--cohesion", "-1"], "c (cohesion) = -1"),
-    (["--rho", "0"], "rho (density) = 0"),
+    # --psi left at its default (10.6) is named with its value
+    (["--phi", "0"], "--psi 10.6 exceeds --phi 0: the dilation angle is at "
+     "most the friction angle; give --psi <= 0"),
+    (["--E", "26"], "--E = 26 Pa is below 100000 Pa"),
+    (["--cohesion", "-1"], "--cohesion = -1"),
+    (["--rho", "0"], "--rho = 0"),
     (["--timestep", "1e-3"], "exceeds the CFL bound"),
     (["--dx", "0.4"], "--width = 1 m holds only 2 particles"),
     (["--width", "0.2"], "holds only 2 particles"),

@@ -353,7 +353,7 @@ def test_bad_input(state, tmp_path):
     r = run("--slip-velocity", "50", "-d", str(tmp_path / "v"), check=False)
     assert r.returncode == 2 and "sound speed" in r.stderr
     # a state settled with c = 0 is refused for a cohesive layer
-    r = run("--dx", str(DX), "--cohesion-kpa", "100", "--init-from", state,
+    r = run("--dx", str(DX), "--cohesion", "100e3", "--init-from", state,
             "-d", str(tmp_path / "c"), check=False)
     assert r.returncode == 2 and "material" in r.stderr
     # what differs is named, not two whole dicts

@@ -242,7 +242,7 @@ def test_fault_presets_follow_the_study(monkeypatch):
     c, study = d["case"], t["_study"]
     assert (study["--regime"], study["--dip"], study["--slip"]) == (
         c["regime"], c["dip"], c["slip"])
-    assert c["group"] == "cohesionless" and study["--cohesion-kpa"] == 0.0
+    assert c["group"] == "cohesionless" and study["--cohesion"] == 0.0
     assert "measured for --regime contraction --dip 30" in \
         fidelity.describe("fault_propagation", "fast")
 

@@ -54,9 +54,9 @@ COLUMN = [
     (["--pfreq", "0"], "--pfreq 0 is invalid; valid: >= 1"),
     (["--max-steps", "-3"], "--max-steps -3 is invalid; valid: >= 0"),
     (["--cfl", "0.9"], "--cfl 0.9 is invalid; valid: 0 < cfl <= "),
-    (["--nu", "0.5"], "nu (Poisson's ratio) = 0.5 is invalid"),
-    (["--phi", "0", "--psi", "0", "--cohesion", "0"], "phi = 0 and c = 0 leave the "
-     "material no strength"),
+    (["--nu", "0.5"], "--nu = 0.5 is invalid"),
+    (["--phi", "0", "--psi", "0", "--cohesion", "0"], "--phi 0 and --cohesion "
+     "0 leave the material no strength"),
     (["--omp-schedule", "dynamic,0"], "--omp-schedule dynamic,0 is invalid; "
      "valid: static, dynamic or guided"),
     (["--omp-schedule", "fastest"], "--omp-schedule fastest is invalid"),
@@ -143,17 +143,20 @@ WALL = [
 
 FAULT = [
     (["--tf", "10"], "--tf conflicts with --slip and --slip-velocity"),
-    (["--cohesion-kpa", "-5"], "--cohesion-kpa -5 is invalid; valid: >= 0 "
-     "kPa"),
-    (["--cohesion", "100e3"], "--cohesion: this scene takes the cohesion in "
-     "kPa, as Table 2, with --cohesion-kpa"),
-    (["--dilation", "40"], "--dilation 40 is invalid; valid: 0 <= psi <= "
-     "phi = 30 deg"),
+    (["--cohesion", "-5"], "--cohesion = -5 is invalid; valid range: c >= 0 "
+     "Pa"),
+    # the old spellings name the new options
+    (["--cohesion-kpa", "100"], "--cohesion-kpa is no longer an option; "
+     "give --cohesion in Pa (e.g. --cohesion 100e3 for 100 kPa)"),
+    (["--dilation", "5"], "--dilation is no longer an option; give the "
+     "dilation angle as --psi [deg]"),
+    (["--psi", "40"], "--psi 40 exceeds --phi 30: the dilation angle is at "
+     "most the friction angle; give --psi <= 30"),
     (["--disable-output"], "use --pfreq or --output-every to write fewer"),
     # Table 2 (phi 30) with 100 kPa cohesion: the range is narrowest at
     # the base, 40 m down (706 kPa): there 0.3 lies outside, the elastic
     # nu/(1-nu) = 0.4286 inside (so it is the material's own ratio)
-    (["--k0-start", "--k0", "0.3", "--cohesion-kpa", "100"], "--k0: K0 = 0.3 "
+    (["--k0-start", "--k0", "0.3", "--cohesion", "100e3"], "--k0: K0 = 0.3 "
      "puts the soil outside its yield cone at 40 m depth (phi = 30 deg, c "
      "= 100000 Pa); valid there: 0.3336 <= K0 <= 3.327, or '--k0 "
      "material' (the material's own at-rest ratio, 0.4286 there)"),

@@ -4,6 +4,7 @@ settlement against the oedometric value.
 """
 import numpy as np
 
+from geosph.core.constants import GRAVITY
 from geosph.io.fields import load_arrays
 
 __all__ = ["geostatic_checks", "plot_geostatic", "GEOSTATIC_MARGIN"]
@@ -14,7 +15,7 @@ __all__ = ["geostatic_checks", "plot_geostatic", "GEOSTATIC_MARGIN"]
 GEOSTATIC_MARGIN = 3
 
 
-def geostatic_checks(fname, height, dx, material, g=9.81,
+def geostatic_checks(fname, height, dx, material, g=GRAVITY,
                      margin=GEOSTATIC_MARGIN):
     """Compare a settled column with the oedometric solution.
 
@@ -83,7 +84,7 @@ def geostatic_checks(fname, height, dx, material, g=9.81,
     )
 
 
-def plot_geostatic(fname, checks, png, height, material, g=9.81):
+def plot_geostatic(fname, checks, png, height, material, g=GRAVITY):
     """Stress and settlement profiles of a settled column against the
     oedometric solution."""
     import matplotlib

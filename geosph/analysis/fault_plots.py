@@ -94,7 +94,8 @@ def fields_figure(path, params, series, slips, notes=None):
                     labelsize=7)
     fig.suptitle("%s, dip %g deg, c = %g kPa, psi = %g deg, dx = %g m, V = "
                  "%g m/s" % (params["regime"], params["dip"],
-                             params["cohesion_kPa"], params["dilation"], dx,
+                             params["material"]["c"] / 1e3,
+                             params["material"]["psi"], dx,
                              params["slip_velocity"]), fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=90)

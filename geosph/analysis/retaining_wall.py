@@ -104,6 +104,7 @@ from geosph.analysis.earth_pressure import (Surface, active_lower_bound,
                                             passive_lower_bound,
                                             passive_upper_bound,
                                             passive_upper_bound_on)
+from geosph.core.constants import GRAVITY
 from geosph.core.materials import DruckerPrager
 from geosph.analysis.references import band_angles, rankine_ka, rankine_kp
 from geosph.io.files import one_per_step, output_count
@@ -116,7 +117,7 @@ __all__ = ["MOBILE", "WallForce", "band_centres", "band_angle",
 
 #: ``part`` code of the mobile wall (the left wall of :func:`box_walls`)
 MOBILE = 1
-G = 9.81
+G = GRAVITY
 
 
 

@@ -31,6 +31,8 @@ References
 """
 from math import sqrt, fabs
 from compyle.api import declare
+
+from geosph.core.constants import GRAVITY
 from pysph.sph.equation import Equation
 
 
@@ -317,7 +319,7 @@ class MomentumEquation(Equation):
     corrected gradient is used (not momentum-conserving; off by default).
     """
 
-    def __init__(self, dest, sources, gx=0.0, gy=-9.81, correct=False):
+    def __init__(self, dest, sources, gx=0.0, gy=-GRAVITY, correct=False):
         self.gx = gx
         self.gy = gy
         self.correct = correct
@@ -456,7 +458,7 @@ class WallStressExtrapolation(Equation):
     of its own strain).
     """
 
-    def __init__(self, dest, sources, gx=0.0, gy=-9.81):
+    def __init__(self, dest, sources, gx=0.0, gy=-GRAVITY):
         self.gx = gx
         self.gy = gy
         super().__init__(dest, sources)

@@ -9,6 +9,8 @@ import math
 import numpy as np
 from pysph.base.utils import get_particle_array
 
+from geosph.core.constants import GRAVITY
+
 __all__ = ["rectangle", "box_walls", "fault_basement", "soil_array",
            "wall_array", "wall_layers_needed",
            "friction_coefficient", "marker_layers", "PART_CODES",
@@ -74,7 +76,7 @@ def soil_array(name, x, y, material, dx, hdx=1.5, stress=None):
     return pa
 
 
-def at_rest_stress(material, depth, k0="material", g=9.81):
+def at_rest_stress(material, depth, k0="material", g=GRAVITY):
     """A K0 start (SPEC 3.11): ``sigma_v = -rho g depth`` and
     ``sigma_xx = sigma_zz = K0 sigma_v``, no shear, as the tuple
     ``(s00, s11, s22, s01)`` of :func:`soil_array`.  ``k0``:

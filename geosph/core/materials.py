@@ -14,6 +14,8 @@ particles or PySPH.
 import math
 from dataclasses import dataclass, field
 
+from geosph.core.constants import GRAVITY
+
 __all__ = ["DruckerPrager", "plane_strain_alpha"]
 
 
@@ -200,7 +202,7 @@ class DruckerPrager:
         return self.M - a * b / (2.0 * self.G + 9.0 * self.K *
                                  self.alpha_phi * self.alpha_psi)
 
-    def oedometric_settlement(self, height, z, g=9.81):
+    def oedometric_settlement(self, height, z, g=GRAVITY):
         """Settlement of the level at depth ``z`` of a column of
         ``height`` under its own weight, loaded oedometrically: the
         vertical strain is ``sigma_v/M`` up to the yield stress and grows

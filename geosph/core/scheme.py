@@ -49,12 +49,17 @@ from pysph.sph.integrator_step import IntegratorStep
 from pysph.sph.scheme import Scheme
 
 from geosph.core import equations as eq
+from geosph.core.constants import GRAVITY
 from geosph.core.parallel import (GroupSync, ghost_inputs, restrict,
                                   source_props, stepped_props, written_props)
 
 __all__ = ["GeoScheme", "SoilStep", "WallStep", "SymplecticEuler",
            "SOIL_PROPS", "WALL_PROPS", "OUTPUT_PROPS", "NEIGHBOUR_SKIN",
            "CONTACT_DISTANCE"]
+
+#: ``pfreq`` of a run without periodic outputs (it writes at the times it
+#: is given and at its end)
+NO_PERIODIC_OUTPUT = 10 ** 9
 
 #: default Verlet skin of the neighbour lists, fraction of h (measured in
 #: benchmarks/README.md: the fastest of 0.05, 0.1, 0.2 at 5,000 particles)
@@ -95,7 +100,7 @@ OUTPUT_PROPS = {
 }
 
 
-def extrapolated_wall_stress(wall, soils, h, gravity=(0.0, -9.81)):
+def extrapolated_wall_stress(wall, soils, h, gravity=(0.0, -GRAVITY)):
     """The soil's stress extrapolated to the particles of ``wall`` as
     :class:`~geosph.core.equations.WallStressExtrapolation` does (Shepard
     average with the Wendland quintic kernel of ``h``, plus the weight of
@@ -296,7 +301,9 @@ class GeoScheme(Scheme):
     Parameters
     ----------
     soils, walls : lists of particle array names
-    material : :class:`geosph.core.materials.DruckerPrager`
+    material : :class:`geosph.core.materials.DruckerPrager`; a scene
+        whose material comes from its options sets it (and ``dx``) in its
+        ``consume_user_options``
     dx : initial particle spacing [m]
     hdx : smoothing-length factor ``k_h`` (``h = hdx * dx``)
     gravity : ``(gx, gy)`` [m/s^2]
@@ -335,8 +342,8 @@ class GeoScheme(Scheme):
         its walls bonded)
     """
 
-    def __init__(self, soils, walls, material, dx, hdx=1.5,
-                 gravity=(0.0, -9.81), kernel_correction=True,
+    def __init__(self, soils, walls, material=None, dx=None, hdx=1.5,
+                 gravity=(0.0, -GRAVITY), kernel_correction=True,
                  correct_momentum=False, artificial_stress=None, alpha=0.2,
                  beta=0.4, eps_as=0.2, n_as=4, cfl=0.1, damping=0.0,
                  neighbour_skin=NEIGHBOUR_SKIN, rough_walls=(),

@@ -100,7 +100,7 @@ PRESETS = {
     "fault_propagation": {
         "_source": "benchmarks/results/fault_tradeoff.json",
         "_study": {"--regime": "contraction", "--dip": 30.0,
-                   "--cohesion-kpa": 0.0, "--dilation": 0.0, "--slip": 4.0},
+                   "--cohesion": 0.0, "--psi": 0.0, "--slip": 4.0},
         # the scene's own values of study options it does not default to
         # (a run that keeps them is not the case the study measured)
         "_defaults": {"--slip": 12.0},

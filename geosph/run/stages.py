@@ -15,6 +15,7 @@ import sys
 
 import numpy as np
 
+from geosph.core.constants import GRAVITY
 from geosph.run import fidelity
 from geosph.run.app import (GeoApplication, resume_elsewhere, strip_options,
                             write_json)
@@ -26,7 +27,7 @@ from geosph.run.settle import (KineticEnergySettling, check_state, load_state,
 __all__ = ["StagedApplication", "run_two_stage", "strip_options",
            "add_start_options", "k0_choice",
            "state_file", "merge_summary", "saved_state_complete",
-           "output_schedule"]
+           "output_schedule", "settle_time"]
 
 #: options that belong to one stage only and are not passed to the other
 #: (``-o``: the loading's file name, checked to be the scene's)
@@ -166,7 +167,15 @@ def add_start_options(parser, what="the soil"):
                         "leaves it), 'jaky' (1 - sin(phi)) or a number")
 
 
-def k0_choice(options, material, depth, g=9.81):
+def settle_time(height, material):
+    """End time [s] of a settling stage over soil ``height`` [m]: forty
+    crossings of the height by the material's sound wave, and at least
+    1 s.  The kinetic-energy criterion (``--ke-ratio``) ends the stage
+    well before it; this bound only stops a settling that never calms."""
+    return max(40.0 * height / material.sound_speed, 1.0)
+
+
+def k0_choice(options, material, depth, g=GRAVITY):
     """Checks ``--k0`` against ``--k0-start`` and the material down to
     ``depth``; sets ``options.k0`` to ``"material"`` (the default),
     ``"jaky"`` or the number (``None`` without ``--k0-start``).

@@ -21,6 +21,7 @@ import os
 import shutil
 import tempfile
 
+from geosph.core.constants import GRAVITY
 from geosph.core.errors import UserError
 
 __all__ = ["MIN_ACROSS", "MAX_WALL_MACH", "MAX_CFL",
@@ -239,7 +240,7 @@ def wall_speed(name, speed, material, allow_zero=False):
     return v
 
 
-def at_rest_ratio(value, material, depth, g=9.81, name="--k0"):
+def at_rest_ratio(value, material, depth, g=GRAVITY, name="--k0"):
     """The lateral ratio of a K0 start: ``jaky`` (``1 - sin(phi)``),
     ``material`` (the ratio this material takes at rest under oedometric
     loading, :meth:`~geosph.core.materials.DruckerPrager.k0_oedometric`: what a

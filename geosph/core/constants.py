@@ -1,0 +1,4 @@
+"""Physical constants, each defined once."""
+
+#: standard gravity [m/s^2]; it acts along -y
+GRAVITY = 9.81
