@@ -64,6 +64,8 @@ import time
 
 import numpy as np
 
+import results_file
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 DEFAULT_JSON = os.path.join(HERE, "results", "throughput.json")
@@ -399,17 +401,6 @@ def run_single(argv):
 # ---------------------------------------------------------------------------
 # Driver
 # ---------------------------------------------------------------------------
-def _cpu_model():
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or None
-
-
 def _cfg(key, label, scheme="geosph", threads=1, openmp=False, ranks=1,
          extra=(), scale=1, group="main", copies=1):
     return dict(key=key, label=label, scheme=scheme, threads=threads,
@@ -942,7 +933,8 @@ def run_driver(argv):
             timespec="seconds"),
         machine=dict(platform=platform.platform(),
                      python=platform.python_version(),
-                     cpu_count=os.cpu_count(), cpu_model=_cpu_model(),
+                     cpu_count=os.cpu_count(),
+                     cpu_model=results_file.cpu_model(),
                      hostname=platform.node(),
                      other_load_mean=(sum(busy) / len(busy) if busy
                                       else None),

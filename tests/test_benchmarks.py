@@ -169,3 +169,62 @@ def test_tradeoff_reruns_a_case_that_did_not_complete(tmp_path, monkeypatch):
     (d / "summary.json").write_text(json.dumps({"status": "completed",
                                                 "metrics": {}}))
     assert rt.run_case(str(tmp_path), 0.1, 0.1, "settled", 1)["metrics"] == {}
+
+
+def test_record_writes_the_current_file_and_appends_to_the_history(
+        tmp_path, monkeypatch):
+    """A measurement replaces the current file and adds one line to the
+    history; the earlier lines stay as they were."""
+    import results_file as rf
+    monkeypatch.setattr(rf, "git_commit", lambda cwd=rf.ROOT: "abc123")
+    d = str(tmp_path)
+    first = rf.record("demo", dict(rate=1.5e6, runs=[1, 2]), results=d)
+    second = rf.record("demo", dict(rate=2.0e6, runs=[3]),
+                       figures=dict(rate=2.0e6), results=d)
+    with open(os.path.join(d, "demo.json")) as f:
+        cur = json.load(f)
+    assert cur["rate"] == 2.0e6 and cur["runs"] == [3]
+    assert cur["recorded"]["commit"] == "abc123"
+    assert cur["recorded"]["date"] == second["date"]
+    lines = open(os.path.join(d, "demo_history.jsonl")).read().splitlines()
+    assert len(lines) == 2
+    hist = [json.loads(x) for x in lines]
+    assert hist == rf.read_history("demo", d)
+    assert [set(h) for h in hist] == [{"date", "commit", "machine",
+                                       "figures"}] * 2
+    assert hist[0]["figures"] == dict(rate=1.5e6, runs=[1, 2])
+    assert hist[1]["figures"] == dict(rate=2.0e6)
+    assert hist[0]["date"] == first["date"] and hist[0]["commit"] == "abc123"
+    m = hist[0]["machine"]
+    assert m["cpu_count"] == os.cpu_count() and m["python"]
+    # the date is ISO 8601 with its zone
+    import datetime
+    assert datetime.datetime.fromisoformat(hist[1]["date"]).tzinfo
+
+
+def test_record_of_part_adds_to_the_history_only(tmp_path, monkeypatch):
+    """A run of part of a benchmark leaves the current file alone; a
+    second kind of result gets its own named file beside it."""
+    import results_file as rf
+    monkeypatch.setattr(rf, "git_commit", lambda cwd=rf.ROOT: None)
+    d = str(tmp_path)
+    rf.record("demo", dict(rate=1.0), results=d)
+    rf.record("demo", dict(rate=5.0), current=False, results=d)
+    rf.record("demo", dict(table=[1]), part="settings", results=d)
+    with open(os.path.join(d, "demo.json")) as f:
+        assert json.load(f)["rate"] == 1.0
+    with open(os.path.join(d, "demo_settings.json")) as f:
+        assert json.load(f)["table"] == [1]
+    figs = [h["figures"] for h in rf.read_history("demo", d)]
+    assert figs == [dict(rate=1.0), dict(rate=5.0), dict(table=[1])]
+    assert sorted(os.listdir(d)) == ["demo.json", "demo_history.jsonl",
+                                     "demo_settings.json"]
+
+
+def test_git_commit_names_the_checkout():
+    import results_file as rf
+    c = rf.git_commit()
+    if c is None:
+        pytest.skip("not a git work tree")
+    assert len(c.split("+")[0]) == 40
+    assert rf.git_commit(cwd="/") is None
