@@ -31,6 +31,8 @@ import os
 
 import numpy as np
 
+import results_file
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 #: fully traced [m] in the paper (section 4) and in Borja and Lai's FEM
 #: analysis it quotes (their active wall is smooth)
@@ -113,8 +115,9 @@ def main(argv=None):
     ap.add_argument("--figure", nargs=2, metavar=("RUN_DIR", "PNG"),
                     action="append", default=[],
                     help="draw the contours of this run (one of RUN_DIR)")
-    ap.add_argument("--result", default=os.path.join(
-        HERE, "results", "band_contour_trace.json"))
+    ap.add_argument("--result", default=None, help="write the result here "
+                    "instead (default: the current file and its history, "
+                    "benchmarks/results/band_contour_trace*.json*)")
     args = ap.parse_args(argv)
     rows = [measured(d) for d in args.runs]
     print("%-48s %-7s %5s %5s %6s  %s" % ("run", "mode", "dx", "v", "incr",
@@ -125,11 +128,10 @@ def main(argv=None):
             r["deforming_band_traced"] or float("nan"),
             "  ".join("%s:%s" % (k, "%.3f" % v if v is not None else "-")
                       for k, v in r["contour_traced"].items())))
-    with open(args.result, "w") as f:
-        from geosph.retaining import STRAIN_LEVELS
-        json.dump(dict(levels=STRAIN_LEVELS, paper=PAPER, borja_lai=BORJA_LAI,
-                       runs=rows), f, indent=1)
-    print("written:", args.result)
+    from geosph.retaining import STRAIN_LEVELS
+    print("written:", results_file.save("band_contour_trace", dict(
+        levels=STRAIN_LEVELS, paper=PAPER, borja_lai=BORJA_LAI, runs=rows),
+        args.result))
     for run, png in args.figure:
         row = [r for r, d in zip(rows, args.runs)
                if os.path.realpath(d) == os.path.realpath(run)]

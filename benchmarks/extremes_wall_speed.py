@@ -8,13 +8,14 @@ from a K0 state, about 1,500 steps each), written to
 """
 import argparse
 import glob
-import json
 import os
 import subprocess
 import sys
 
 import numpy as np
 from pysph.solver.utils import load
+
+import results_file
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 WALL = ["--dx", "0.25", "--length", "2.5", "--height", "1.25",
@@ -52,10 +53,7 @@ def main():
     a = p.parse_args()
     rows = [measure(os.path.join(a.directory, "%s_%g" % c), *c)
             for c in CASES]
-    with open(os.path.join(HERE, "results", "extremes_wall_speed.json"),
-              "w") as f:
-        json.dump(dict(rows=rows), f, indent=1)
-        f.write("\n")
+    results_file.record("extremes_wall_speed", dict(rows=rows))
     for r in rows:
         print("%(mode)-8s %(wall_velocity)6g m/s  vmax %(vmax).4g m/s "
               "(%(vmax_over_wall_velocity).3f v_wall), continuity "

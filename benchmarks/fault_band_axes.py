@@ -24,6 +24,8 @@ import sys
 
 import numpy as np
 
+import results_file
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 DX, VELOCITY, SLIP, DIP = 2.0, 0.5, 12.0, 60
 #: ranges of U [% H]
@@ -105,9 +107,9 @@ def main(argv=None):
                    help="folder of the runs")
     p.add_argument("--threads", type=int, default=2,
                    help="OpenMP threads per run")
-    p.add_argument("--result", default=os.path.join(
-        HERE, "results", "fault_band_axes.json"), help="where to write the "
-        "measurements (default: the one kept with the repository)")
+    p.add_argument("--result", default=None, help="write the measurements "
+                   "here instead (default: the current file and its "
+                   "history, benchmarks/results/fault_band_axes*.json*)")
     o = p.parse_args(argv)
     state = os.path.join(o.out, "state")
     if not os.path.exists(os.path.join(state, "geostatic",
@@ -138,11 +140,9 @@ def main(argv=None):
               "from the deforming band" % (
                   regime,
                   result[regime]["accumulated_vs_deforming_median_abs_deg"]))
-    path = o.result
-    with open(path, "w") as f:
-        json.dump(dict(dx=DX, slip_velocity=VELOCITY, slip=SLIP, dip=DIP,
-                       runs=result), f, indent=1)
-    print("wrote %s" % path)
+    print("wrote %s" % results_file.save("fault_band_axes", dict(
+        dx=DX, slip_velocity=VELOCITY, slip=SLIP, dip=DIP, runs=result),
+        o.result))
 
 
 if __name__ == "__main__":

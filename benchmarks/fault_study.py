@@ -11,14 +11,21 @@ runs at.
 ``tradeoff`` runs one case (contraction, 30 deg, cohesionless: the case
 with the paper's d_cr = 1.0 m) at several resolutions and slip velocities
 against the finest, slowest run that fits here, and writes
-``results/fault_tradeoff.json``: the error of ``d_cr``, of the surface
-angle and of the surface profile of every setting, its cost, and the
-fastest setting within the tolerance (``TOLERANCE``).  ``study`` runs the
-18 cases at that setting (or the one given) and ``figures`` draws the
-study figures (Figures 8-10 of the paper) into ``results/``.
-``sensitivity`` reruns the trade-off case at the study's setting with one
-option changed at a time (the start, the kernel correction, the layer's
-length; ``SENSITIVITY``) and writes ``results/fault_dcr_sensitivity.json``.
+the section ``tradeoff`` of ``results/fault_study_settings.json``: the
+error of ``d_cr``, of the surface angle and of the surface profile of
+every setting, its cost, and the fastest setting within the tolerance
+(``TOLERANCE``).  ``study`` runs the 18 cases at that setting (or the one
+given), writes ``results/fault_study.json`` and draws the study figures
+(Figures 8-10 of the paper: ``results/fault_study_{dcr,theta,s_over_p}
+.png``; ``figures`` redraws them).  ``sensitivity`` reruns the trade-off
+case at the study's setting with one option changed at a time (the
+start, the kernel correction, the layer's length; ``SENSITIVITY``) and
+writes the section ``sensitivity`` of ``results/fault_study_settings
+.json``.  Each of the three adds its figures to
+``results/fault_study_history.jsonl`` under its own name (``study``,
+``tradeoff``, ``sensitivity``).  The study is one kind of result (the
+paper's cases at one setting), the settings file another (how one case
+depends on the numerical setting), hence two current files.
 
 Both are resumable: a case whose ``summary.json`` says "completed" is not
 run again.  Settled states are made once per material group and
@@ -35,6 +42,8 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+
+import results_file
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 RUNS = os.path.join(HERE, "runs", "fault")
@@ -214,9 +223,7 @@ def tradeoff(jobs, threads=None):
                tolerance=TOLERANCE, settings=rows, fastest_within=best,
                note="the reference is the paper's setting (dx 1 m, "
                     "0.01 m/s)")
-    os.makedirs(RESULTS, exist_ok=True)
-    with open(os.path.join(RESULTS, "fault_tradeoff.json"), "w") as f:
-        json.dump(out, f, indent=2)
+    _record_settings("tradeoff", out)
     for r in rows:
         print(r)
     print("fastest within tolerance:", best)
@@ -269,9 +276,8 @@ def sensitivity(jobs, threads=None):
     with ThreadPoolExecutor(max_workers=jobs) as ex:
         rows = list(ex.map(one, SENSITIVITY))
     out = dict(case=c, setting=st, paper_d_cr=1.0, runs=rows)
-    os.makedirs(RESULTS, exist_ok=True)
-    with open(os.path.join(RESULTS, "fault_dcr_sensitivity.json"), "w") as f:
-        json.dump(out, f, indent=2)
+    _record_settings("sensitivity", out)
+
     def m(v):
         return "-" if v is None else "%.1f" % v
 
@@ -307,11 +313,30 @@ def study(dx, velocity, jobs, threads=None):
                        references=s["references"])
         table.append(row)
     out = dict(dx=dx, velocity=velocity, slip=SLIP, cases=table)
-    os.makedirs(RESULTS, exist_ok=True)
-    with open(os.path.join(RESULTS, "fault_study.json"), "w") as f:
-        json.dump(out, f, indent=2)
+    results_file.record("fault_study", out, figures=dict(study=out))
     figures(out)
     return out
+
+
+def settings():
+    """``results/fault_study_settings.json``: the sections ``tradeoff``
+    and ``sensitivity`` (empty where not measured yet)."""
+    path = results_file.current_path("fault_study", "settings")
+    if not os.path.exists(path):
+        return {}
+    with open(path) as f:
+        d = json.load(f)
+    d.pop("recorded", None)
+    return d
+
+
+def _record_settings(section, out):
+    """Replace one section of the settings file; the history line keeps
+    that section alone."""
+    d = settings()
+    d[section] = out
+    results_file.record("fault_study", d, figures={section: out},
+                        part="settings")
 
 
 def _label(ax, title, xlabel, ylabel, fontsize=7, **legend):
@@ -333,7 +358,7 @@ def figures(out=None):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     if out is None:
-        with open(os.path.join(RESULTS, "fault_study.json")) as f:
+        with open(results_file.current_path("fault_study")) as f:
             out = json.load(f)
     cases = [c for c in out["cases"] if "d_cr" in c]
     marks = {"cohesionless": "o", "cohesive": "s", "dilational": "^"}
@@ -351,7 +376,7 @@ def figures(out=None):
                                                        out["velocity"]),
            "fault dip [deg]", "d_cr / H", fontsize=6, loc="upper left",
            bbox_to_anchor=(1.02, 1.0))
-    _save(plt, fig, "fault_dcr.png")
+    _save(plt, fig, "fault_study_dcr.png")
     # Figure 9: Theta against U/H with the three angle predictions
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharex=True)
     for ax, reg in zip(axes, REGIMES):
@@ -372,7 +397,7 @@ def figures(out=None):
         _label(ax, "%s, cohesionless: lines Coulomb (--), Arthur (-), "
                "Roscoe (:)" % reg, "U = d sin(dip) [% H]",
                "surface band angle Theta [deg]")
-    _save(plt, fig, "fault_theta.png")
+    _save(plt, fig, "fault_study_theta.png")
     # Figure 10: s/p by group
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
     for ax, reg in zip(axes, REGIMES):
@@ -383,7 +408,7 @@ def figures(out=None):
                     [c["s_over_p_final"] for c in sel], mk + "-", label=grp)
         ax.axhline(1.0, color="k", lw=0.8)
         _label(ax, "%s, final slip" % reg, "fault dip [deg]", "s / p")
-    _save(plt, fig, "fault_s_over_p.png")
+    _save(plt, fig, "fault_study_s_over_p.png")
 
 
 def main(argv=None):
@@ -413,11 +438,9 @@ def main(argv=None):
     else:
         dx, v = a.dx, a.velocity
         if dx is None or v is None:
-            path = os.path.join(RESULTS, "fault_tradeoff.json")
-            if not os.path.exists(path):
+            if "tradeoff" not in settings():
                 sys.exit("run 'tradeoff' first or give --dx and --velocity")
-            with open(path) as f:
-                best = json.load(f)["fastest_within"]
+            best = settings()["tradeoff"]["fastest_within"]
             if best is None:
                 sys.exit("no setting within tolerance; give --dx/--velocity")
             dx, v = dx or best["dx"], v or best["velocity"]

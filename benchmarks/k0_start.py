@@ -34,6 +34,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 import retaining_wall_tradeoff as study  # noqa: E402
+import results_file  # noqa: E402
 
 V = 0.1
 #: (dx, start) of each run
@@ -58,8 +59,9 @@ def main(argv=None):
                                 allow_abbrev=False)
     p.add_argument("--out", default=os.path.join(HERE, "runs", "k0_start"))
     p.add_argument("--threads", type=int, default=2)
-    p.add_argument("--json", default=os.path.join(study.RESULTS,
-                                                  "k0_start.json"))
+    p.add_argument("--json", default=None, help="write the result here "
+                   "instead (default: the current file and its history, "
+                   "benchmarks/results/k0_start*.json*)")
     a = p.parse_args(argv)
     from geosph import retaining
     with open(os.path.join(study.RESULTS, "retaining_wall_refit.json")) as f:
@@ -115,9 +117,7 @@ def main(argv=None):
         Pn_final=ref["Pn_final"], paper_band_angle=paper["band_angle"],
         paper_Pn_final=paper["Pn_final"]), threads=a.threads, rows=rows,
         runs={"balanced": b}, presets={"balanced": e})
-    from geosph.app import write_json
-    write_json(a.json, out)
-    print("wrote %s" % a.json)
+    print("wrote %s" % results_file.save("k0_start", out, a.json))
     return 0
 
 

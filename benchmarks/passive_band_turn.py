@@ -19,12 +19,13 @@ that axis, and the accumulated field's final angle.
         [--paper-run DIR] [--also DIR ...]
 """
 import argparse
-import json
 import os
 import subprocess
 import sys
 
 import numpy as np
+
+import results_file
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 #: (dx [m], wall speed [m/s]) of the runs made here
@@ -108,10 +109,8 @@ def main(argv=None):
                   r["accumulated_final_deg"],
                   r["median_from_principal_axis_deg"],
                   *r["range_from_principal_axis_deg"]))
-    path = os.path.join(HERE, "results", "passive_band_turn.json")
-    with open(path, "w") as f:
-        json.dump(dict(runs=out), f, indent=1)
-    print("wrote %s" % path)
+    print("wrote %s" % results_file.save("passive_band_turn",
+                                         dict(runs=out)))
 
 
 if __name__ == "__main__":

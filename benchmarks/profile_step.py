@@ -10,8 +10,12 @@ each, with the share of the step::
         [--neighbour-skin S] [--json PATH] [any throughput.py option]
     mpirun -np 2 python benchmarks/profile_step.py --scale 2 --json P.json
 
-``--json`` writes the table (under MPI one per rank, ``P.rankN.json``).  The profiler's timers cost a few
-microseconds per loop, so the totals are a little above an unprofiled run.
+The table goes to ``benchmarks/results/profile_step.json`` with a line
+of ``benchmarks/results/profile_step_history.jsonl`` (the options given,
+the milliseconds per step, every row; under MPI rank 0's);
+``--json PATH`` writes it there instead (under MPI one per rank,
+``P.rankN.json``).  The profiler's timers cost a few microseconds per
+loop, so the totals are a little above an unprofiled run.
 """
 import json
 import os
@@ -34,6 +38,7 @@ def table(info, steps):
 
 def main(argv=None):
     argv = list(sys.argv[1:] if argv is None else argv)
+    options = list(argv)
     out = None
     if "--json" in argv:
         i = argv.index("--json")
@@ -41,6 +46,7 @@ def main(argv=None):
             sys.exit("profile_step.py: error: --json needs a file name")
         out = argv[i + 1]
         del argv[i:i + 2]
+    import results_file
     import throughput as tp
     from compyle.profile import get_profile_info
     app = tp._geosph_app()
@@ -74,6 +80,13 @@ def main(argv=None):
             json.dump(dict(result=res, step_ms=step_ms, rows=rows), f,
                       indent=2)
             f.write("\n")
+    elif rank == 0:
+        results_file.record("profile_step", dict(
+            options=options, result=res, step_ms=step_ms, rows=rows),
+            figures=dict(options=options, step_ms=step_ms, rows=rows,
+                         particles=res.get("particles"),
+                         ranks=res.get("ranks"),
+                         omp_num_threads=res.get("omp_num_threads")))
     return rows
 
 

@@ -14,10 +14,8 @@ Run it on an otherwise idle machine only if you also want its timings;
 the values do not depend on the load.
 """
 import argparse
-import datetime
 import json
 import os
-import platform
 import subprocess
 import sys
 import time
@@ -27,6 +25,7 @@ ROOT = os.path.dirname(HERE)
 sys.path.insert(0, os.path.join(ROOT, "tests"))
 
 from regression import headline, scene_command  # noqa: E402
+import results_file  # noqa: E402
 
 MODES = {
     "serial": ([], [], {"OMP_NUM_THREADS": "1"}),
@@ -59,15 +58,6 @@ def run(mode, case, top):
     if r.returncode != 0:
         sys.exit("%s %s failed:\n%s" % (mode, case, r.stderr[-3000:]))
     return out, time.time() - t0
-
-
-def commit():
-    try:
-        return subprocess.run(["git", "-C", ROOT, "rev-parse", "--short",
-                               "HEAD"], capture_output=True, text=True,
-                              check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return None
 
 
 def main():
@@ -110,20 +100,9 @@ def main():
                       if v0 is not None and len(nums) == len(row) > 1
                       else None)
             table.setdefault(case, {})[q] = dict(row, max_abs_diff=spread)
-    result = dict(date=datetime.datetime.now(datetime.timezone.utc)
-                  .isoformat(timespec="seconds"), commit=commit(),
-                  machine="%s, %d cores" % (platform.processor() or
-                                            platform.machine(),
-                                            os.cpu_count()),
-                  modes={c: sorted(v) for c, v in values.items()},
-                  wall_time_s=wall, quantities=table)
-    os.makedirs(a.results, exist_ok=True)
-    with open(os.path.join(a.results, "regression_scatter.json"), "w") as f:
-        json.dump(result, f, indent=1, sort_keys=True)
-        f.write("\n")
-    with open(os.path.join(a.results, "regression_scatter_history.jsonl"),
-              "a") as f:
-        f.write(json.dumps(result, sort_keys=True) + "\n")
+    results_file.record("regression_scatter", dict(
+        modes={c: sorted(v) for c, v in values.items()}, wall_time_s=wall,
+        quantities=table), results=a.results)
     for case, qs in table.items():
         for q, row in qs.items():
             print("%-18s %-36s %s" % (case, q, row["max_abs_diff"]))

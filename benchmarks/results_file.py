@@ -120,3 +120,21 @@ def record(script, result, figures=None, part=None, current=True,
             f.write("\n")
     append_history(script, entry, results)
     return entry
+
+
+def save(script, result, path=None, figures=None, part=None, current=True,
+         results=RESULTS):
+    """``record`` a measurement unless ``path`` names a file other than
+    the current one (a trial result written elsewhere: that file alone,
+    as it is).  Returns the path written (None for the history alone)."""
+    if path is not None and os.path.abspath(path) != os.path.abspath(
+            current_path(script, part, results)):
+        if os.path.dirname(path):
+            os.makedirs(os.path.dirname(path), exist_ok=True)
+        with open(path, "w") as f:
+            json.dump(result, f, indent=1)
+            f.write("\n")
+        return path
+    record(script, result, figures=figures, part=part, current=current,
+           results=results)
+    return current_path(script, part, results) if current else None

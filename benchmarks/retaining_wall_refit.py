@@ -35,6 +35,7 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 import retaining_wall_tradeoff as study  # noqa: E402
+import results_file  # noqa: E402
 
 #: (name, dx, wall speed, start): the runs the presets stand on
 RUNS = (("reference", 0.05, 0.01, "settled"),
@@ -63,12 +64,11 @@ def main(argv=None):
     p.add_argument("--paper-run", default=None, metavar="DIR",
                    help="an existing run at the paper setting to measure "
                    "instead of running it")
-    p.add_argument("--json", default=os.path.join(
-        study.RESULTS, "retaining_wall_refit.json"))
+    p.add_argument("--json", default=None, help="write the result here "
+                   "instead (default: the current file and its history, "
+                   "benchmarks/results/retaining_wall_refit*.json*)")
     a = p.parse_args(argv)
-    with open(os.path.join(study.RESULTS,
-                           "retaining_wall_tradeoff.json")) as f:
-        old = json.load(f)
+    old = study.first_table()
 
     def old_angle(dx, v, start):
         for r in old["runs"]:
@@ -119,9 +119,8 @@ def main(argv=None):
                  % (SHARE[name], e["inside_tolerance"])))
     out = dict(fit="x(y)", study_fit="y(x)", tolerance=tol, runs=rows,
                presets=presets)
-    from geosph.app import write_json
-    write_json(a.json, out)
-    print("wrote %s" % a.json)
+    print("wrote %s" % results_file.save("retaining_wall_refit", out,
+                                         a.json))
     return 0
 
 

@@ -18,8 +18,10 @@ material's own (``k0_material``).  ``--only ... --references-from
 results/retaining_wall_refit.json`` re-measures part of the study and
 takes the reference and paper setting from that file (their loading
 only: the settling's particle-steps at their dx, a settled run less its
-K0 start here, are added); the presets come from such a re-measurement
-(``results/retaining_wall_tradeoff_xy.json``, ``geosph/fidelity.py``).
+K0 start here, are added); the presets come from such a re-measurement,
+the current file (``geosph/fidelity.py``); the first table, the whole
+grid with the band fit y(x), is the oldest line of
+``results/retaining_wall_tradeoff_history.jsonl`` (``first_table``).
 
     python benchmarks/retaining_wall_tradeoff.py [--out DIR]
         [--only dx,V[,start] ...]
@@ -32,6 +34,8 @@ import os
 import subprocess
 import sys
 import time
+
+import results_file
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 RESULTS = os.path.join(HERE, "results")
@@ -127,11 +131,12 @@ def main(argv=None):
     p.add_argument("--share-settling", action="store_true",
                    help="start a case from a settled state another case at "
                    "the same dx saved (its settling cost is still counted)")
-    p.add_argument("--json", default=os.path.join(
-        RESULTS, "retaining_wall_tradeoff.json"),
-        help="where the study goes (default results/retaining_wall_tradeoff"
-        ".json, the first table, which the README and the tests of the "
-        "re-measurement read: only the whole study is written there)")
+    p.add_argument("--json", default=None,
+                   help="write the study here, its figure beside it "
+                   "(default: the current file results/retaining_wall_"
+                   "tradeoff.json with its figure and a line of its history"
+                   "; a run of part of the study, --only, adds to the "
+                   "history only)")
     p.add_argument("--references-from", default=None, metavar="JSON",
                    help="with --only: take the reference and the paper "
                    "setting, not rerun, from the runs 'reference' and "
@@ -156,12 +161,6 @@ def main(argv=None):
                        ",".join("%g" % d for d in DXS),
                        ",".join("%g" % v for v in SPEEDS)))
         cases = [c for c in cases if any(_matches(c, w) for w in want)]
-        if os.path.abspath(a.json) == os.path.abspath(os.path.join(
-                RESULTS, "retaining_wall_tradeoff.json")):
-            p.error("--only runs part of the study; it would replace the "
-                    "whole study in results/retaining_wall_tradeoff.json "
-                    "(the first table, which the README and tests read): "
-                    "give --json FILE for the part")
     rows = []
     for dx, v, start in cases:
         print("case dx=%g V=%g %s ..." % (dx, v, start), flush=True)
@@ -211,18 +210,33 @@ def main(argv=None):
                   ANGLE_TOL, 100 * PN_TOL, best["dx"], best["wall_velocity"],
                   best["start"], best["particle_steps"],
                   best["wall_time_s"]))
-    if os.path.dirname(a.json):
-        os.makedirs(os.path.dirname(a.json), exist_ok=True)
-    with open(a.json, "w") as f:
-        json.dump(dict(fit="x(y)", k0_starts={"k0": "jaky",
-                                              "k0_material": "material"},
-                       references_from=a.references_from,
-                       reference=ref, tolerance=dict(angle_deg=ANGLE_TOL,
-                                                     Pn=PN_TOL),
-                       recommended=best, paper_setting=paper_ref,
-                       recommended_against_paper_setting=paper_best,
-                       runs=rows), f, indent=2)
-    plot(rows, ref, os.path.splitext(a.json)[0] + ".png")
+    whole = not a.only
+    path = results_file.save(
+        "retaining_wall_tradeoff", dict(
+            fit="x(y)", k0_starts={"k0": "jaky", "k0_material": "material"},
+            references_from=a.references_from, reference=ref,
+            tolerance=dict(angle_deg=ANGLE_TOL, Pn=PN_TOL),
+            recommended=best, paper_setting=paper_ref,
+            recommended_against_paper_setting=paper_best, runs=rows),
+        a.json, current=whole)
+    if path:
+        plot(rows, ref, os.path.splitext(path)[0] + ".png")
+        print("wrote %s and its figure" % path)
+    else:
+        print("part of the study: added to %s"
+              % results_file.history_path("retaining_wall_tradeoff"))
+
+
+def first_table():
+    """The study as first measured (2026-12-12, band fit y(x), every case
+    of the grid): the oldest entry of its history."""
+    first = [h["figures"] for h in results_file.read_history(
+        "retaining_wall_tradeoff") if h["figures"].get("fit") != "x(y)"]
+    if not first:
+        raise SystemExit("no first table (band fit y(x)) in %s"
+                         % results_file.history_path(
+                             "retaining_wall_tradeoff"))
+    return first[0]
 
 
 def _only(parser, text):

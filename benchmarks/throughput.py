@@ -21,8 +21,12 @@ Two modes:
   [--repeats R] [--groups main,variants,scaling] [--wait-idle S]
   [--json PATH]``): compiles every configuration once, then runs each as
   its own subprocess, in ``R`` interleaved rounds (the fastest of each
-  counts), collects the JSON each writes, prints a table and writes
-  ``benchmarks/results/throughput.json``.  Groups: ``main`` -- geosph
+  counts), collects the JSON each writes, prints a table, writes the
+  current file ``benchmarks/results/throughput.json`` and adds the run's
+  figures (``headline``) to ``benchmarks/results/throughput_history.jsonl``
+  (a run of part of the benchmark, ``--only`` or ``--groups``, adds to
+  the history only; ``--json PATH`` writes there instead, and nothing
+  else).  Groups: ``main`` -- geosph
   serial, ``--openmp`` with 1 and 2 threads, ``mpirun -np 2`` at 5k and
   20k particles, the step as it was before the neighbour skin (search
   every step), PySPH's elastic scheme serial / 2 threads, two serial
@@ -68,7 +72,6 @@ import results_file
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-DEFAULT_JSON = os.path.join(HERE, "results", "throughput.json")
 
 # Scene constants (shared by both schemes).
 WIDTH, HEIGHT, DX, HDX = 10.0, 5.0, 0.1, 1.5
@@ -707,9 +710,12 @@ def run_driver(argv):
                    help="MPI ranks for the mpirun rows (default 2)")
     p.add_argument("--timeout", type=float, default=900.0,
                    help="seconds allowed per subprocess (default 900)")
-    p.add_argument("--json", default=DEFAULT_JSON,
-                   help="where to write the results (default %s)"
-                   % os.path.relpath(DEFAULT_JSON, ROOT))
+    p.add_argument("--json", default=None,
+                   help="write the results here instead (default: %s, "
+                   "replaced by a whole run, and a line of %s)"
+                   % (os.path.relpath(results_file.current_path(
+                       "throughput"), ROOT), os.path.relpath(
+                       results_file.history_path("throughput"), ROOT)))
     p.add_argument("--wait-idle", type=float, default=600.0,
                    help="before each timed run wait up to this many seconds "
                    "for other load to go away (default 600; 0 on a shared "
@@ -736,11 +742,7 @@ def run_driver(argv):
                     "%s" % (",".join(sorted(keep - keys)),
                             ",".join(sorted(groups)), ",".join(sorted(keys))))
         configs = [c for c in configs if c["key"] in keep]
-    if (a.only or groups != known) and \
-            os.path.abspath(a.json) == os.path.abspath(DEFAULT_JSON):
-        p.error("--only / --groups run part of the benchmark and would "
-                "replace %s (the README's Speed table): give --json FILE"
-                % os.path.relpath(DEFAULT_JSON, ROOT))
+    whole = not a.only and groups == known
     git_commit = _git_commit()
     tmp = tempfile.mkdtemp(prefix="geosph_throughput_")
     runs = {c["key"]: [] for c in configs}
@@ -953,15 +955,45 @@ def run_driver(argv):
     except Exception:
         pass
     out["code"] = dict(commit=git_commit, commit_after=_git_commit())
-    os.makedirs(os.path.dirname(os.path.abspath(a.json)), exist_ok=True)
-    with open(a.json, "w") as f:
-        json.dump(out, f, indent=2)
-        f.write("\n")
-    _print_tables(out, configs, a)
+    path = results_file.save("throughput", out, a.json,
+                             figures=headline(out), current=whole)
+    _print_tables(out, configs, path)
     return out
 
 
-def _print_tables(out, configs, a):
+#: what a configuration's entry says of its set-up rather than measures
+#: (the same for every run of that key): left out of the history line
+_SETUP_KEYS = frozenset((
+    "command", "label", "group", "scheme", "material", "kernel", "hdx",
+    "dx", "kernel_correction", "artificial_stress", "neighbour_skin", "k0",
+    "evaluations_per_step", "cache_nnps", "openmp", "omp_num_threads",
+    "ranks", "scale", "warmup", "integrator", "loops", "work_per_loop"))
+
+
+def headline(out):
+    """The figures of a driver run that its history line keeps: every
+    configuration's measured rates (each round's too), times, memory and
+    steal, the summary ratios and targets, the scaling table, the failed
+    keys and the code measured; the set-up of each configuration
+    (``_configs``) and the commands are left out."""
+    results = {}
+    for key, r in out["results"].items():
+        r = {k: v for k, v in r.items() if k not in _SETUP_KEYS}
+        if isinstance(r.get("particles"), dict):
+            r["particles"] = r["particles"].get("total")
+        results[key] = r
+    st = out.get("settings", {})
+    return dict(settings=dict(steps=st.get("steps"),
+                              repeats=st.get("repeats"),
+                              groups=st.get("groups")),
+                results=results, summary=out.get("summary"),
+                scaling=out.get("scaling"),
+                failures={k: f.get("returncode") for k, f in
+                          (out.get("failures") or {}).items()},
+                code=out.get("code"))
+
+
+def _print_tables(out, configs, path):
     results, s = out["results"], out["summary"]
     print()
     m = out["machine"]
@@ -1012,7 +1044,8 @@ def _print_tables(out, configs, a):
         print("\n%s FAILED (rc=%s): %s\n%s" % (key, f["returncode"],
                                                 f["command"],
                                                 f["stderr_tail"][-1500:]))
-    print("\nwrote %s" % a.json)
+    print("\nwrote %s" % (path or "the history only (part of the "
+                            "benchmark)"))
 
 
 def main(argv=None):

@@ -18,17 +18,18 @@ and whether they are inside its tolerances.
 (the default K0, the material's own) instead of settling; ``reuse`` the
 loading from the settled state of an earlier case of the same dx in this
 run (``--init-from``), i.e. the cost of one more loading once a backfill
-is settled.  Each row records the K0 its run used (``k0``).  Writes
-``benchmarks/results/time_to_result.json`` (the README and ``--fidelity``
-quote it: a call that does not time every preset at its own start must
-add ``--merge`` or write elsewhere with ``--json``); each row records the
-start it was asked for (``asked``) and the one it ran (``start``).
+is settled.  Each row records the K0 its run used (``k0``) and the
+start it was asked for (``asked``) and the one it ran (``start``).  Every
+call adds its rows to ``benchmarks/results/time_to_result_history.jsonl``;
+one that times every preset at its own start also replaces the current
+file ``benchmarks/results/time_to_result.json`` (the README and
+``--fidelity`` quote it), and so does one with ``--merge``, which keeps
+the current file's rows this call does not redo.  ``--json PATH`` writes
+the result there instead, and nothing else.
 """
 import argparse
-import datetime
 import json
 import os
-import platform
 import shutil
 import subprocess
 import sys
@@ -39,11 +40,11 @@ ROOT = os.path.dirname(HERE)
 sys.path.insert(0, ROOT)
 
 from geosph import fidelity  # noqa: E402
+import results_file  # noqa: E402
 
 #: the study's reference re-measured with the band fit x(y) (the study's
 #: own angles came from the fit y(x), flattened by the centres' scatter)
 REFIT = os.path.join(HERE, "results", "retaining_wall_refit.json")
-DEFAULT_JSON = os.path.join(HERE, "results", "time_to_result.json")
 #: the values of --starts
 STARTS = ("preset", "k0", "reuse")
 
@@ -127,7 +128,11 @@ def main(argv=None):
                    help="OpenMP threads (1 = serial build; default 2)")
     p.add_argument("--out", default=os.path.join(HERE, "runs",
                                                  "time_to_result"))
-    p.add_argument("--json", default=DEFAULT_JSON)
+    p.add_argument("--json", default=None,
+                   help="write the result here instead (default: the "
+                   "current file where every preset was timed at its own "
+                   "start or with --merge, and always a line of the "
+                   "history)")
     p.add_argument("--timeout", type=float, default=7200.0)
     p.add_argument("--merge", action="store_true",
                    help="keep the runs already in --json that this call "
@@ -147,12 +152,6 @@ def main(argv=None):
         p.error("--starts reuse needs a start that settles first in the "
                 "same call (e.g. --starts preset,reuse)")
     full = set(fidelity.LEVELS) <= set(cases) and "preset" in starts
-    if os.path.abspath(a.json) == os.path.abspath(DEFAULT_JSON) and \
-            not (full or a.merge):
-        p.error("this call does not time every preset at its own start, "
-                "and would replace %s, which the README and --fidelity "
-                "quote: add --merge (keep the other rows) or give --json "
-                "FILE" % os.path.relpath(DEFAULT_JSON, ROOT))
     a.out = os.path.abspath(a.out)
     with open(REFIT) as f:
         refit = json.load(f)
@@ -163,8 +162,10 @@ def main(argv=None):
             row = run_case(level, start, a.out, a.threads, states, a.timeout)
             if row is not None:
                 rows.append(row)
-    if a.merge and os.path.exists(a.json):
-        with open(a.json) as f:
+    measured = list(rows)
+    merge_from = a.json or results_file.current_path("time_to_result")
+    if a.merge and os.path.exists(merge_from):
+        with open(merge_from) as f:
             old = json.load(f)
         redo = {(r["level"], r["start"], r.get("asked", "preset"))
                 for r in rows}
@@ -186,21 +187,18 @@ def main(argv=None):
                 row["Pn_error"] <= tol["Pn"])
     out = dict(
         benchmark="time to result, active retaining wall to 0.16 m",
-        date=datetime.datetime.now().astimezone().isoformat(
-            timespec="seconds"),
-        machine=dict(platform=platform.platform(), cpu_count=os.cpu_count(),
-                     python=platform.python_version()),
+        date=results_file.now(), machine=results_file.machine(),
         note=a.note,
         reference=dict(source=os.path.relpath(REFIT, ROOT),
                        band_angle_deg=ref["band_angle"],
                        Pn_final=ref["Pn_final"],
                        wall_time_s=ref["wall_time_s"], tolerance=tol),
         runs=rows)
-    if os.path.dirname(a.json):
-        os.makedirs(os.path.dirname(a.json), exist_ok=True)
-    with open(a.json, "w") as f:
-        json.dump(out, f, indent=2)
-        f.write("\n")
+    # the history keeps what this call measured (merged rows are older
+    # lines of it)
+    figures = dict(note=a.note, reference=out["reference"], runs=measured)
+    path = results_file.save("time_to_result", out, a.json, figures=figures,
+                             current=full or a.merge)
     print("\n%-9s %-7s %5s %5s %9s %9s %8s %10s %7s %6s" % (
         "level", "start", "dx", "V", "wall s", "settle s", "band", "P_n",
         "dangle", "dPn %"))
@@ -213,7 +211,8 @@ def main(argv=None):
             r["wall_time_s"], "-" if r["settling_wall_time_s"] is None
             else "%.1f" % r["settling_wall_time_s"], r["band_angle_deg"],
             r["Pn_final"], r["angle_error_deg"], 100 * r["Pn_error"]))
-    print("wrote %s" % a.json)
+    print("wrote %s" % (path or "the history only: not every preset at "
+                        "its own start (--merge keeps the other rows)"))
     return out
 
 

@@ -116,20 +116,12 @@ def test_lockstep_refuses_bad_arguments(exe):
 
 
 @pytest.mark.parametrize("script,argv,needle", [
-    # the committed results the README and --fidelity quote are replaced
-    # only by a whole run; a part goes elsewhere
-    ("throughput", ["--only", "geosph_serial"], "run part of the benchmark "
-     "and would replace benchmarks/results/throughput.json"),
     ("throughput", ["--only", "bogus", "--json", "x.json"],
      "--only bogus: no such configuration"),
     ("throughput", ["--repeat", "3"], "unrecognized arguments: --repeat 3"),
-    ("time_to_result", ["--cases", "fast"], "would replace "
-     "benchmarks/results/time_to_result.json"),
     ("time_to_result", ["--cases", "quick"], "--cases: quick not valid"),
     ("time_to_result", ["--starts", "reuse", "--json", "x.json"],
      "--starts reuse needs a start that settles first"),
-    ("retaining_wall_tradeoff", ["--only", "0.1,0.01"], "it would replace "
-     "the whole study"),
     ("retaining_wall_tradeoff", ["--only", "0.1"], "give a case as dx,V"),
     # a start the study never ran at that setting
     ("retaining_wall_tradeoff", ["--only", "0.2,0.01,k0", "--json", "x.json"],
@@ -138,8 +130,8 @@ def test_lockstep_refuses_bad_arguments(exe):
      "be at least 1"),
 ])
 def test_benchmark_scripts_refuse_bad_calls(capsys, script, argv, needle):
-    """A call that would overwrite a committed result with part of it, or
-    that names no valid case, stops before running anything."""
+    """A call that names no valid case or option stops before running
+    anything."""
     mod = __import__(script)
     with pytest.raises(SystemExit) as e:
         mod.main(argv)
@@ -228,3 +220,20 @@ def test_git_commit_names_the_checkout():
         pytest.skip("not a git work tree")
     assert len(c.split("+")[0]) == 40
     assert rf.git_commit(cwd="/") is None
+
+
+def test_save_writes_elsewhere_alone_or_records(tmp_path):
+    """A result given its own path is written there and nowhere else; the
+    default records it (current file and history), or adds to the history
+    alone for part of a benchmark."""
+    import results_file as rf
+    d = tmp_path / "results"
+    other = str(tmp_path / "trial" / "x.json")
+    assert rf.save("demo", dict(a=1), other, results=str(d)) == other
+    assert json.load(open(other)) == dict(a=1) and not d.exists()
+    assert rf.save("demo", dict(a=2), current=False, results=str(d)) is None
+    assert not (d / "demo.json").exists()
+    assert rf.save("demo", dict(a=3), results=str(d)) == str(d / "demo.json")
+    assert json.load(open(d / "demo.json"))["a"] == 3
+    assert [h["figures"]["a"] for h in rf.read_history("demo", str(d))] == \
+        [2, 3]
