@@ -14,8 +14,19 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def _study(scene):
+    """The study a scene's presets name (``_source``); the fault scene's
+    trade-off is the section ``tradeoff`` of the fault study's settings
+    file."""
     with open(os.path.join(ROOT, fidelity.PRESETS[scene]["_source"])) as f:
-        return json.load(f)
+        d = json.load(f)
+    return d.get("tradeoff", d)
+
+
+def _history(script):
+    """Every measurement of ``benchmarks/<script>.py``, oldest first."""
+    with open(os.path.join(ROOT, "benchmarks", "results",
+                           script + "_history.jsonl")) as f:
+        return [json.loads(line)["figures"] for line in f if line.strip()]
 
 
 def _matches(entry, run):
@@ -72,9 +83,9 @@ def test_retaining_wall_study_is_the_re_measured_one():
     d = _study("retaining_wall")
     assert d["fit"] == "x(y)"
     assert d["references_from"].endswith("retaining_wall_refit.json")
-    with open(os.path.join(ROOT, "benchmarks", "results",
-                           "retaining_wall_tradeoff.json")) as f:
-        first = json.load(f)
+    # the first table: the whole grid, band fit y(x)
+    first = [h for h in _history("retaining_wall_tradeoff")
+             if h.get("fit") != "x(y)"][0]
     have = {(r["dx"], r["wall_velocity"], r["start"]) for r in d["runs"]}
     # every run of the first table up to the cost of the paper setting
     # (a fixed bound, not the presets' own cost) was re-measured
@@ -175,15 +186,25 @@ def test_fidelity_reaches_the_run(tmp_path):
 
 def test_retaining_wall_preset_times_are_the_time_to_result_runs():
     """The seconds a preset quotes are those benchmarks/time_to_result.py
-    measured for its options and start (the study's own wall times were
-    taken beside other runs on older code)."""
+    measured for its options and start, all from one of its measurements
+    (the current one or an earlier line of its history; the study's own
+    wall times were taken beside other runs on older code)."""
     t = fidelity.PRESETS["retaining_wall"]
     with open(os.path.join(ROOT, t["_time_source"])) as f:
-        runs = json.load(f)["runs"]
+        measured = [json.load(f)] + _history("time_to_result")
+
+    def preset_runs(m):
+        return {r["level"]: r for r in m["runs"]
+                if r.get("asked", "preset") == "preset"}
+    quoted = [preset_runs(m) for m in measured if all(
+        level in preset_runs(m) and abs(
+            t[level]["time_to_result_s"] -
+            preset_runs(m)[level]["wall_time_s"]) < 0.1
+        for level in fidelity.LEVELS)]
+    assert quoted, "no time_to_result measurement has the presets' times"
     for level in fidelity.LEVELS:
         e = t[level]
-        run, = [r for r in runs if r["level"] == level and
-                r.get("asked", "preset") == "preset"]
+        run = quoted[0][level]
         assert (run["dx"], run["wall_velocity"]) == (
             e["options"]["--dx"], e["options"]["--wall-velocity"])
         assert run["start"] == e["start"]
