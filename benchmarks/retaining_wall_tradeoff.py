@@ -135,8 +135,8 @@ def main(argv=None):
                    help="write the study here, its figure beside it "
                    "(default: the current file results/retaining_wall_"
                    "tradeoff.json with its figure and a line of its history"
-                   "; a run of part of the study, --only, adds to the "
-                   "history only)")
+                   "; a run of part of the study, --only without "
+                   "--references-from, adds to the history only)")
     p.add_argument("--references-from", default=None, metavar="JSON",
                    help="with --only: take the reference and the paper "
                    "setting, not rerun, from the runs 'reference' and "
@@ -210,7 +210,9 @@ def main(argv=None):
                   ANGLE_TOL, 100 * PN_TOL, best["dx"], best["wall_velocity"],
                   best["start"], best["particle_steps"],
                   best["wall_time_s"]))
-    whole = not a.only
+    # a part measured against the reference and paper setting of
+    # --references-from is a table of its own (the presets stand on one)
+    whole = not a.only or a.references_from is not None
     path = results_file.save(
         "retaining_wall_tradeoff", dict(
             fit="x(y)", k0_starts={"k0": "jaky", "k0_material": "material"},
