@@ -13,7 +13,7 @@ file it names, so the numbers here cannot drift from the study.
 
 Rules used for the retaining wall (study:
 ``benchmarks/retaining_wall_tradeoff.py``, re-measured with the band fit
-x(y) in ``retaining_wall_tradeoff_xy.json``; its reference is its finest,
+x(y) in ``benchmarks/results/retaining_wall_tradeoff.json``; its reference is its finest,
 slowest run, dx = 0.05 m at 0.01 m/s, and its tolerances are a band angle
 within 1 degree and ``P_n`` at 0.16 m within 3 % of it; cost is counted
 in particle-steps, settling included, because the study's wall times come
@@ -43,14 +43,13 @@ LEVELS = ("fast", "balanced", "paper")
 #: preset adds (a value of ``None`` means a flag without value)
 PRESETS = {
     "retaining_wall": {
-        # the study re-measured with the band fit x(y) (2026-12-13): every
-        # run cheaper than the presets it gave before, the presets' own
-        # runs and K0 starts from the material's own K0 (and, session 16,
-        # its two dearer rows); the reference and the paper setting from
-        # retaining_wall_refit.json.  The study's
-        # first table (fit y(x), flattened by the centres' scatter) is
-        # benchmarks/results/retaining_wall_tradeoff.json.
-        "_source": "benchmarks/results/retaining_wall_tradeoff_xy.json",
+        # the study measured with the band fit x(y): every run cheaper
+        # than the presets, the presets' own runs, K0 starts from the
+        # material's own K0 and two dearer rows; the reference and the
+        # paper setting from retaining_wall_refit.json.  The study's first
+        # table (fit y(x), flattened by the centres' scatter) is the first
+        # line of retaining_wall_tradeoff_history.jsonl.
+        "_source": "benchmarks/results/retaining_wall_tradeoff.json",
         # the case the study ran (scene defaults); other values of these
         # make the measured cost and error not apply
         "_study": {"--mode": "active", "--wall-displacement": 0.16,
@@ -65,24 +64,24 @@ PRESETS = {
         "_time_source": "benchmarks/results/time_to_result.json",
         "fast": dict(
             options={"--dx": 0.2, "--wall-velocity": 0.03},
-            start="settled", wall_time_s=28.8, time_to_result_s=32.4,
+            start="settled", wall_time_s=28.8, time_to_result_s=24.1,
             particle_steps=3.37e7,
             angle_error_deg=0.9447, Pn_error=0.02134,
             angle_error_paper_deg=0.2716, Pn_error_paper=0.01234),
         # Jaky's K0 (the study's K0 starts): from the material's own K0 the
         # same run is 0.55 deg off, just outside half the tolerances; with
         # the wall speed moved 10 % either way both starts average 0.42-0.43
-        # deg off (results/k0_noise.json): the difference is scatter
+        # deg off (results/k0_start_noise.json): the difference is scatter
         "balanced": dict(
             options={"--dx": 0.1, "--wall-velocity": 0.03,
                      "--k0-start": None, "--k0": "jaky"},
             start="k0", k0="jaky", wall_time_s=140.6,
-            time_to_result_s=151.2, particle_steps=2.22e8,
+            time_to_result_s=120.8, particle_steps=2.22e8,
             angle_error_deg=0.3156, Pn_error=0.01157,
             angle_error_paper_deg=0.3575, Pn_error_paper=0.00247),
         "paper": dict(
             options={"--dx": 0.1, "--wall-velocity": 0.01},
-            start="settled", wall_time_s=453.6, time_to_result_s=519.3,
+            start="settled", wall_time_s=453.6, time_to_result_s=326.9,
             particle_steps=6.85e8,
             angle_error_deg=0.6730, Pn_error=0.00912,
             angle_error_paper_deg=0.0, Pn_error_paper=0.0),
@@ -98,7 +97,7 @@ PRESETS = {
     # fast: the fastest setting inside the tolerances; balanced: the
     # fastest at the paper's resolution inside them
     "fault_propagation": {
-        "_source": "benchmarks/results/fault_tradeoff.json",
+        "_source": "benchmarks/results/fault_study_settings.json",
         "_study": {"--regime": "contraction", "--dip": 30.0,
                    "--cohesion": 0.0, "--psi": 0.0, "--slip": 4.0},
         # the scene's own values of study options it does not default to
