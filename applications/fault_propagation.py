@@ -28,7 +28,7 @@ import sys
 from geosph.analysis import fault
 from geosph.run import fidelity, validate
 from geosph.core.errors import UserError
-from geosph.run.app import say
+from geosph.run.messages import partial, say
 from geosph.core.geometry import (at_rest_stress, fault_basement,
                                   marker_layers, rectangle, soil_array,
                                   wall_array, wall_layers_needed)
@@ -263,10 +263,10 @@ def headline(summary):
     last = summary["per_output"][-1]["slip"] if summary["per_output"] \
         else 0.0
     if m["d_cr"] is None:
-        return ("the band has not reached the surface by %.2f m of slip "
-                "(d_cr > %.2f m)" % (last, last))
+        return ("%sthe band has not reached the surface by %.2f m of slip "
+                "(d_cr > %.2f m)" % (partial(summary), last, last))
     angle = m["theta_final_deg"]
-    return ("critical slip d_cr = %.2f m (d_cr/H = %.4f); surface band "
+    return partial(summary) + ("critical slip d_cr = %.2f m (d_cr/H = %.4f); surface band "
             "angle %s at %.2f m" % (
                 m["d_cr"], m["d_cr_over_H"],
                 "%.1f deg" % angle if angle is not None else "-",

@@ -19,6 +19,7 @@ import sys
 
 
 from geosph.run.app import GeoApplication
+from geosph.run.messages import partial
 from geosph.run import validate
 from geosph.core.geometry import (box_walls, rectangle, soil_array,
                                   wall_array, wall_layers_needed)
@@ -136,7 +137,8 @@ class GeostaticColumn(GeoApplication):
             "geostatic_column.png"), height=o.height, material=mat)
         self._message("summary: %s" % self.output_path("summary.json"))
         for k, v in checks["relative_errors"].items():
-            self._message("  %-22s relative error %.3g" % (k, v))
+            self._message("  %s%-22s relative error %.3g"
+                          % (partial(summary), k, v))
 
 
 def main(argv=None):

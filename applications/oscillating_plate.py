@@ -33,6 +33,7 @@ import numpy as np
 
 from geosph.run import validate
 from geosph.run.app import GeoApplication
+from geosph.run.messages import partial
 from geosph.core.geometry import rectangle, soil_array, wall_array, \
     wall_layers_needed
 from geosph.core.scheme import NO_PERIODIC_OUTPUT, GeoScheme
@@ -254,8 +255,8 @@ class OscillatingPlate(GeoApplication):
                        if len(rows) else 0.0)
         summary.update(stats)
         self.write_summary(summary)
-        self._message("period %s s (beam theory %.4g s), root slip %.3g m"
-                      % ("%.4g" % period if period else "-", theory,
+        self._message("%speriod %s s (beam theory %.4g s), root slip %.3g m"
+                      % (partial(summary), "%.4g" % period if period else "-", theory,
                          summary["root_slip_m"]))
 
 

@@ -24,7 +24,7 @@ from geosph.run import fidelity
 from geosph.analysis import retaining_wall as rw
 from geosph.run import validate
 from geosph.core.errors import UserError
-from geosph.run.app import say
+from geosph.run.messages import partial, say
 from geosph.core.geometry import (PART_CODES, at_rest_stress, box_walls,
                                   friction_coefficient, rectangle, soil_array,
                                   wall_array, wall_layers_needed)
@@ -267,7 +267,7 @@ def headline(summary):
     final wall force."""
     m, ref = summary["metrics"], summary["references"]
     angle = m["band_angle_surface_deg"]
-    return ("band angle at the surface: %s (Arthur %.2f deg); P_n final "
+    return partial(summary) + ("band angle at the surface: %s (Arthur %.2f deg); P_n final "
             "%.4g N/m at %.3f m" % (
                 "%.1f deg" % angle if angle is not None else
                 "no band yet (its centres chain over %.0f %% of the height)"

@@ -25,7 +25,8 @@ import sys
 import numpy as np
 
 from geosph.run import validate
-from geosph.run.app import GeoApplication, say
+from geosph.run.app import GeoApplication
+from geosph.run.messages import partial, say
 from geosph.core.errors import UserError
 from geosph.core.geometry import (at_rest_stress, box_walls, rectangle,
                                   soil_array, wall_array, wall_layers_needed)
@@ -144,7 +145,8 @@ class SlopeSelfWeight(GeoApplication):
         summary = analyse(self.output_dir, quiet=True)
         summary.update(stats)
         self.write_summary(summary)
-        self._message("crest displacement %.4g m at t = %.3g s (factor of "
+        self._message(partial(summary) +
+                      "crest displacement %.4g m at t = %.3g s (factor of "
                       "safety, infinite slope, c = 0: %.3g)"
                       % (summary["crest_displacement_final"],
                          summary["t_final"],

@@ -1,7 +1,8 @@
 """The ``geosph`` command.
 
-``geosph run`` lists the scenes in ``applications/`` with a line each;
-``geosph run NAME [PySPH and scene options]`` runs one (also under
+``geosph list`` (or ``geosph run`` alone) lists the scenes in
+``applications/`` with a line each; ``geosph --version`` prints the
+version; ``geosph run NAME [options]`` runs one (also under
 ``mpirun -np N geosph run NAME``); ``geosph analyse NAME DIR`` redoes a
 scene's analysis from its output files; ``geosph export DIR --format
 vtk|xdmf`` writes the output for ParaView (:mod:`geosph.io.export`).
@@ -13,11 +14,12 @@ import sys
 
 __all__ = ["main", "applications_dir", "list_applications"]
 
-USAGE = """usage: geosph run [NAME [options]] | geosph analyse NAME DIR |
-       geosph export DIR [--format vtk|xdmf] [-o OUTDIR]
+USAGE = """usage: geosph list | geosph run NAME [options] |
+       geosph analyse NAME DIR | geosph export DIR [--format vtk|xdmf]
+       [-o OUTDIR] | geosph --version
 
-  geosph run              list the scenes
-  geosph run NAME -h      the options of scene NAME (PySPH's and its own)
+  geosph list             list the scenes (also: geosph run)
+  geosph run NAME -h      the options of scene NAME
   geosph run NAME [...]   run scene NAME
   geosph analyse NAME DIR recompute the metrics and figures of scene NAME
                           from the output files in DIR, without rerunning
@@ -76,6 +78,12 @@ def main(argv=None):
     if not argv or argv[0] in ("-h", "--help"):
         sys.stdout.write(USAGE)
         return 0
+    if argv[0] in ("--version", "-V"):
+        from geosph import __version__
+        print("geosph %s" % __version__)
+        return 0
+    if argv[0] in ("list", "scenes"):
+        argv = ["run"]
     if argv[0] in ("analyse", "analyze"):
         return analyse(argv[1:])
     if argv[0] == "export":

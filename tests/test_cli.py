@@ -18,6 +18,15 @@ def test_run_lists_scenes():
     r = geosph("run")
     assert r.returncode == 0
     assert "geostatic_column" in r.stdout and "oedometer" in r.stdout
+    # geosph list and geosph scenes say the same
+    for word in ("list", "scenes"):
+        assert geosph(word).stdout == r.stdout
+
+
+def test_version_is_the_package_version():
+    import geosph as g
+    r = geosph("--version")
+    assert r.returncode == 0 and r.stdout == "geosph %s\n" % g.__version__
 
 
 def test_the_installed_command_runs_from_any_folder(tmp_path):
@@ -274,3 +283,22 @@ def test_particle_escaping_the_domain_stops_the_run(tmp_path):
     assert info["step"] - Snapshot.every <= count < info["step"]
     assert count % Snapshot.every == 0
     assert last["arrays"]["soil"].y.max() <= 4.1 + 1e-9
+
+
+def test_a_result_of_a_run_cut_short_is_marked_partial():
+    """A run stopped by --max-steps prints its numbers as partial, as its
+    summary's status says; a completed run's lines carry no mark."""
+    from geosph.cli import _load, applications_dir
+    from geosph.run.messages import partial
+    rw = _load(os.path.join(applications_dir(), "retaining_wall.py"))
+    summary = dict(metrics=dict(band_angle_surface_deg=86.2, Pn_final=1e5,
+                                final_wall_displacement=0.001,
+                                band_traced_fraction_final=0.2),
+                   references=dict(arthur_angle=53.43))
+    assert partial(summary) == "" and rw.headline(summary).startswith(
+        "band angle at the surface: 86.2 deg")
+    summary["status"] = "completed"
+    assert partial(summary) == ""
+    summary["status"] = "stopped_at_max_steps"
+    assert rw.headline(summary).startswith(
+        "partial (stopped at --max-steps): band angle at the surface")

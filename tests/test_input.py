@@ -52,7 +52,8 @@ COLUMN = [
     (["--ke-ratio", "1.5"], "--ke-ratio 1.5 is invalid; valid: 0 < ke-ratio < 1"),
     (["--tf", "-1"], "--tf -1 is invalid; valid: > 0 s"),
     (["--pfreq", "0"], "--pfreq 0 is invalid; valid: >= 1"),
-    (["--max-steps", "-3"], "--max-steps -3 is invalid; valid: >= 0"),
+    (["--max-steps", "-3"], "--max-steps -3 is invalid; valid: >= 1"),
+    (["--max-steps", "0"], "--max-steps 0 is invalid; valid: >= 1"),
     (["--cfl", "0.9"], "--cfl 0.9 is invalid; valid: 0 < cfl <= "),
     (["--nu", "0.5"], "--nu = 0.5 is invalid"),
     (["--phi", "0", "--psi", "0", "--cohesion", "0"], "--phi 0 and --cohesion "

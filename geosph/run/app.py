@@ -28,12 +28,6 @@ from geosph.io.files import latest_output, output_file
 from geosph.core.errors import UserError
 
 
-def say(text):
-    """Print one line of geosph's output, beginning with "geosph: " as
-    every line of a run does (analyses and exports too)."""
-    print("geosph: " + text)
-
-
 #: PySPH's start-up lines that geosph's own lines restate: logged, not
 #: printed ("No of particles:" blocks too)
 BANNER_LOGGED_ONLY = ("Generating output in ", "Run took: ")
@@ -318,7 +312,8 @@ class GeoApplication(Application):
         if o.freq is not None:
             validate.at_least("--pfreq", o.freq, 1)
         if o.max_steps is not None:
-            validate.at_least("--max-steps", o.max_steps, 0)
+            # a run of no step has nothing to write or analyse
+            validate.at_least("--max-steps", o.max_steps, 1)
         if getattr(o, "kernel", None) not in (None, "WendlandQuintic"):
             # wall layers, neighbour skin and the analyses assume its
             # support of 2 h
