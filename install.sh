@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Set up everything geosph needs on a Debian machine (run as root or with sudo):
-# OpenMPI and Zoltan from Debian, mpi4py/pyzoltan/PySPH built against them, and
-# geosph itself in editable mode.  Safe to run again: finished steps are skipped,
-# so a second run does not rebuild PySPH.
+# a compiler, OpenMPI and Zoltan, Xvfb and pocl from Debian; the Python
+# dependencies, the test, viewer, export and OpenCL extras and the manual's
+# tools (sphinx, furo); pyzoltan and PySPH 1.0b2 built against Debian's MPI
+# and Zoltan; and geosph itself in editable mode.  Safe to run again:
+# finished steps are skipped, so a second run does not rebuild PySPH.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 PY="${PYTHON:-python3}"
@@ -30,7 +32,23 @@ if [ ${#need_apt[@]} -gt 0 ]; then
     DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${need_apt[@]}" >/dev/null
 fi
 
-pipq() { "$PY" -m pip install -q --disable-pip-version-check "$@"; }
+# pip, quiet; each of its warnings is shown once per run of this script
+# (a package index or find-links folder named in the pip configuration
+# that does not exist makes pip warn once for every package it looks up:
+# those are summed up in one line)
+export PIP_ROOT_USER_ACTION=ignore
+seen="$(mktemp)"; trap 'rm -f "$seen"' EXIT
+pipq() {
+    { "$PY" -m pip install -q --disable-pip-version-check "$@" 2>&1 1>&3 |
+        awk -v seen="$seen" '
+            BEGIN { while ((getline line < seen) > 0) done[line] = 1 }
+            /^WARNING: Location .* is ignored: it is neither a file nor a directory/ {
+                missing++; next }
+            !($0 in done) { print; done[$0] = 1; print $0 >> seen }
+            END { note = "[geosph install] pip skipped package locations of its configuration that do not exist"
+                  if (missing && !(note in done)) { print note; print note >> seen } }' >&2
+    } 3>&1
+}
 
 if ! "$PY" -c "import setuptools, sys; sys.exit(int(setuptools.__version__.split('.')[0]) < 77)" 2>/dev/null ||
    ! "$PY" -c "import Cython, mako, mpi4py, h5py, matplotlib, scipy, pytest, cyarray, compyle, pytools, beaker" 2>/dev/null; then
@@ -42,6 +60,12 @@ fi
 if ! "$PY" -c "import mayavi, PyQt5, meshio, vtk, pyopencl" 2>/dev/null; then
     say "installing the viewer, export and OpenCL extras (mayavi, PyQt5, meshio, vtk, pyopencl)"
     pipq mayavi PyQt5 meshio vtk pyopencl
+fi
+
+# the manual's tools (python -m sphinx -b html docs docs/_build/html)
+if ! "$PY" -c "import sphinx, furo" 2>/dev/null; then
+    say "installing the manual's tools (sphinx, furo)"
+    pipq sphinx furo
 fi
 
 # Zoltan as Debian ships it: headers under /usr/include/trilinos, library
