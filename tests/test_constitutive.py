@@ -57,7 +57,7 @@ def test_elastic_trial_is_hooke_plane_strain():
 def test_plane_strain_active_limit_is_rankine(phi):
     """Associated flow, c = 0: drive lateral extension at the plane-strain
     plastic flow direction until the stress stops changing; the principal
-    stress ratio must be Rankine's Ka (SPEC section 2)."""
+    stress ratio must be Rankine's Ka."""
     mat = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=phi, psi=phi, c=0)
     # total strain rate with d_zz = 0 that is a pure plastic flow:
     # tr(d) / ||dev d|| = 3 alpha (associated flow, n : 1 = 0)

@@ -35,7 +35,7 @@ def test_cohesion_constant_and_sound_speed_for_high_poisson():
 
 
 def test_reference_angles_table1():
-    # SPEC section 6: Arthur 53.43 / 36.58 for Table 1
+    # Table 1: Arthur 53.43 / 36.58 (45 +- (phi + psi)/4)
     assert arthur_angle(23.1, 10.6, True) == pytest.approx(53.425)
     assert arthur_angle(23.1, 10.6, False) == pytest.approx(36.575)
     assert coulomb_angle(23.1) == pytest.approx(56.55)

@@ -352,7 +352,7 @@ def test_outputs_are_evenly_spaced_to_the_last(tmp_path):
 
 @pytest.mark.parametrize("k0", ["jaky", "material", "0.7"])
 def test_k0_start_is_the_lithostatic_state(tmp_path, k0):
-    """--k0-start (SPEC 3.11): sigma_v = -rho g depth at every particle,
+    """--k0-start: sigma_v = -rho g depth at every particle,
     sigma_xx = sigma_zz = K0 sigma_v, no shear, the soil at rest -- in the
     first output file, before any step (a factor in gravity, a missing
     sigma_zz or another K0 shows).  K0: by default the material's own, the

@@ -243,7 +243,7 @@ def test_artificial_viscosity_has_the_size_of_eqs_36_37(speed):
     """The viscous acceleration of an approaching pair is m Pi dW/dx with
     Pi = (alpha c phi - beta phi^2)/rho_bar, phi = h v.x/(r^2 + eta^2),
     alpha = 0.2, beta = 0.4, eta = 0.01 h, c the material sound speed
-    (SPEC 3.6).  At 0.1 m/s the alpha term is 99.5 % of it, at 10 m/s
+    (theory page, eq. 36).  At 0.1 m/s the alpha term is 99.5 % of it, at 10 m/s
     the beta term is 37 %: a wrong constant in either shows."""
     dx = 0.1
     soil = soil_array("soil", np.array([0.0, dx]), np.zeros(2), MAT, dx)
@@ -458,7 +458,7 @@ def test_friction_cap_on_an_inclined_wall_keeps_normal_stress(contact):
 
 
 def test_corrected_momentum_uses_this_pass_correction_matrix():
-    """With ``correct_momentum`` (SPEC 3.2, momentum by option) the stress
+    """With ``correct_momentum`` (the momentum gradient corrected too) the stress
     divergence takes the corrected gradient L_i grad W_ij, with the L_i of
     the same step (PySPH recomputes DWIJ in each group: a correction
     applied in the kinematics group alone would not reach momentum).  A
@@ -645,7 +645,7 @@ def test_correction_off_ignores_a_stored_matrix():
 
 def test_free_fall_is_symplectic_euler_with_gravity_once():
     """A lone, unstressed particle falls under gravity through the real
-    integrator (SPEC 3.9: v += dt a, then x += dt v with the new v):
+    integrator (theory page, eq. T1: v += dt a, then x += dt v with the new v):
     after n steps v = -g n dt and y = y0 - g dt^2 n (n + 1)/2 exactly (to
     round-off).  Positions advanced with the old velocity would give
     n (n - 1)/2, gravity entering twice 2 g."""

@@ -7,7 +7,7 @@ fault dips at ``theta`` towards ``+x`` (hanging wall on the right).  The
 straight upward projection of the fault reaches the surface a distance
 ``p = H / tan(theta)`` to the left of the fault axis ``x = x_tip``.
 
-Band (SPEC section 5)
+Band (the scene's manual page, ``docs/fault_propagation.rst``)
     The band is read from the plastic strain gained over the last
     ``WINDOW_SLIP`` x H of slip (the zone deforming plastically now; the
     accumulated strain keeps bands that have stopped, and the shallow

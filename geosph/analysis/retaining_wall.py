@@ -37,7 +37,7 @@ Deformed backfill
     ``gamma`` times its area), at the wall friction the force mobilises.
     The summary lists it at quarters of the movement (``deformed_bound``).
 
-Shear band (SPEC section 5)
+Shear band (the scene's manual page, ``docs/retaining_wall.rst``)
     Band particles: ``eps_acc_p`` above half the 99th percentile of the
     field, away from the walls (3 dx).  In each horizontal slice (height dx)
     the band centre is the strain-weighted mean x of band particles within

@@ -5,7 +5,8 @@ subset of Python that PySPH transpiles (Cython/OpenMP, OpenCL, CUDA); shared
 arithmetic lives in plain helper functions handed to PySPH through
 ``_get_helpers_`` so it is also callable from Python for unit tests.
 
-Conventions (see ``SPEC.md`` section 2): tension positive, 2D plane strain with
+Conventions (the manual's theory page, ``docs/theory.rst``, which gives every
+term with the paper's equation number): tension positive, 2D plane strain with
 ``sigma_zz`` (property ``s22``) evolving, ``l_ab = d v_a / d x_b`` stored as
 ``v00, v01, v10, v11``, stress as ``s00, s01, s11, s22``.
 
@@ -27,7 +28,7 @@ References
 .. [Monaghan1994] J. J. Monaghan, "Simulating free surface flows with
    SPH", J. Comput. Phys. 110 (1994) 399-406 (boundary force, section 4).
 .. [Paper] "Fault propagation and surface rupture in geologic materials with
-   a meshfree continuum method" (``shared/seeds``), eqs. 6-17, 22, 30-46.
+   a meshfree continuum method", eqs. 6-17, 22, 30-46.
 """
 from math import sqrt, fabs
 from compyle.api import declare
@@ -44,6 +45,8 @@ def corrected_gradient(L=[0.0, 0.0, 0.0, 0.0], dw=[0.0, 0.0, 0.0],
     """Bonet-Lok corrected kernel gradient ``g = L . dw`` (2D).
 
     ``L`` holds ``(L00, L01, L10, L11)`` row by row.
+
+    Theory page (``docs/theory.rst``): eq. (K2).
     """
     g[0] = L[0] * dw[0] + L[1] * dw[1]
     g[1] = L[2] * dw[0] + L[3] * dw[1]
@@ -63,6 +66,8 @@ def drucker_prager_return(sig=[0.0, 0.0, 0.0, 0.0], K=1.0, G=1.0,
 
     Returns the norm of the plastic strain increment ``||d eps_p||``
     (0 for an elastic step).
+
+    Theory page (``docs/theory.rst``): eq. (R2)-(R5); the apex: (R4).
     """
     I1 = sig[0] + sig[1] + sig[2]
     p = I1 / 3.0
@@ -102,6 +107,8 @@ def jaumann_elastic_trial(sig=[0.0, 0.0, 0.0, 0.0], l=[0.0, 0.0, 0.0, 0.0],
     ``dt * (C:d + w.sig - sig.w)`` with ``d``, ``w`` the symmetric and
     skew parts of the in-plane velocity gradient ``l = (l00, l01, l10, l11)``
     (``d_zz = 0``: plane strain).  Returns ``tr(d)``.
+
+    Theory page (``docs/theory.rst``): eq. (16)-(17), (R1).
     """
     d00 = l[0]
     d11 = l[3]
@@ -130,7 +137,9 @@ def invert_correction(M=[0.0, 0.0, 0.0, 0.0]):
     ``2 det M / |M|_F^2 = 2 k / (1 + k^2)`` for its condition number ``k``
     (1 for an isotropic neighbourhood; 0.02 is ``k`` = 100).  In the
     paper's scenes it stays above 0.78 for every particle, free surface,
-    walls' corners and rupture included (measured on their outputs)."""
+    walls' corners and rupture included (measured on their outputs).
+
+    Theory page (``docs/theory.rst``): eq. (K3)."""
     a = M[0]
     b = M[1]
     c = M[2]
@@ -179,6 +188,8 @@ class VelocityGradient(Equation):
     the bonded wall's stress.  The rate of deformation and
     the spin (eqs. 33, 34) are the symmetric and skew parts of ``l``, formed
     where they are used (:func:`jaumann_elastic_trial`).
+
+    Theory page (``docs/theory.rst``): eq. (30), (K1)-(K2).
     """
 
     def __init__(self, dest, sources, correct=True):
@@ -247,6 +258,8 @@ class Continuity(Equation):
     With the corrected gradient this is the paper's eq. 31 with the
     first-order-consistent divergence; it needs no neighbour loop of its own.
     Boundary particle densities are not evolved.
+
+    Theory page (``docs/theory.rst``): eq. (31).
     """
 
     def post_loop(self, d_idx, d_arho, d_rho, d_v00, d_v11):
@@ -271,6 +284,8 @@ class DruckerPragerStress(Equation):
     then velocity with the new stress -- the symplectic order.  (Advancing
     both from the same old state is forward Euler, which amplifies every
     elastic wave and blows up an undamped run.)
+
+    Theory page (``docs/theory.rst``): eq. (16)-(17), (R1)-(R5).
     """
 
     def __init__(self, dest, sources, K, G, alpha_phi, k_c, alpha_psi):
@@ -317,6 +332,8 @@ class MomentumEquation(Equation):
 
     Gravity enters here and nowhere else.  With ``correct`` the
     corrected gradient is used (not momentum-conserving; off by default).
+
+    Theory page (``docs/theory.rst``): eq. (42).
     """
 
     def __init__(self, dest, sources, gx=0.0, gy=-GRAVITY, correct=False):
@@ -362,6 +379,8 @@ class MonaghanArtificialViscosity(Equation):
     for approaching pairs, :math:`\phi_{ij} = h v_{ij}\cdot x_{ij}/(r^2 +
     \eta^2)`, :math:`\eta = 0.01 h`.  ``c0`` is the material sound speed
     (eq. 38).
+
+    Theory page (``docs/theory.rst``): eq. (36)-(38).
     """
 
     def __init__(self, dest, sources, c0, alpha=0.2, beta=0.4):
@@ -388,6 +407,8 @@ class PengArtificialStress(Equation):
     :math:`R = \epsilon\, p/\rho^2` for :math:`p = \mathrm{tr}\,\sigma/3 > 0`,
     :math:`f_{ij} = W_{ij}/W(\Delta x)`.  Only assembled when the material
     has cohesion (without it the soil carries no tension).
+
+    Theory page (``docs/theory.rst``): eq. (39)-(41).
     """
 
     def __init__(self, dest, sources, wdeltap, eps=0.2, n=4):
@@ -413,7 +434,9 @@ class PengArtificialStress(Equation):
 
 class VelocityDamping(Equation):
     r"""Damping of the geostatic stage (eqs. 45-46): :math:`D_i = -\zeta v_i`
-    with :math:`\zeta = \xi c/h`.  Assembled only while settling."""
+    with :math:`\zeta = \xi c/h`.  Assembled only while settling.
+
+    Theory page (``docs/theory.rst``): eq. (45)-(46)."""
 
     def __init__(self, dest, sources, zeta):
         self.zeta = zeta
@@ -456,6 +479,8 @@ class WallStressExtrapolation(Equation):
     resists it (:class:`GeoScheme`, ``bonded_walls``).  The paper's walls
     keep this stress: theirs must be the soil's (a bonded wall's is that
     of its own strain).
+
+    Theory page (``docs/theory.rst``): eq. (W1).
     """
 
     def __init__(self, dest, sources, gx=0.0, gy=-GRAVITY):
@@ -500,6 +525,8 @@ class WallVelocity(Equation):
     so the soil can slide along it without shearing.  ``slid`` is set by
     :class:`WallFriction` in the previous step.  The wall itself moves with
     ``(uw, vw)``.
+
+    Theory page (``docs/theory.rst``): eq. (W2).
     """
 
     def initialize(self, d_idx, d_u, d_v, d_wsumv):
@@ -540,6 +567,8 @@ class RoughWallVelocity(Equation):
     velocity gradient (:class:`VelocityGradient` and
     :class:`DruckerPragerStress` with the wall as destination; see
     :class:`WallStressExtrapolation` for why).
+
+    Theory page (``docs/theory.rst``): eq. (W2).
     """
 
     def post_loop(self, d_idx, d_u, d_v, d_uw, d_vw):
@@ -578,6 +607,8 @@ class WallContact(Equation):
     (E = 0.1 MPa, 15 % self-weight strain) settles into its range.  ``D`` sets the stiffness at ``r0``, ``8 D / r0^2`` per metre
     of approach; the scheme gives it the soil's own lattice stiffness,
     ``c^2 / dx^2`` (:meth:`geosph.core.scheme.GeoScheme.contact_strength`).
+
+    Theory page (``docs/theory.rst``): eq. (W4).
     """
 
     def __init__(self, dest, sources, r0, D):
@@ -606,6 +637,8 @@ class WallFriction(Equation):
     ``|s_nt| > mu max(-s_nn, 0)`` and its shear stress is then cut to that
     limit, keeping its sign.  Sets ``slid`` for :class:`WallVelocity`.
     Must follow :class:`WallStressExtrapolation` in the same group.
+
+    Theory page (``docs/theory.rst``): eq. (W3).
     """
 
     def post_loop(self, d_idx, d_mu, d_nx, d_ny, d_s00, d_s01, d_s11,

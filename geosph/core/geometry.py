@@ -77,7 +77,7 @@ def soil_array(name, x, y, material, dx, hdx=1.5, stress=None):
 
 
 def at_rest_stress(material, depth, k0="material", g=GRAVITY):
-    """A K0 start (SPEC 3.11): ``sigma_v = -rho g depth`` and
+    """A K0 start (theory page, "Geostatic stage"): ``sigma_v = -rho g depth`` and
     ``sigma_xx = sigma_zz = K0 sigma_v``, no shear, as the tuple
     ``(s00, s11, s22, s01)`` of :func:`soil_array`.  ``k0``:
     ``"material"`` (the material's own at-rest ratio at each depth,

@@ -23,9 +23,9 @@ one over the walls (``benchmarks/README.md`` says where the time goes):
 
 Fewer passes would lag something by a step: the wall stress needs the
 soil stress of this step, which needs the velocity gradient of this step,
-and the momentum needs both.  SPEC section 8 times a one-pass variant
-with the correction matrix lagged by a step (1.2x faster there); it would
-use last step's matrix, so it is not offered.  The neighbour lists are
+and the momentum needs both.  A one-pass variant with the correction
+matrix lagged by a step would be faster, but it would use last step's
+matrix, so it is not offered.  The neighbour lists are
 cached across the groups and, with a Verlet skin, across steps
 (:class:`SymplecticEuler`).
 
@@ -151,7 +151,9 @@ def _mpi_size():
 
 class SoilStep(IntegratorStep):
     """Symplectic Euler for soil: velocity, then position with the new
-    velocity; density with its rate; displacement accumulated."""
+    velocity; density with its rate; displacement accumulated.
+
+    Theory page (``docs/theory.rst``): eq. (T1)."""
 
     def stage1(self, d_idx, d_u, d_v, d_au, d_av, d_x, d_y, d_rho, d_arho,
                d_ux, d_uy, dt):
@@ -192,6 +194,8 @@ class SymplecticEuler(EulerIntegrator):
     skin decides when PySPH's parallel manager rebuilds the halo; between
     rebuilds the ghosts' values are refreshed by message
     (:mod:`geosph.core.parallel`).  A GPU search keeps its own lists.
+
+    Theory page (``docs/theory.rst``): eq. (T1).
     """
 
     #: skin as a fraction of h (0: search every step, PySPH's default)

@@ -20,7 +20,7 @@ Each particle array carries every quantity the output file stores, plus
   strain), a tensor whose components are named ``xx, xy, xz, yx, yy, yz,
   zx, zy, zz`` (ParaView shows them by those names);
 * ``sigma_xx, sigma_yy, sigma_zz, sigma_xy``: the same as scalars;
-* ``p = tr(sigma)/3`` (tension positive, SPEC section 1; negative in
+* ``p = tr(sigma)/3`` (tension positive; negative in
   compression) and ``pressure = -p``, the quantity the paper's pressure
   plots show;
 * ``q = sqrt(3/2 s:s)`` (von Mises equivalent stress);

@@ -134,7 +134,7 @@ def resume_elsewhere(resume, output_dir):
 class GeoApplication(Application):
     """PySPH Application with geosph's defaults and checks.
 
-    * the neighbour-list cache is on (SPEC section 8: 1.25-1.4x);
+    * the neighbour-list cache is on (one search serves every group);
     * a requested ``--timestep`` above the CFL bound is refused unless
       ``--allow-large-dt`` is given;
     * invalid input ends the run with a one-line message before any step;

@@ -1,4 +1,5 @@
-"""Geostatic initialisation (paper eqs. 45-46, SPEC 3.11).
+"""Geostatic initialisation (theory page, ``docs/theory.rst``: eqs.
+(45)-(46) and the settling criterion (S1)).
 
 Gravity and the damping ``D = -zeta v`` (assembled by the scheme only for
 this stage) bring the soil to rest.  :class:`KineticEnergySettling` watches
