@@ -323,7 +323,7 @@ def _geosph_app():
                 self._bench_setup()
                 # the step a user's run takes: with the snapshot of the
                 # last good state and the signal check
-                self._prepare_safe_run()
+                self.safety.prepare()
             except ValueError as e:
                 self._fail(e)
             mat = self.scheme.material

@@ -302,3 +302,42 @@ def test_a_result_of_a_run_cut_short_is_marked_partial():
     summary["status"] = "stopped_at_max_steps"
     assert rw.headline(summary).startswith(
         "partial (stopped at --max-steps): band angle at the surface")
+
+
+def test_solve_does_what_pysph_solve_does():
+    """GeoApplication.solve repeats PySPH's Application.solve with the
+    solver's progress bar off; if PySPH's changes what it does, this fails
+    (and geosph's must follow)."""
+    import inspect
+    from pysph.solver.application import Application
+    from geosph.run.app import GeoApplication
+    theirs = inspect.getsource(Application.solve)
+    ours = inspect.getsource(GeoApplication.solve)
+    calls = ("self.solver.solve(", '"Run took: %.5f secs"', "self._write_info(",
+             "self.info_filename, completed=True, cpu_time=",
+             "self._stop_interfaces()", "self._write_profile_info()")
+    for c in calls:
+        assert c in theirs, c
+        assert c in ours, c
+    import re
+    # nothing else: the solver, its quiet option (geosph's bar is off
+    # regardless), the message, the info file and the two stops
+    assert set(re.findall(r"self\.(\w+)", theirs)) == {
+        "solver", "options", "_message", "_write_info", "info_filename",
+        "_stop_interfaces", "_write_profile_info"}, theirs
+
+
+def test_the_compile_count_hook_matches_compyle():
+    """geosph counts compiles by wrapping compyle's ExtModule.build: the
+    method still takes ``force`` and decides with ``should_recompile``."""
+    import inspect
+    from compyle.ext_module import ExtModule
+    from geosph.run.compiles import watch_compiles
+    watch_compiles()
+    wrapped = ExtModule.build
+    assert getattr(wrapped, "geosph_counts", False)
+    original = inspect.getclosurevars(wrapped).nonlocals["build"]
+    params = list(inspect.signature(original).parameters)
+    assert params[:2] == ["self", "force"], params
+    assert "should_recompile" in inspect.getsource(original)
+    assert callable(ExtModule.should_recompile)

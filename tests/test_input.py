@@ -397,7 +397,7 @@ def test_resume_with_other_settings_is_refused(tmp_path, capsys):
     fake_output(str(out / "retaining_wall_00200.hdf5"))
     import json
     with open(out / "params.json", "w") as f:
-        json.dump(app._params_json(), f)
+        json.dump(app.folder.params_json(), f)
     code, err = run_scene("retaining_wall", ["--resume", str(out),
                                              "--k0-start", "--dx", "0.25"],
                           capsys)
@@ -416,7 +416,7 @@ def test_resume_with_other_settings_is_refused(tmp_path, capsys):
     code, err = run_scene("retaining_wall", ["--resume", str(out), "--k0",
                                              "jaky"] + first, capsys)
     assert code == 2 and 'k0 "material" then, "jaky" now' in err, err
-    old = dict(app._params_json())
+    old = dict(app.folder.params_json())
     del old["k0"]
     with open(out / "params.json", "w") as f:
         json.dump(old, f)

@@ -143,7 +143,7 @@ def test_setup_line_notes_a_compile_on_any_rank(tmp_path, ranks,
 
 
 def test_setup_line_says_when_it_compiled():
-    from geosph.run.app import setup_line
+    from geosph.run.messages import setup_line
     assert setup_line(0.12, False) == "geosph: set up in 0.1 s"
     assert setup_line(14.0, True).startswith(
         "geosph: set up in 14.0 s (compiling the equations")

@@ -199,8 +199,9 @@ def test_snapshot_keeps_the_callbacks_memory_of_its_own_step():
     ke = KineticEnergySettling.__new__(KineticEnergySettling)
     ke.history, ke.peak, ke.below = [(20, 0.1, 5.0)], 5.0, 0
     ke.settled, ke.settled_time = False, None
-    app = SimpleNamespace(particles=[], _extra_state=lambda: dict(
-        callbacks={"KineticEnergySettling_0": ke.get_state()}))
+    app = SimpleNamespace(particles=[], safety=SimpleNamespace(
+        extra_state=lambda: dict(callbacks={
+            "KineticEnergySettling_0": ke.get_state()})))
     snap = Snapshot(app)
     solver = SimpleNamespace(t=0.2, dt=1e-4, count=30)
     snap(solver)

@@ -105,6 +105,17 @@ def allreduce(comm, value, op):
     wait_all([comm.Iallreduce(send, recv, op=op)])
     return float(recv[0])
 
+
+def allreduce_sum(comm, value):
+    """``value`` summed over the ranks of ``comm`` (``value`` itself when
+    ``comm`` is ``None``: one process); an integer stays an integer."""
+    if comm is None:
+        return value
+    from mpi4py import MPI
+    total = allreduce(comm, value, MPI.SUM)
+    return int(total) if isinstance(value, (int, np.integer)) else total
+
+
 _METHODS = ("initialize", "initialize_pair", "loop", "loop_all",
             "post_loop", "reduce")
 _STAGES = ("stage1", "stage2", "stage3", "initialize")

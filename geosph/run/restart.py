@@ -165,8 +165,9 @@ class Snapshot:
         self.solver_data = dict(t=solver.t, dt=solver.dt, count=solver.count)
         # the callbacks' memory as it was at this step, so that a run
         # resumed from the snapshot does not count the later steps twice
-        extra = getattr(self.app, "_extra_state", None)
-        self.extra_state = _copied(extra()) if extra else None
+        safety = getattr(self.app, "safety", None)
+        self.extra_state = (_copied(safety.extra_state()) if safety
+                            else None)
 
     def arrays(self):
         """The snapshot as particle arrays (``None`` if there is none)."""

@@ -17,8 +17,9 @@ import numpy as np
 
 from geosph.core.constants import GRAVITY
 from geosph.run import fidelity
-from geosph.run.app import (GeoApplication, resume_elsewhere, strip_options,
-                            write_json)
+from geosph.run.app import GeoApplication
+from geosph.run.folder import write_json
+from geosph.run.options import resume_elsewhere, strip_options
 from geosph.core.errors import UserError
 from geosph.io.files import latest_output, other_scene
 from geosph.run.settle import (KineticEnergySettling, check_state, load_state,
@@ -105,7 +106,7 @@ def _run_stages(cls, argv, known, out, fname):
     # the loading continues only if it had written output
     check.resuming = bool(known.resume and latest_output(out, fname))
     check.check_options(load_argv)
-    check.check_planned_outputs()
+    check.folder.check_planned_outputs()
     if known.init_from:
         if not os.path.exists(state):
             _refuse("no geostatic state at %s" % state)

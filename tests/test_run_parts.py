@@ -1,0 +1,84 @@
+"""The collaborators of GeoApplication, each on its own with a stand-in
+application: the run folder, the option checks, the printed lines and
+the run's statistics."""
+import os
+from types import SimpleNamespace
+
+import pytest
+
+from geosph.core.errors import UserError
+from geosph.run.folder import RunFolder
+from geosph.run.messages import report
+from geosph.run.options import check_pysph_options
+from geosph.run.statistics import run_statistics
+
+
+def _app(tmp_path, **kw):
+    o = SimpleNamespace(output_dir=str(tmp_path), logfile=None, fname="scene",
+                        quiet=False, post_process=None, n_damp=None,
+                        nnps="ll", with_opencl=False, with_cuda=False)
+    return SimpleNamespace(options=o, fname="scene", rank=0, num_procs=1,
+                           mpi_comm=None, **kw)
+
+
+def test_a_refused_run_leaves_the_folder_as_it_found_it(tmp_path):
+    """What set-up wrote goes; what was there before stays."""
+    (tmp_path / "mine.txt").write_text("the user's")
+    (tmp_path / "scene.info").write_text("the earlier run's info")
+    folder = RunFolder(_app(tmp_path))
+    folder.note()
+    # PySPH's set-up: a log, the info rewritten, the viewer file
+    (tmp_path / "scene.log").write_text("log")
+    (tmp_path / "scene.info").write_text("this run's info")
+    (tmp_path / "mayavi_config.py").write_text("viewer")
+    folder.remove_setup_files()
+    assert sorted(os.listdir(tmp_path)) == ["mine.txt", "scene.info"]
+    assert (tmp_path / "scene.info").read_text() == "the earlier run's info"
+
+
+def test_a_folder_the_run_made_is_removed_when_it_is_refused(tmp_path):
+    new = tmp_path / "new"
+    folder = RunFolder(_app(new))
+    folder.note()
+    new.mkdir()
+    (new / "scene.log").write_text("log")
+    folder.remove_setup_files()
+    assert not new.exists()
+
+
+@pytest.mark.parametrize("change,needle", [
+    (dict(fname="other"), "-o/--fname other is not supported"),
+    (dict(post_process="x"), "--post-process is not supported"),
+    (dict(nnps="octree"), "--nnps octree is not supported"),
+    (dict(nnps="gpu_octree"), "runs on a GPU backend only"),
+])
+def test_pysph_options_geosph_cannot_honour_are_named(tmp_path, change,
+                                                      needle):
+    app = _app(tmp_path)
+    vars(app.options).update(change)
+    with pytest.raises(UserError, match=needle.replace("(", r"\(")):
+        check_pysph_options(app, app.options)
+    check_pysph_options(_app(tmp_path), _app(tmp_path).options)
+
+
+def test_every_printed_line_begins_with_geosph_and_prints_once(
+        tmp_path, capsys):
+    app = _app(tmp_path)
+    report(app, "a line")
+    report(app, "Generating output in /x")       # PySPH's banner: logged
+    app.rank, app.num_procs = 1, 2
+    report(app, "from rank 1")                   # logged only
+    assert capsys.readouterr().out == "geosph: a line\n"
+
+
+def test_a_run_short_of_its_end_time_says_so():
+    solver = SimpleNamespace(count=50, max_steps=50, t=0.01, tf=1.0, dt=1e-4)
+    pa = SimpleNamespace(name="soil", tag=[0, 0, 0])
+    app = SimpleNamespace(solver=solver, particles=[pa], wall_time=2.0,
+                          num_procs=1, real_mask=lambda p: [True] * 3,
+                          allreduce_sum=lambda v: v)
+    s = run_statistics(app)
+    assert s["status"] == "stopped_at_max_steps" and s["t_planned"] == 1.0
+    assert s["particles_total"] == 3 and s["particle_steps_per_s"] == 75.0
+    solver.t = 1.0
+    assert run_statistics(app)["status"] == "completed"
