@@ -14,7 +14,8 @@ import sys
 __all__ = ["main", "applications_dir", "list_applications"]
 
 USAGE = """usage: geosph run [NAME [options]] | geosph analyse NAME DIR |
-       geosph export DIR [--format vtk|xdmf] [-o OUTDIR]
+       geosph export DIR [--format vtk|xdmf] [-o OUTDIR] |
+       geosph study FILE [-d DIR] [--jobs N]
 
   geosph run              list the scenes
   geosph run NAME -h      the options of scene NAME (PySPH's and its own)
@@ -23,6 +24,7 @@ USAGE = """usage: geosph run [NAME [options]] | geosph analyse NAME DIR |
                           from the output files in DIR, without rerunning
   geosph export DIR       write the output files in DIR for ParaView
                           (stress tensor, p, q, displacement magnitude)
+  geosph study FILE       run the cases of a study file (docs/studies.rst)
 """
 
 
@@ -80,6 +82,9 @@ def main(argv=None):
         return analyse(argv[1:])
     if argv[0] == "export":
         return export(argv[1:])
+    if argv[0] == "study":
+        from .study.cli import main as study
+        return study(argv[1:])
     if argv[0] != "run":
         sys.stderr.write("geosph: error: unknown command %r\n%s"
                          % (argv[0], USAGE))
