@@ -123,6 +123,10 @@ def main(argv=None):
     scheduler = StudyScheduler(jobs * threads, worker_config, wait=o.poll)
     errors, signum = run_cases(problem, scheduler, poll=o.poll)
     ran = [n for n, t in problem.tasks.items() if t.job_proxy is not None]
+    refused = [t.refusal for t in problem.tasks.values() if t.refusal]
+    if refused:
+        # the first case's summary lacks a quantity: nothing else ran
+        return _refuse(refused[0])
     if signum is not None or errors:
         failed = [n for n, t in problem.tasks.items() if t.failure]
         table.write(problem, failed=failed)

@@ -7,7 +7,7 @@ of resolutions.
   constant ratio ``r = h1/h2 = h2/h3``: the observed order
   ``p = ln((q1 - q2) / (q2 - q3)) / ln r`` and the converged estimate
   ``q3 + (q3 - q2) / (r^p - 1)`` (monotone convergence only: the two
-  differences of one sign);
+  differences of one sign, shrinking: ``p > 0``);
 * the Pareto front of cost against error (no case both cheaper and more
   accurate), and the cheapest case inside the given tolerances.
 """
@@ -54,6 +54,10 @@ def richardson(points):
             return dict(out, reason="the differences change sign "
                         "(oscillatory convergence): no observed order")
         p = math.log(d1 / d2) / math.log(r)
+        if not p > 0:
+            return dict(out, order=p, reason="the differences grow with "
+                        "refinement (observed order %.3g <= 0): not in "
+                        "the asymptotic range" % p)
         return dict(out, order=p, estimate=q3 + (q3 - q2) / (r ** p - 1.0))
     if len(pts) < 3:
         return dict(reason="fewer than three spacings with a value")

@@ -93,6 +93,14 @@ def _sweep(study, rows, q, folder):
     return path if drawn else None
 
 
+def _log_if_wide(ax, values, which):
+    """A log axis where the values span more than a factor of 5 (a
+    narrower log axis gets unreadable tick labels)."""
+    values = [v for v in values if v > 0]
+    if values and max(values) > 5 * min(values):
+        (ax.set_xscale if which == "x" else ax.set_yscale)("log")
+
+
 def _unique(values):
     out = []
     for v in values:
@@ -134,7 +142,7 @@ def _convergence(study, rows, section, folder):
         if _number(ref.get(q)):
             ax.axhline(ref[q], color="k", ls=":", lw=1,
                        label="reference %s" % ref["case"])
-        ax.set_xscale("log")
+        _log_if_wide(ax, list(dx.values()), "x")
         ax.set_xlabel("dx [m]")
         ax.set_ylabel(q, fontsize=8)
         ax.legend(fontsize=7)
@@ -178,8 +186,13 @@ def _cost_error(study, rows, section, folder):
             if best in pts:
                 ax.plot(*pts[best], "*", ms=14, color="C2",
                         label="cheapest within tolerance")
-            ax.set_xscale("log")
-            ax.set_yscale("log")
+            _log_if_wide(ax, [p[0] for p in pts.values()], "x")
+            _log_if_wide(ax, [p[1] for p in pts.values()], "y")
+        ref_cost = next(r.get(cost) for r in rows
+                        if r["case"] == section["reference"])
+        if _number(ref_cost):
+            ax.axvline(ref_cost, color="k", ls=":", lw=1,
+                       label="reference's cost")
         if q in study.tolerance:
             ax.axhline(study.tolerance[q], color="C2", ls="--", lw=1,
                        label="tolerance")

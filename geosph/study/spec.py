@@ -345,6 +345,17 @@ def _check_value(s, key, value, where):
     if act.nargs != 0 and isinstance(value, bool):
         s.fail("%s %s = %r: %s takes a value, not true/false"
                % (where, key, value, name))
+    if act.nargs != 0:
+        try:
+            read = act.type(_arg(value)) if act.type else _arg(value)
+        except (TypeError, ValueError, argparse.ArgumentTypeError):
+            s.fail("%s %s = %r: %s takes a %s" % (
+                where, key, value, name,
+                getattr(act.type, "__name__", "other value")))
+        if act.choices is not None and read not in act.choices:
+            s.fail("%s %s = %r: %s takes one of %s" % (
+                where, key, value, name,
+                ", ".join(str(c) for c in act.choices)))
     return name
 
 

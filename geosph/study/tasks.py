@@ -113,6 +113,8 @@ class CaseTask(CommandTask):
         self.probe = probe
         #: why the case failed (one line), when it did
         self.failure = None
+        #: the study refused after this case: a quantity its summary lacks
+        self.refusal = None
         self.state = case_state(case_dir)
         run = ["python", "-m", "geosph.cli", "run", study.scene_name]
         run += case.argv + ["-d", case_dir]
@@ -186,8 +188,9 @@ class CaseTask(CommandTask):
             return
         missing = [q for q in self.study.collect if lookup(s, q) is MISSING]
         if missing:
-            self._fail(unknown_quantity(self.study, missing[0], s,
-                                        self.case.name))
+            self.refusal = unknown_quantity(self.study, missing[0], s,
+                                            self.case.name)
+            self._fail(self.refusal)
 
     def running_pid(self, wait=2.0):
         """The pid of this case's command on this machine (``None``: not
@@ -341,7 +344,10 @@ def _near(path):
     return path
 
 
-class _Stopped(Exception):
+class _Stopped(BaseException):
+    """A signal stopping the study (not an ``Exception``: automan takes
+    those for a failed task and goes on)."""
+
     def __init__(self, signum):
         super().__init__(signum)
         self.signum = signum
