@@ -50,6 +50,31 @@ dx = [0.4, 0.2, 0.1]
 """
 NAMES = ["dx-0.4", "dx-0.2", "dx-0.1"]
 
+#: the paper's 18 fault cases with the fault scene's options as they are
+#: named now (--cohesion-kpa, --dilation); studies/fault_cases.toml uses
+#: the shared material options --cohesion [Pa] and --psi
+FAULT_TODAY = """\
+scene = "fault_propagation"
+collect = ["metrics.d_cr_over_H"]
+[fixed]
+fidelity = "fast"
+[vary]
+regime = ["extension", "contraction"]
+dip = [30.0, 45.0, 60.0]
+[vary.group.cohesionless]
+cohesion-kpa = 0.0
+dilation = 0.0
+[vary.group.cohesive]
+cohesion-kpa = 100.0
+dilation = 0.0
+[vary.group.dilatant]
+cohesion-kpa = 0.0
+dilation = 11.0
+[plot]
+x = "dip"
+panels = "regime"
+"""
+
 
 def env():
     # the cases import the geosph of this checkout, one thread each
@@ -257,6 +282,9 @@ def _refused(r):
      "[fixed] dx = 'fine': --dx takes a float"),
     ('scene = "geostatic_column"\n[fixed]\nresume = "x"\n',
      "the study sets --resume for every case itself"),
+    # the scene's own checks, as a run makes them before its first step
+    ('scene = "geostatic_column"\n[vary]\ndx = [0.5, 0.25]\n',
+     "case dx-0.5: --width = 1 m holds only 2 particles at dx = 0.5 m"),
 ])
 def test_bad_study_files_are_refused_before_any_case_runs(tmp_path, text,
                                                            named):
@@ -306,30 +334,7 @@ def test_jobs_times_threads_may_not_exceed_the_cores(column):
 
 
 def test_named_axes_make_the_paper_fault_cases(tmp_path):
-    # the 18 cases with the fault scene's options as they are named now
-    # (--cohesion-kpa, --dilation); studies/fault_cases.toml uses the
-    # shared material options --cohesion [Pa] and --psi
-    f = write(tmp_path / "fault.toml", """\
-scene = "fault_propagation"
-collect = ["metrics.d_cr_over_H"]
-[fixed]
-fidelity = "fast"
-[vary]
-regime = ["extension", "contraction"]
-dip = [30.0, 45.0, 60.0]
-[vary.group.cohesionless]
-cohesion-kpa = 0.0
-dilation = 0.0
-[vary.group.cohesive]
-cohesion-kpa = 100.0
-dilation = 0.0
-[vary.group.dilatant]
-cohesion-kpa = 0.0
-dilation = 11.0
-[plot]
-x = "dip"
-panels = "regime"
-""")
+    f = write(tmp_path / "fault.toml", FAULT_TODAY)
     s = spec.load(str(f))
     assert len(s.cases) == 18
     c = next(c for c in s.cases
@@ -339,6 +344,49 @@ panels = "regime"
                       "--dilation", "11.0"]
     assert c.labels == {"regime": "contraction", "dip": 45.0,
                         "group": "dilatant"}
+
+
+def test_a_sweep_draws_each_quantity_against_its_x_per_panel(tmp_path):
+    """The fault study's figure from a table: d_cr/H against the dip, a
+    panel per regime, a line per material group (made-up values)."""
+    from geosph.study import figures
+    f = write(tmp_path / "fault.toml", FAULT_TODAY)
+    s = spec.load(str(f))
+    rows = []
+    for c in s.cases:
+        # a case that never ruptured the surface has no d_cr: no point
+        dcr = None if c.name == "regime-contraction_dip-60_group-cohesive" \
+            else 0.01 * c.labels["dip"] / 30.0
+        rows.append(dict(case=c.name, **c.labels,
+                         **{"metrics.d_cr_over_H": dcr}))
+    import matplotlib
+    matplotlib.use("Agg")
+    from matplotlib import pyplot as plt
+    saved = []
+    real_savefig = plt.Figure.savefig
+
+    def keep(fig, path, **kw):
+        saved.append(fig)
+        return real_savefig(fig, path, **kw)
+
+    plt.Figure.savefig = keep
+    try:
+        (path,) = figures.draw(s, rows, None, str(tmp_path / "figures"))
+    finally:
+        plt.Figure.savefig = real_savefig
+    assert os.path.basename(path) == "metrics.d_cr_over_H.png"
+    panels = [ax for ax in saved[0].axes if ax.get_visible()]
+    assert [ax.get_title() for ax in panels] == ["regime extension",
+                                                 "regime contraction"]
+    for ax in panels:
+        lines = {ln.get_label(): ln for ln in ax.get_lines()}
+        assert sorted(lines) == ["group cohesionless", "group cohesive",
+                                 "group dilatant"]
+        assert ax.get_xlabel() == "dip"
+    con = {ln.get_label(): ln for ln in panels[1].get_lines()}
+    assert list(con["group cohesive"].get_xdata()) == [30.0, 45.0]
+    assert list(con["group dilatant"].get_ydata()) == pytest.approx(
+        [0.01, 0.015, 0.02])
 
 
 def test_the_shipped_fault_cases_are_the_papers():

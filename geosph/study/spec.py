@@ -29,9 +29,12 @@ import itertools
 import math
 import os
 import re
+import sys
+import tempfile
 import tomllib
 
 __all__ = ["StudyError", "Study", "Case", "load", "scene_parser",
+           "check_in_scene",
            "lookup", "MISSING", "TOP_KEYS", "KINDS"]
 
 #: the keys a study file may have at its top level
@@ -121,6 +124,7 @@ class Study:
         self.scene_name = None
         self.scene_dir = None
         self.apps_dir = None
+        self.module = None
         self.parser = None
 
     def fail(self, message):
@@ -280,19 +284,38 @@ class _Captured(Exception):
     pass
 
 
-def scene_parser(study):
-    """The argument parser of the study's scene, as ``geosph run SCENE
-    -h`` builds it: the scene's ``main(["-h"])`` is called and the parser
-    taken when it prints its help (nothing is set up or written)."""
+def _scene_module(study):
     folder = study.scene_dir or study.apps_dir
     path = os.path.join(folder, study.scene_name + ".py")
     spec = importlib.util.spec_from_file_location(
         "geosph_study_scene_" + study.scene_name, path)
     mod = importlib.util.module_from_spec(spec)
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):
+            spec.loader.exec_module(mod)
+    except Exception as e:
+        study.fail("scene %r could not be read (%s: %s)"
+                   % (study.scene, type(e).__name__, e))
+    if not callable(getattr(mod, "main", None)):
+        study.fail("scene %r has no main(argv)" % study.scene)
+    return mod
+
+
+def _help_time(study, mod):
+    """``(parser, application)`` of the scene as its ``main(["-h"])``
+    builds them: the parser is taken when it prints its help, the
+    application from the frame that asked (``None`` if none did)."""
+    from pysph.solver.application import Application
     grabbed = []
 
     def grab(parser, file=None):
-        grabbed.append(parser)
+        app, frame = None, sys._getframe(1)
+        while frame is not None and app is None:
+            me = frame.f_locals.get("self")
+            if isinstance(me, Application):
+                app = me
+            frame = frame.f_back
+        grabbed.append((parser, app))
         raise _Captured()
 
     print_help = argparse.ArgumentParser.print_help
@@ -300,7 +323,6 @@ def scene_parser(study):
     out = io.StringIO()
     try:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
-            spec.loader.exec_module(mod)
             mod.main(["-h"])
     except (_Captured, SystemExit):
         pass
@@ -313,6 +335,38 @@ def scene_parser(study):
         study.fail("scene %r: its main(['-h']) showed no argparse help, so "
                    "its options cannot be checked" % study.scene)
     return grabbed[0]
+
+
+def scene_parser(study):
+    """The argument parser of the study's scene, as ``geosph run SCENE
+    -h`` builds it: the scene's ``main(["-h"])`` is called and the parser
+    taken when it prints its help (nothing is set up or written)."""
+    study.module = _scene_module(study)
+    return _help_time(study, study.module)[0]
+
+
+def check_in_scene(study, case):
+    """The scene's own checks of a case's options, as a run makes them
+    before its first step (a geosph application's ``check_options``: the
+    ranges, the geometry against ``dx``), into a scratch folder; nothing
+    is built or run.  A refusal is a :class:`StudyError` naming the
+    case."""
+    _, app = _help_time(study, study.module)
+    if app is None or not hasattr(app, "check_options"):
+        return
+    out = io.StringIO()
+    with tempfile.TemporaryDirectory() as scratch:
+        try:
+            with contextlib.redirect_stdout(out), \
+                    contextlib.redirect_stderr(out):
+                app.check_options(case.argv + ["-d", scratch])
+        except SystemExit as e:
+            if e.code not in (0, None):
+                lines = [x for x in out.getvalue().splitlines()
+                         if x.strip()]
+                why = lines[-1] if lines else "refused (status %s)" % e.code
+                why = why.replace("geosph: error: ", "")
+                study.fail("case %s: %s" % (case.name, why))
 
 
 # -- options and cases ---------------------------------------------------------
@@ -453,7 +507,9 @@ def _make_cases(s):
         names[name] = labels
         argv = argv_of(s, options)
         _parse_case(s, name, argv)
-        s.cases.append(Case(name, labels, options, argv))
+        case = Case(name, labels, options, argv)
+        check_in_scene(s, case)
+        s.cases.append(case)
 
 
 def _parse_case(s, name, argv):
