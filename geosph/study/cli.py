@@ -3,6 +3,7 @@
     geosph study FILE -d DIR [--jobs N] [--threads T] [--cluster CONFIG]
     geosph study FILE -d DIR --list
     geosph study --add-node HOST [--home DIR] [--nfs] [--cluster CONFIG]
+    geosph study --update-remote [--cluster CONFIG]
 """
 import argparse
 import os
@@ -57,6 +58,10 @@ def _parser():
                    "on HOST holding automan's copy of this project")
     p.add_argument("--nfs", action="store_true", default=False,
                    help="with --add-node: HOST shares this file system")
+    p.add_argument("--update-remote", action="store_true", default=False,
+                   help="copy this project's files to the workers of "
+                   "--cluster CONFIG again and rerun their update script "
+                   "(automan's ClusterManager.update), then exit")
     p.add_argument("--poll", type=float, default=1.0, metavar="S",
                    help="seconds between automan's checks of the running "
                    "cases (default 1)")
@@ -75,6 +80,14 @@ def main(argv=None):
         from automan.cluster_manager import ClusterManager
         cm = ClusterManager(config_fname=o.cluster or "config.json")
         cm.add_worker(o.add_node, o.home, o.nfs)
+        return 0
+    if o.update_remote:
+        config = o.cluster or "config.json"
+        if not os.path.isfile(config):
+            return _refuse("--update-remote: no cluster configuration %s "
+                           "(make one with --add-node HOST)" % config)
+        from automan.cluster_manager import ClusterManager
+        ClusterManager(config_fname=config).update()
         return 0
     if not o.file:
         return _refuse("geosph study FILE: give the study file (geosph "
