@@ -325,6 +325,17 @@ def test_an_unknown_quantity_is_refused_at_once_given_a_finished_case(
     assert "holds a run with other options" in line
 
 
+def test_list_shows_each_case_and_its_state(column):
+    f, out, _ = column
+    r = study([f, "-d", out, "--list"])
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert "scene geostatic_column, kind convergence, 3 cases" in lines[0]
+    for name, line in zip(NAMES, lines[1:]):
+        assert line.split()[:2] == [name, "done"]
+        assert "geosph run geostatic_column --height 2.8 --width 1.6" in line
+
+
 def test_jobs_times_threads_may_not_exceed_the_cores(column):
     from geosph.study.cli import local_cores
     f, out, _ = column
@@ -411,7 +422,10 @@ def test_the_shipped_retaining_wall_ladder_loads():
     assert s.kind == "convergence" and len(s.cases) == 6
     assert sorted({c.options["dx"] for c in s.cases}) == [0.05, 0.1, 0.2]
     assert s.reference_case().name == "dx-0.05_wall-velocity-0.01"
-    from geosph.fidelity import PRESETS
+    try:                        # where the package layout puts it
+        from geosph.run.fidelity import PRESETS
+    except ImportError:
+        from geosph.fidelity import PRESETS
     rw = PRESETS["retaining_wall"]
     # the presets' settings are cases of the ladder
     for level in ("fast", "paper"):
