@@ -369,7 +369,7 @@ def check_in_scene(study, case):
                 study.fail("case %s: %s" % (case.name, why))
 
 
-# -- options and cases ---------------------------------------------------------
+# -- options and cases --------------------------------------------------------
 def _action(s, key, where):
     """The parser's action of option ``key`` (``dx``, ``E``,
     ``wall-velocity``; ``wall_velocity`` too)."""
