@@ -8,15 +8,18 @@ scene's analysis from its output files; ``geosph export DIR --format
 vtk|xdmf`` writes the output for ParaView (:mod:`geosph.io.export`).
 """
 import argparse
-import importlib.util
 import os
 import sys
+
+from geosph.run.scenes import applications_dir, list_applications
+from geosph.run.scenes import load_scene as _load
 
 __all__ = ["main", "applications_dir", "list_applications"]
 
 USAGE = """usage: geosph list | geosph run NAME [options] |
        geosph analyse NAME DIR | geosph export DIR [--format vtk|xdmf]
-       [-o OUTDIR] | geosph --version
+       [-o OUTDIR] | geosph study FILE [-d DIR] [--jobs N] |
+       geosph --version
 
   geosph list             list the scenes (also: geosph run)
   geosph run NAME -h      the options of scene NAME
@@ -25,51 +28,8 @@ USAGE = """usage: geosph list | geosph run NAME [options] |
                           from the output files in DIR, without rerunning
   geosph export DIR       write the output files in DIR for ParaView
                           (stress tensor, p, q, displacement magnitude)
+  geosph study FILE       run the cases of a study file (docs/studies.rst)
 """
-
-
-def applications_dir():
-    """The folder holding the scene scripts (``GEOSPH_APPS`` overrides):
-    a checkout's ``applications/``, else the copy an installed package
-    carries (``geosph/applications``, setup.py)."""
-    env = os.environ.get("GEOSPH_APPS")
-    if env:
-        return env
-    package = os.path.dirname(os.path.abspath(__file__))
-    checkout = os.path.join(os.path.dirname(package), "applications")
-    if os.path.isfile(os.path.join(checkout, "retaining_wall.py")):
-        return checkout
-    return os.path.join(package, "applications")
-
-
-def _load(path):
-    name = "geosph_app_" + os.path.splitext(os.path.basename(path))[0]
-    spec = importlib.util.spec_from_file_location(name, path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def list_applications():
-    """``{name: one-line description}`` of every scene."""
-    d = applications_dir()
-    apps = {}
-    if not os.path.isdir(d):
-        return apps
-    for f in sorted(os.listdir(d)):
-        if f.endswith(".py") and not f.startswith("_"):
-            path = os.path.join(d, f)
-            desc = ""
-            with open(path) as fh:
-                for line in fh:
-                    if line.startswith("DESCRIPTION"):
-                        break
-                else:
-                    continue
-            mod = _load(path)
-            desc = getattr(mod, "DESCRIPTION", "")
-            apps[f[:-3]] = " ".join(desc.split())
-    return apps
 
 
 def main(argv=None):
@@ -88,6 +48,9 @@ def main(argv=None):
         return analyse(argv[1:])
     if argv[0] == "export":
         return export(argv[1:])
+    if argv[0] == "study":
+        from .study.cli import main as study
+        return study(argv[1:])
     if argv[0] != "run":
         sys.stderr.write("geosph: error: unknown command %r\n%s"
                          % (argv[0], USAGE))

@@ -16,7 +16,7 @@ ALLOWED = {
     "io": {"core"},
     "analysis": {"core", "io"},
     "run": {"core", "io"},
-    "cli": {"core", "io", "analysis", "run"},
+    "cli": {"core", "io", "analysis", "run", "study"},
     "study": {"core", "io", "analysis", "run"},
 }
 
