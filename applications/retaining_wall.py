@@ -247,7 +247,10 @@ class RetainingWall(StagedApplication):
                     material=self.scheme.material.as_dict(),
                     start="k0" if o.k0_start else "settled", k0=o.k0,
                     init_from=self.state_record(),
-                    cfl=self.scheme.cfl, fidelity=o.fidelity,
+                    cfl=self.scheme.cfl, alpha=self.scheme.alpha,
+                    beta=self.scheme.beta,
+                    contact_distance=self.scheme.contact_distance,
+                    fidelity=o.fidelity,
                     kernel_correction=self.scheme.kernel_correction)
 
     def finish_loading(self, stats):

@@ -82,3 +82,21 @@ def test_a_run_short_of_its_end_time_says_so():
     assert s["particles_total"] == 3 and s["particle_steps_per_s"] == 75.0
     solver.t = 1.0
     assert run_statistics(app)["status"] == "completed"
+
+
+def test_the_wall_force_uses_the_runs_numerics():
+    """The wall-force analysis rebuilds the run's artificial viscosity and
+    contact range from params.json, and the defaults the scheme runs with
+    where a run did not record them."""
+    from geosph.analysis.retaining_wall import WallForce
+    from geosph.core.materials import DruckerPrager
+    from geosph.core.scheme import GeoScheme
+    mat = DruckerPrager(E=26e6, nu=0.3, rho=2000.0, phi=23.1)
+    f = WallForce.of_run(dict(dx=0.1, alpha=0.5, beta=0.0,
+                              contact_distance=0.5), mat)
+    assert (f.alpha, f.beta, f.contact_distance, f.dx) == (0.5, 0.0, 0.5,
+                                                           0.1)
+    old = WallForce.of_run(dict(dx=0.1), mat)
+    s = GeoScheme(["soil"], ["wall"], mat, 0.1)
+    assert (old.alpha, old.beta, old.contact_distance) == (
+        s.alpha, s.beta, s.contact_distance)

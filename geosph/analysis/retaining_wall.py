@@ -106,6 +106,7 @@ from geosph.analysis.earth_pressure import (Surface, active_lower_bound,
                                             passive_upper_bound_on)
 from geosph.core.constants import GRAVITY
 from geosph.core.materials import DruckerPrager
+from geosph.core.scheme import ALPHA, BETA, CONTACT_DISTANCE, GeoScheme
 from geosph.analysis.references import band_angles, rankine_ka, rankine_kp
 from geosph.io.files import one_per_step, output_count
 
@@ -128,14 +129,27 @@ def output_files(directory, fname="retaining_wall"):
 # -- forces ----------------------------------------------------------------
 class WallForce:
     """The force the soil exerts on a wall part, from the arrays of output
-    files.  One PySPH evaluator is built and reused for every file of a
-    run."""
+    files, with the run's own artificial viscosity (``alpha``, ``beta``)
+    and contact range (``contact_distance``, a fraction of ``dx``).  One
+    PySPH evaluator is built and reused for every file of a run."""
 
-    def __init__(self, material, dx, part=MOBILE):
+    def __init__(self, material, dx, part=MOBILE, alpha=ALPHA, beta=BETA,
+                 contact_distance=CONTACT_DISTANCE):
         self.material = material
         self.dx = dx
         self.part = part
+        self.alpha, self.beta = alpha, beta
+        self.contact_distance = contact_distance
         self.ev = None
+
+    @classmethod
+    def of_run(cls, params, material):
+        """The force as the run of ``params.json`` computed it (a run
+        recorded before its numerics were: the defaults it ran with)."""
+        numerics = {k: params[k] for k in ("alpha", "beta",
+                                           "contact_distance")
+                    if params.get(k) is not None}
+        return cls(material, params["dx"], **numerics)
 
     @staticmethod
     def _arrays(arrays):
@@ -157,14 +171,15 @@ class WallForce:
             from geosph.core.equations import (MomentumEquation,
                                                MonaghanArtificialViscosity,
                                                WallContact)
-            from geosph.core.scheme import GeoScheme
-            scheme = GeoScheme(["soil"], ["wall"], self.material, self.dx)
+            scheme = GeoScheme(["soil"], ["wall"], self.material, self.dx,
+                               contact_distance=self.contact_distance)
             eqs = [Group(equations=[
                 MomentumEquation(dest="wall", sources=["soil"], gx=0.0,
                                  gy=0.0),
                 MonaghanArtificialViscosity(
                     dest="wall", sources=["soil"],
-                    c0=self.material.sound_speed),
+                    c0=self.material.sound_speed, alpha=self.alpha,
+                    beta=self.beta),
                 WallContact(dest="wall", sources=["soil"],
                             r0=scheme.contact_range(),
                             D=scheme.contact_strength())])]
@@ -549,7 +564,7 @@ def analyse(directory, params=None, figures=True, levels=STRAIN_LEVELS):
         raise ValueError("no retaining_wall output files in %s" % directory)
     # one pass over the files, each read once (reading is most of the
     # analysis): the wall force, then the band's progress
-    force = WallForce(mat, dx)
+    force = WallForce.of_run(params, mat)
     sign = -1.0 if mode == "active" else 1.0
     rows = []
     onset = full = None

@@ -61,6 +61,10 @@ __all__ = ["GeoScheme", "SoilStep", "WallStep", "SymplecticEuler",
 #: is given and at its end)
 NO_PERIODIC_OUTPUT = 10 ** 9
 
+#: Monaghan artificial viscosity of the soil, ``alpha`` and ``beta``
+#: (eqs. 36-37); a run records the values it used in ``params.json``
+ALPHA, BETA = 0.2, 0.4
+
 #: default Verlet skin of the neighbour lists, fraction of h (measured in
 #: benchmarks/README.md: the fastest of 0.05, 0.1, 0.2 at 5,000 particles)
 NEIGHBOUR_SKIN = 0.1
@@ -348,8 +352,8 @@ class GeoScheme(Scheme):
 
     def __init__(self, soils, walls, material=None, dx=None, hdx=1.5,
                  gravity=(0.0, -GRAVITY), kernel_correction=True,
-                 correct_momentum=False, artificial_stress=None, alpha=0.2,
-                 beta=0.4, eps_as=0.2, n_as=4, cfl=0.1, damping=0.0,
+                 correct_momentum=False, artificial_stress=None, alpha=ALPHA,
+                 beta=BETA, eps_as=0.2, n_as=4, cfl=0.1, damping=0.0,
                  neighbour_skin=NEIGHBOUR_SKIN, rough_walls=(),
                  contact_distance=CONTACT_DISTANCE, bonded_walls=()):
         self.soils = list(soils)
