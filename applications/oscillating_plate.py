@@ -153,7 +153,7 @@ class OscillatingPlate(GeoApplication):
             "gradient (a clamp); rough: no slip, the stress extrapolated "
             "from the soil (the paper's walls)")
         add("--layers", type=int, default=None,
-            help="wall layers (default: enough to fill the kernel)")
+            help="wall layers (default as many as fill the kernel)")
         add_material_options(group, MATERIAL, notes=dict(
             c="1 GPa keeps the plate elastic"))
 

@@ -341,3 +341,26 @@ def test_the_compile_count_hook_matches_compyle():
     assert params[:2] == ["self", "force"], params
     assert "should_recompile" in inspect.getsource(original)
     assert callable(ExtModule.should_recompile)
+
+
+@pytest.mark.parametrize("scene", ["geostatic_column", "retaining_wall",
+                                   "fault_propagation", "slope_self_weight",
+                                   "oscillating_plate"])
+def test_help_shows_the_scene_and_its_material_first(scene):
+    """Every scene's --help: its own options first, then the same six
+    material options, the numerics and how to run it; PySPH's options
+    geosph refuses are left out; one default style."""
+    r = geosph("run", scene, "-h")
+    assert r.returncode == 0, r.stderr
+    heads = [line for line in r.stdout.splitlines()
+             if line.endswith(":") and not line.startswith(" ")]
+    assert heads[:5] == ["%s options:" % scene, "material (Drucker-Prager):",
+                         "numerics:", "running:", "PySPH options:"], heads
+    material = r.stdout.split("material (Drucker-Prager):")[1].split(
+        "numerics:")[0]
+    for option in ("--E", "--nu", "--rho", "--phi", "--psi", "--cohesion"):
+        assert "\n  %s X " % option in material, option
+    for hidden in ("--kernel ", "--xml-rpc", "--post-process", "--fname",
+                   "--adaptive-timestep", "Interfaces:"):
+        assert hidden not in r.stdout, hidden
+    assert "(default:" not in r.stdout

@@ -25,8 +25,8 @@ from geosph.io.viewer import write_config
 from geosph.run.folder import RunFolder, write_json
 from geosph.run.guard import RunGuard, Unstable, padded_box
 from geosph.run.messages import report
-from geosph.run.options import (add_run_options, check_run_options,
-                                check_time_step)
+from geosph.run.options import (add_run_options, arrange_help,
+                                check_run_options, check_time_step)
 from geosph.run.progress import attach_progress
 from geosph.run.restart import Interrupted
 from geosph.run.safety import SafeRun
@@ -76,6 +76,7 @@ class GeoApplication(Application):
     def _setup_argparse(self):
         super()._setup_argparse()
         add_run_options(self)
+        arrange_help(self)
 
     def _process_command_line(self):
         """Checks common to every scene, before the scene's own; then, for

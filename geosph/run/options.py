@@ -15,7 +15,7 @@ from geosph.run.progress import add_progress_options
 __all__ = ["add_run_options", "check_run_options", "check_pysph_options",
            "CPU_SEARCHES", "HelpFormatter", "strip_options", "option_value",
            "strip_run_location", "recorded_state", "resume_elsewhere",
-           "run_time_step", "check_time_step"]
+           "run_time_step", "check_time_step", "arrange_help", "HIDDEN"]
 
 
 def strip_options(argv, names, flags=()):
@@ -82,9 +82,79 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
     def _get_help_string(self, action):
         text = action.help or ""
         if (action.default is None or "(default" in text or
-                isinstance(action, argparse._StoreFalseAction)):
+                action.default is argparse.SUPPRESS or
+                isinstance(action, (argparse._StoreFalseAction,
+                                    argparse._HelpAction))):
             return text
-        return super()._get_help_string(action)
+        # one style for every option: "(default 0.1)"
+        return text + " (default %(default)s)"
+
+
+#: PySPH options a geosph run refuses or that mean nothing for a scene
+#: (interactive interfaces, a post-processing hook, the output file name
+#: the analyses rely on, kernels and time stepping geosph does not use):
+#: left out of ``--help``, still parsed (and refused by name where used)
+HIDDEN = ("--kernel", "--adaptive-timestep", "--no-adaptive-timestep",
+          "--post-process", "--fname", "--interactive", "--xml-rpc",
+          "--multiproc", "--octree-leaf-size", "--octree-elementwise-nnps",
+          "--use-local-memory", "--zoltan-debug-level", "--rcb-lock",
+          "--rcb-reuse", "--rcb-rectilinear", "--rcb-set-direction",
+          "--zoltan-weights", "--output-dump-remote", "--reorder-freq",
+          "--suppress-warnings")
+
+#: options of how a run runs, shown together after the scene's own
+RUN_OPTIONS = ("--help", "--directory", "--resume", "--overwrite", "--openmp",
+               "--no-openmp", "--opencl", "--cuda", "--tf", "--timestep",
+               "--allow-large-dt", "--max-steps", "--pfreq",
+               "--disable-output", "--detailed-output", "--quiet",
+               "--progress-every", "--mpi-wait")
+
+#: the material options (geosph.run.material_options)
+MATERIAL = ("E", "nu", "rho", "phi", "psi", "cohesion")
+
+
+def arrange_help(app):
+    """``--help`` reads from the scene outwards: the scene's own options,
+    its material, the numerics, how to run it, then the rest of PySPH's
+    (without those in :data:`HIDDEN`), every default as ``(default X)``."""
+    parser = app.arg_parse
+    groups = parser._action_groups
+    by_title = {g.title: g for g in groups}
+    scene = by_title.get("User")
+    numerics = by_title.get("SPH Scheme options")
+    general = by_title.get("options") or by_title.get("optional arguments")
+    run = parser.add_argument_group("running")
+    groups.remove(run)
+    material = argparse._ArgumentGroup(parser, "material (Drucker-Prager)")
+    for action in parser._actions:
+        if any(o in HIDDEN for o in action.option_strings):
+            action.help = argparse.SUPPRESS
+    for source, target, wanted in (
+            (scene, material, lambda a: a.dest in MATERIAL),
+            (general, run, lambda a: any(o in RUN_OPTIONS
+                                         for o in a.option_strings))):
+        if source is None:
+            continue
+        moved = [a for a in source._group_actions if wanted(a)]
+        for a in moved:
+            source._group_actions.remove(a)
+            target._group_actions.append(a)
+    first = []
+    if scene is not None:
+        scene.title = "%s options" % app.fname
+        scene.description = None
+        first.append(scene)
+    if material._group_actions:
+        first.append(material)
+    if numerics is not None:
+        numerics.title, numerics.description = "numerics", None
+        first.append(numerics)
+    first.append(run)
+    if general is not None:
+        general.title = "PySPH options"
+    # a group with every option hidden would show as an empty heading
+    groups[:] = first + [g for g in groups if g not in first and any(
+        a.help is not argparse.SUPPRESS for a in g._group_actions)]
 
 
 def add_run_options(app):
@@ -116,10 +186,9 @@ def add_run_options(app):
         "--mpi-wait", choices=MPI_WAIT_MODES, default="sleep",
         dest="mpi_wait",
         help="how an MPI rank waits for the others: 'sleep' polls for "
-        "up to %g ms, then sleeps between polls (default: on a VM a "
-        "rank polling for a late one makes the hypervisor take more CPU "
-        "time, geosph.core.parallel); 'poll' uses MPI's own waiting"
-        % (1e3 * SPIN_S))
+        "up to %g ms, then sleeps between polls (on a VM a rank polling "
+        "for a late one makes the hypervisor take more CPU time); 'poll' "
+        "uses MPI's own waiting (default sleep)" % (1e3 * SPIN_S))
     add_progress_options(app.arg_parse)
     app.arg_parse.add_argument(
         "--resume", default=None, dest="resume", metavar="DIR",
