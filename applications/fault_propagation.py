@@ -39,6 +39,7 @@ from geosph.run.material_options import (add_material_options,
 from geosph.run.stages import (StagedApplication, add_start_options,
                                k0_choice, merge_summary, output_schedule,
                                run_two_stage, settle_time)
+from geosph.run.settle import add_settling_option
 
 DESCRIPTION = ("blind fault through a weak layer (paper section 5): "
                "shear band from the fault tip, critical slip, surface "
@@ -88,9 +89,7 @@ def scene_options(parser):
                         "outputs are five times finer (default 3)")
     add_start_options(parser, "the sediment")
     fidelity.add_option(parser, "fault_propagation")
-    parser.add_argument("--ke-ratio", type=float, default=1e-5,
-                        dest="ke_ratio", help="settling ends when KE < "
-                        "ke_ratio * peak KE (default 1e-5)")
+    add_settling_option(parser)
 
 
 class FaultPropagation(StagedApplication):
@@ -116,6 +115,7 @@ class FaultPropagation(StagedApplication):
             o.slip = 12.0
         validate.positive("--slip", o.slip, "m")
         validate.positive("--output-every", o.output_every, "m")
+        validate.open_fraction("--ke-ratio", o.ke_ratio)
         validate.non_negative("--fine-until", o.fine_until, "m")
         validate.at_least("--markers", o.markers, 1)
         if not 0.0 < o.dip < 90.0:

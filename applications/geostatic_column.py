@@ -25,7 +25,8 @@ from geosph.core.geometry import (box_walls, rectangle, soil_array,
                                   wall_array, wall_layers_needed)
 from geosph.core.scheme import GeoScheme
 from geosph.run.material_options import add_material_options, material_from
-from geosph.run.settle import KineticEnergySettling, save_state
+from geosph.run.settle import (KineticEnergySettling, add_settling_option,
+                               save_state)
 from geosph.analysis import column as analysis
 
 #: Table 1's stiffness and density, cohesive enough to stay elastic (the
@@ -54,8 +55,9 @@ class GeostaticColumn(GeoApplication):
         group.add_argument("--rough-walls", action="store_true",
                            default=False,
                            help="rough side walls instead of free-slip")
-        group.add_argument("--ke-ratio", type=float, default=1e-6,
-                           help="settling ends when KE < ke_ratio * peak KE")
+        add_settling_option(group, 1e-6, why="a decade below the "
+                            "loading scenes': the oedometer checks read "
+                            "the settled column")
 
     def create_scheme(self):
         return GeoScheme(soils=["soil"], walls=["wall"], damping=0.1)

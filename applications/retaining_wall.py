@@ -34,6 +34,7 @@ from geosph.run.material_options import (add_material_options,
 from geosph.run.stages import (StagedApplication, add_start_options,
                                k0_choice, merge_summary, output_schedule,
                                run_two_stage, settle_time)
+from geosph.run.settle import add_settling_option
 
 DESCRIPTION = ("backfill behind a moving retaining wall (paper section 4): "
                "active/passive shear band, wall forces, band angle")
@@ -78,9 +79,7 @@ def scene_options(parser):
                         "evenly spaced in steps, the last at its end "
                         "(default 32)")
     fidelity.add_option(parser, "retaining_wall")
-    parser.add_argument("--ke-ratio", type=float, default=1e-5,
-                        dest="ke_ratio", help="settling ends when KE < "
-                        "ke_ratio * peak KE (default 1e-5)")
+    add_settling_option(parser)
 
 
 class RetainingWall(StagedApplication):

@@ -52,15 +52,16 @@ def test_the_installed_command_runs_from_any_folder(tmp_path):
 def test_an_installed_copy_carries_its_scenes(tmp_path):
     """A plain (not editable) install of the package finds the scene
     scripts without the checkout: setup.py ships applications/ as
-    geosph/applications."""
+    geosph/applications.  The package as a build lays it out (setuptools'
+    build_py, the step an install copies from; nothing is installed)."""
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     target = tmp_path / "site"
-    r = subprocess.run([sys.executable, "-m", "pip", "install", "-q",
-                        "--no-deps", "--no-build-isolation",
-                        "--disable-pip-version-check", "--target",
-                        str(target), here], capture_output=True, text=True,
-                       timeout=300)
+    r = subprocess.run([sys.executable, "setup.py", "-q", "build_py",
+                        "--build-lib", str(target)], cwd=here,
+                       capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
+    for sub in ("core", "io", "run", "analysis", "study"):
+        assert (target / "geosph" / sub / "__init__.py").exists(), sub
     env = dict(os.environ, PYTHONPATH=str(target))
     env.pop("GEOSPH_APPS", None)
     r = subprocess.run([sys.executable, "-c",
@@ -364,3 +365,15 @@ def test_help_shows_the_scene_and_its_material_first(scene):
                    "--adaptive-timestep", "Interfaces:"):
         assert hidden not in r.stdout, hidden
     assert "(default:" not in r.stdout
+
+
+def test_a_refused_preset_run_prints_only_its_error(tmp_path):
+    """With --fidelity the preset's choice is printed once every option
+    is checked: a refused run prints its one line and nothing else."""
+    r = geosph("run", "retaining_wall", "--fidelity", "fast",
+               "--wall-velocity", "-1", "-d", str(tmp_path / "r"))
+    assert r.returncode == 2
+    assert r.stdout == ""
+    assert r.stderr == ("geosph: error: --wall-velocity -1 is invalid; "
+                        "valid: > 0 m/s\n")
+    assert not (tmp_path / "r").exists()

@@ -19,7 +19,8 @@ from pysph.solver.utils import dump, load
 
 from geosph.core.gpu import device_reduction, on_device
 
-__all__ = ["KineticEnergySettling", "save_state", "load_state",
+__all__ = ["KineticEnergySettling", "add_settling_option", "KE_RATIO",
+           "save_state", "load_state",
            "reset_accumulators", "check_state"]
 
 
@@ -30,6 +31,20 @@ def _device_ke(i, tag, m, u, v):
         return 0.0
     return 0.5 * m[i] * (u[i] * u[i] + v[i] * v[i])
 
+
+
+#: the settling stages' ``--ke-ratio``: the kinetic energy falls five
+#: decades from its peak
+KE_RATIO = 1e-5
+
+
+def add_settling_option(group, default=KE_RATIO, why=""):
+    """``--ke-ratio``, the end of a settling stage, with a scene's default
+    (and, where it is not :data:`KE_RATIO`, the reason)."""
+    group.add_argument("--ke-ratio", type=float, default=default,
+                       dest="ke_ratio", help="settling ends when KE < "
+                       "ke_ratio * peak KE (default %g%s)"
+                       % (default, "; " + why if why else ""))
 
 class KineticEnergySettling:
     """Post-step callback ending a damped settling stage.

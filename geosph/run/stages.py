@@ -9,6 +9,7 @@ class is built as ``cls(stage, state=..., fname=...)`` with ``stage`` one
 of ``"settle"`` and ``"load"``.
 """
 import argparse
+import io
 import json
 import os
 import sys
@@ -68,18 +69,21 @@ def run_two_stage(cls, argv, fname, default_dir):
     if "-h" in argv or "--help" in argv:
         cls("load", fname=fname).run(argv)
         return None
+    # --fidelity LEVEL: the preset's options where argv has none; what it
+    # chose is printed once every option has been checked (a refused run
+    # prints its one line and nothing else)
+    chosen = io.StringIO()
     if fname in fidelity.PRESETS:
-        # --fidelity LEVEL: the preset's options where argv has none
         try:
-            argv = fidelity.expand_argv(fname, argv,
-                                        out=sys.stdout if _rank0() else None)
+            argv = fidelity.expand_argv(fname, argv, out=chosen)
         except UserError as e:
             _refuse(e)
     known = _known(argv)
     out = os.path.abspath(known.output_dir or known.resume or default_dir)
     made = not os.path.isdir(out)
     try:
-        return _run_stages(cls, argv, known, out, fname)
+        return _run_stages(cls, argv, known, out, fname,
+                           chosen.getvalue() if _rank0() else "")
     except SystemExit as e:
         # refused (status 2): the stages removed what they wrote; the top
         # folder goes too if this command made it and it is empty
@@ -91,7 +95,7 @@ def run_two_stage(cls, argv, fname, default_dir):
         raise
 
 
-def _run_stages(cls, argv, known, out, fname):
+def _run_stages(cls, argv, known, out, fname, chosen=""):
     base_argv = strip_options(argv, ("-d", "--directory", "--resume"))
     load_argv = base_argv + ["-d", out]
     settle_dir = os.path.join(out, "geostatic")
@@ -107,10 +111,10 @@ def _run_stages(cls, argv, known, out, fname):
     check.resuming = bool(known.resume and latest_output(out, fname))
     check.check_options(load_argv)
     check.folder.check_planned_outputs()
-    if known.init_from:
-        if not os.path.exists(state):
-            _refuse("no geostatic state at %s" % state)
-    elif not known.k0_start:
+    if known.init_from and not os.path.exists(state):
+        _refuse("no geostatic state at %s" % state)
+    sys.stdout.write(chosen)
+    if not (known.init_from or known.k0_start):
         if not (known.resume and saved_state_complete(state)):
             settle_argv = strip_options(base_argv, _SETTLE_DROPS) + [
                 "-d", settle_dir]
