@@ -28,7 +28,8 @@ import sys
 from geosph.analysis import fault
 from geosph.run import fidelity, validate
 from geosph.core.errors import UserError
-from geosph.run.messages import partial, say
+from geosph.analysis.status import partial
+from geosph.run.messages import say
 from geosph.core.geometry import (at_rest_stress, fault_basement,
                                   marker_layers, rectangle, soil_array,
                                   wall_array, wall_layers_needed)
@@ -38,7 +39,7 @@ from geosph.run.material_options import (add_material_options,
                                          retire_option)
 from geosph.run.stages import (StagedApplication, add_start_options,
                                k0_choice, merge_summary, output_schedule,
-                               run_two_stage, settle_time)
+                               run_two_stage)
 from geosph.run.settle import add_settling_option
 
 DESCRIPTION = ("blind fault through a weak layer (paper section 5): "
@@ -156,13 +157,8 @@ class FaultPropagation(StagedApplication):
             raise UserError("--slip %g m %s; use --slip <= %.1f"
                             % (o.slip, why, limit))
 
-    def configure_scheme(self):
-        super().configure_scheme()
+    def configure_loading(self):
         o, s = self.options, self.scheme
-        if self.stage == "settle":
-            s.configure_solver(tf=settle_time(o.height, s.material),
-                               pfreq=NO_PERIODIC_OUTPUT)
-            return
         slips = output_schedule(o.slip, o.output_every, o.fine_until)
         s.configure_solver(tf=o.slip / o.slip_velocity,
                            pfreq=NO_PERIODIC_OUTPUT,
@@ -235,55 +231,25 @@ class FaultPropagation(StagedApplication):
     def loading_params(self):
         o = self.options
         return dict(regime=o.regime, dip=o.dip, slip=o.slip,
-                    slip_velocity=o.slip_velocity, dx=o.dx,
-                    hdx=self.scheme.hdx, length=o.length,
-                    height=o.height, x_tip=o.x_tip, markers=o.markers,
-                    material=self.scheme.material.as_dict(),
-                    cfl=self.scheme.cfl, alpha=self.scheme.alpha,
-                    beta=self.scheme.beta,
-                    kernel_correction=self.scheme.kernel_correction,
-                    artificial_stress=self.scheme.uses_artificial_stress(),
-                    start="k0" if o.k0_start else "settled", k0=o.k0,
-                    fidelity=o.fidelity,
-                    init_from=self.state_record())
+                    slip_velocity=o.slip_velocity, length=o.length,
+                    height=o.height, x_tip=o.x_tip, markers=o.markers)
 
     def finish_loading(self, stats):
-        params = self.loading_params()
+        params = self.run_params()
         self.write_params()
         summary = fault.analyse(self.output_dir, params)
         summary.update(stats)
         self.write_summary(summary)
-        self._message(headline(summary))
+        self._message(partial(summary) + fault.headline(summary))
         self._message("summary: %s" % self.output_path("summary.json"))
-
-
-def headline(summary):
-    """The run's result in one line: the critical slip and the band's
-    final surface angle."""
-    m = summary["metrics"]
-    last = summary["per_output"][-1]["slip"] if summary["per_output"] \
-        else 0.0
-    if m["d_cr"] is None:
-        return ("%sthe band has not reached the surface by %.2f m of slip "
-                "(d_cr > %.2f m)" % (partial(summary), last, last))
-    angle = m["theta_final_deg"]
-    return partial(summary) + ("critical slip d_cr = %.2f m (d_cr/H = %.4f); surface band "
-            "angle %s at %.2f m" % (
-                m["d_cr"], m["d_cr_over_H"],
-                "%.1f deg" % angle if angle is not None else "-",
-                m["band_final_slip"] or last))
 
 
 def analyse(directory):
     """``geosph analyse fault_propagation DIR``: metrics, profiles and
     figures again from the output files; ``summary.json`` updated."""
     summary = merge_summary(directory, fault.analyse(directory))
-    m = summary["metrics"]
-    say(headline(summary))
-    say("contours of the accumulated plastic strain join the tip to the "
-          "surface (level: slip) %s" % ", ".join(
-              "%s: %s" % (k, "%.2f m" % v if v is not None else "never")
-              for k, v in m["d_cr_contour"].items()))
+    for line in [fault.headline(summary)] + fault.report(summary):
+        say(partial(summary) + line)
     return summary
 
 

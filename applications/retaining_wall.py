@@ -15,7 +15,6 @@ Outputs: PySPH files, ``wall_force.csv``, ``summary.json`` and figures
 (``fields.png``, ``wall_force.png``, ``band.png``).  ``geosph analyse
 retaining_wall DIR`` recomputes them from the files.
 """
-import math
 import sys
 
 import numpy as np
@@ -24,7 +23,8 @@ from geosph.run import fidelity
 from geosph.analysis import retaining_wall as rw
 from geosph.run import validate
 from geosph.core.errors import UserError
-from geosph.run.messages import partial, say
+from geosph.analysis.status import partial
+from geosph.run.messages import say
 from geosph.core.geometry import (PART_CODES, at_rest_stress, box_walls,
                                   friction_coefficient, rectangle, soil_array,
                                   wall_array, wall_layers_needed)
@@ -33,7 +33,8 @@ from geosph.run.material_options import (add_material_options,
                                          material_from)
 from geosph.run.stages import (StagedApplication, add_start_options,
                                k0_choice, merge_summary, output_schedule,
-                               run_two_stage, settle_time)
+                               run_two_stage,
+                               steps_between_outputs)
 from geosph.run.settle import add_settling_option
 
 DESCRIPTION = ("backfill behind a moving retaining wall (paper section 4): "
@@ -133,29 +134,17 @@ class RetainingWall(StagedApplication):
         k0_choice(o, self.scheme.material, o.height)
         self.scheme.dx = o.dx
 
-    def configure_scheme(self):
-        super().configure_scheme()
+    def configure_loading(self):
         o, s = self.options, self.scheme
-        dt = o.time_step or s.get_timestep()   # the step the run will take
-        if self.stage == "settle":
-            s.configure_solver(tf=settle_time(o.height, s.material),
-                               pfreq=NO_PERIODIC_OUTPUT)
+        d, v = o.wall_displacement, o.wall_velocity
+        if o.fine_until > 0:
+            at = output_schedule(d, d / o.outputs, o.fine_until) / v
+            s.configure_solver(tf=d / v, pfreq=NO_PERIODIC_OUTPUT,
+                               output_at_times=at)
         else:
-            tf = o.wall_displacement / o.wall_velocity
-            if o.fine_until > 0:
-                d = output_schedule(o.wall_displacement,
-                                    o.wall_displacement / o.outputs,
-                                    o.fine_until)
-                s.configure_solver(tf=tf, pfreq=NO_PERIODIC_OUTPUT,
-                                   output_at_times=d / o.wall_velocity)
-                return
-            # every ceil(per / dt) steps: --outputs of them reach the last
-            # step or pass it, so none lands a few steps before the final
-            # output (rounding down made a near-copy of it); the 1e-9
-            # keeps a ratio that is whole but for rounding as it is
-            per = o.wall_displacement / o.outputs / o.wall_velocity
-            every = max(1, math.ceil(per / dt - 1e-9))
-            s.configure_solver(tf=tf, pfreq=every)
+            dt = o.time_step or s.get_timestep()   # the step the run takes
+            s.configure_solver(tf=d / v, pfreq=steps_between_outputs(
+                d, o.outputs, v, dt))
 
     def geometry(self):
         """Soil and walls: the base reaches under the wall's whole travel."""
@@ -238,92 +227,29 @@ class RetainingWall(StagedApplication):
     # Results.
     def loading_params(self):
         o = self.options
-        return dict(mode=o.mode, dx=o.dx, hdx=self.scheme.hdx,
-                    wall_velocity=o.wall_velocity,
+        return dict(mode=o.mode, wall_velocity=o.wall_velocity,
                     wall_displacement=o.wall_displacement,
                     wall_friction=o.wall_friction, length=o.length,
-                    height=o.height,
-                    material=self.scheme.material.as_dict(),
-                    start="k0" if o.k0_start else "settled", k0=o.k0,
-                    init_from=self.state_record(),
-                    cfl=self.scheme.cfl, alpha=self.scheme.alpha,
-                    beta=self.scheme.beta,
-                    contact_distance=self.scheme.contact_distance,
-                    fidelity=o.fidelity,
-                    kernel_correction=self.scheme.kernel_correction)
+                    height=o.height)
 
     def finish_loading(self, stats):
-        params = self.loading_params()
+        params = self.run_params()
         self.write_params()
         summary = rw.analyse(self.output_dir, params)
         summary.update(stats)
         if self.state:
             summary["geostatic_state"] = self.state
         self.write_summary(summary)
-        self._message(headline(summary))
+        self._message(partial(summary) + rw.headline(summary))
         self._message("summary: %s" % self.output_path("summary.json"))
-
-
-def headline(summary):
-    """The run's result in one line: the band's surface angle and the
-    final wall force."""
-    m, ref = summary["metrics"], summary["references"]
-    angle = m["band_angle_surface_deg"]
-    return partial(summary) + ("band angle at the surface: %s (Arthur %.2f deg); P_n final "
-            "%.4g N/m at %.3f m" % (
-                "%.1f deg" % angle if angle is not None else
-                "no band yet (its centres chain over %.0f %% of the height)"
-                % (100 * m["band_traced_fraction_final"]),
-                ref["arthur_angle"], m["Pn_final"],
-                m["final_wall_displacement"]))
 
 
 def analyse(directory):
     """``geosph analyse retaining_wall DIR``: metrics, ``wall_force.csv``
     and figures again from the output files, ``summary.json`` updated."""
     summary = merge_summary(directory, rw.analyse(directory))
-    m = summary["metrics"]
-    ref = summary["references"]
-    say(headline(summary))
-    full = m["fully_traced_displacement"]
-    say("band deforming from the toe to the surface from %s; contours "
-          "of the accumulated plastic strain carry it to near the surface "
-          "(level: from) %s" % (
-              "%.3f m" % full if full is not None else "- (never)",
-              ", ".join("%s: %s" % (k, "%.3f m" % v if v is not None
-                                    else "never")
-                        for k, v in m["strain_traced_displacement"].items())))
-    turning = [(b["wall_displacement"], b["band_angle_deg"])
-               for b in summary["band_history"]
-               if b.get("band_angle_deg") is not None]
-    if turning:
-        say("band deforming now, angle at the surface: %.1f deg at %.3f m"
-              " to %.1f deg at %.3f m (band_angle.png)"
-              % (turning[0][1], turning[0][0], turning[-1][1],
-                 turning[-1][0]))
-    if m.get("deforming_band_to_principal_final_deg") is not None:
-        say("  at %.3f m %.1f deg from the principal stress axis nearest "
-              "the horizontal (Roscoe %.2f, Arthur %.2f, Coulomb %.2f)"
-              % (m["deforming_band_final_displacement"],
-                 m["deforming_band_to_principal_final_deg"],
-                 ref["roscoe_angle"], ref["arthur_angle"],
-                 ref["coulomb_angle"]))
-    if "kinematic_Kn_mobilised_delta" in ref:
-        say("K_n on the retained height %.3f m: %.4f (curved mechanism at "
-              "the mobilised delta %.1f deg: %.4f)" % (
-                  m["retained_height_final"], m["Kn_retained_final"],
-                  ref["kinematic_delta_deg"],
-                  ref["kinematic_Kn_mobilised_delta"]))
-    if "kinematic_Kn_flow_friction" in ref:
-        say("  (%.4f at the cone's plane-strain flow friction %.2f deg)"
-              % (ref["kinematic_Kn_flow_friction"],
-                 ref["plane_strain_friction_deg"]))
-    kind = rw.deformed_bound_name(summary["parameters"]["mode"])
-    for b in summary.get("deformed_bound", []):
-        say("at %.3f m: P_n %.4g N/m, %s (%.3f m at the wall, "
-              "delta %.1f deg) %.4g N/m, ratio %.3f"
-              % (b["wall_displacement"], b["Pn"], kind, b["wall_height"],
-                 b["delta_deg"], b["bound_Pn"], b["Pn"] / b["bound_Pn"]))
+    for line in [rw.headline(summary)] + rw.report(summary):
+        say(partial(summary) + line)
     return summary
 
 

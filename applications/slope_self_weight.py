@@ -26,7 +26,8 @@ import numpy as np
 
 from geosph.run import validate
 from geosph.run.app import GeoApplication
-from geosph.run.messages import partial, say
+from geosph.analysis.status import partial
+from geosph.run.messages import say
 from geosph.core.errors import UserError
 from geosph.core.geometry import (at_rest_stress, box_walls, rectangle,
                                   soil_array, wall_array, wall_layers_needed)

@@ -286,23 +286,21 @@ def test_particle_escaping_the_domain_stops_the_run(tmp_path):
     assert last["arrays"]["soil"].y.max() <= 4.1 + 1e-9
 
 
-def test_a_result_of_a_run_cut_short_is_marked_partial():
+def test_a_result_of_a_run_cut_short_is_marked_partial(tmp_path):
     """A run stopped by --max-steps prints its numbers as partial, as its
     summary's status says; a completed run's lines carry no mark."""
-    from geosph.cli import _load, applications_dir
-    from geosph.run.messages import partial
-    rw = _load(os.path.join(applications_dir(), "retaining_wall.py"))
-    summary = dict(metrics=dict(band_angle_surface_deg=86.2, Pn_final=1e5,
-                                final_wall_displacement=0.001,
-                                band_traced_fraction_final=0.2),
-                   references=dict(arthur_angle=53.43))
-    assert partial(summary) == "" and rw.headline(summary).startswith(
-        "band angle at the surface: 86.2 deg")
-    summary["status"] = "completed"
-    assert partial(summary) == ""
-    summary["status"] = "stopped_at_max_steps"
-    assert rw.headline(summary).startswith(
-        "partial (stopped at --max-steps): band angle at the surface")
+    from geosph.analysis.status import partial
+    assert partial({}) == "" and partial(dict(status="completed")) == ""
+    assert partial(dict(status="stopped_at_max_steps")) == \
+        "partial (stopped at --max-steps): "
+    r = geosph("run", "geostatic_column", "--dx", "0.25", "--max-steps",
+               "20", "-d", str(tmp_path / "c"))
+    assert r.returncode == 0, r.stderr
+    errors = [line for line in r.stdout.splitlines()
+              if "relative error" in line]
+    assert len(errors) == 3 and all(
+        line.startswith("geosph:   partial (stopped at --max-steps): ")
+        for line in errors), errors
 
 
 def test_solve_does_what_pysph_solve_does():

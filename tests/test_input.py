@@ -698,7 +698,7 @@ def test_slope_bad_start(tmp_path, capsys, args, needle):
 def test_headlines_say_what_a_run_found():
     """The one line a run ends with: a band not yet formed or a surface
     not yet reached is said in words, not printed as ``None``."""
-    rw = _load(os.path.join(applications_dir(), "retaining_wall.py"))
+    from geosph.analysis import fault as fp, retaining_wall as rw
     ref = dict(arthur_angle=53.43)
     m = dict(band_angle_surface_deg=None, band_traced_fraction_final=0.125,
              Pn_final=5.27e5, final_wall_displacement=0.02)
@@ -708,7 +708,6 @@ def test_headlines_say_what_a_run_found():
     m["band_angle_surface_deg"] = 52.634
     assert "52.6 deg (Arthur 53.43 deg); P_n final 5.27e+05 N/m at 0.020 m" \
         in rw.headline(dict(metrics=m, references=ref))
-    fp = _load(os.path.join(applications_dir(), "fault_propagation.py"))
     rows = [dict(slip=0.1), dict(slip=0.3)]
     m = dict(d_cr=None, d_cr_over_H=None, theta_final_deg=None,
              band_final_slip=None)

@@ -10,6 +10,7 @@ of ``"settle"`` and ``"load"``.
 """
 import argparse
 import io
+import math
 import json
 import os
 import sys
@@ -17,6 +18,7 @@ import sys
 import numpy as np
 
 from geosph.core.constants import GRAVITY
+from geosph.core.scheme import NO_PERIODIC_OUTPUT
 from geosph.run import fidelity
 from geosph.run.app import GeoApplication
 from geosph.run.folder import write_json
@@ -29,7 +31,7 @@ from geosph.run.settle import (KineticEnergySettling, check_state, load_state,
 __all__ = ["StagedApplication", "run_two_stage", "strip_options",
            "add_start_options", "k0_choice",
            "state_file", "merge_summary", "saved_state_complete",
-           "output_schedule", "settle_time"]
+           "output_schedule", "settle_time", "steps_between_outputs"]
 
 #: options that belong to one stage only and are not passed to the other
 #: (``-o``: the loading's file name, checked to be the scene's)
@@ -251,16 +253,49 @@ class StagedApplication(GeoApplication):
         """Scene, material and geometry a saved state records."""
         raise NotImplementedError
 
+    def configure_scheme(self):
+        """The settling stage ends on its kinetic energy (bounded by
+        :func:`settle_time` over the soil's ``--height``) and writes no
+        periodic output; the loading is the scene's
+        (:meth:`configure_loading`)."""
+        super().configure_scheme()
+        s = self.scheme
+        if self.stage == "settle":
+            s.configure_solver(tf=settle_time(self.options.height,
+                                              s.material),
+                               pfreq=NO_PERIODIC_OUTPUT)
+        else:
+            self.configure_loading()
+
+    def configure_loading(self):
+        """The loading stage's end time and outputs.  Override."""
+        raise NotImplementedError
+
     def loading_params(self):
-        """The settings of the loading stage (``params.json``; the
-        analysis reads them).  Override."""
+        """The scene's own settings of the loading stage (geometry,
+        loading); :meth:`run_params` adds what every loading records.
+        Override."""
         return None
 
     def run_params(self):
+        """``params.json``: the scene's loading settings with the
+        material, the numerics (the analyses rebuild the run's own), the
+        start and the preset; the settling's state metadata."""
         if self.stage == "settle":
             return dict(self.state_metadata(), stage="settle",
                         ke_ratio=self.options.ke_ratio)
-        return self.loading_params()
+        own = self.loading_params()
+        if own is None:
+            return None
+        o, s = self.options, self.scheme
+        return dict(own, dx=o.dx, hdx=s.hdx, material=s.material.as_dict(),
+                    cfl=s.cfl, alpha=s.alpha, beta=s.beta,
+                    contact_distance=s.contact_distance,
+                    kernel_correction=s.kernel_correction,
+                    artificial_stress=s.uses_artificial_stress(),
+                    start="k0" if o.k0_start else "settled", k0=o.k0,
+                    fidelity=getattr(o, "fidelity", None),
+                    init_from=self.state_record())
 
     def _resume_dir_for(self, output_dir):
         d = os.path.abspath(output_dir)
@@ -411,6 +446,17 @@ def merge_summary(directory, summary):
         json.dump(summary, f, indent=2)
     os.replace(tmp, path)
     return summary
+
+
+def steps_between_outputs(total, outputs, rate, dt):
+    """Steps between ``outputs`` evenly spaced outputs of a loading of
+    ``total`` at ``rate`` per second with step ``dt``: ``ceil(per / dt)``,
+    so that ``outputs`` of them reach the last step or pass it and none
+    lands a few steps before the final output (rounding down made a
+    near-copy of it); the 1e-9 keeps a ratio that is whole but for
+    rounding as it is."""
+    per = total / outputs / rate
+    return max(1, math.ceil(per / dt - 1e-9))
 
 
 def output_schedule(total, every, fine_until):

@@ -65,6 +65,7 @@ Surface profile
 from geosph.analysis.fault.band import (BAND_FRACTION, band_increment,
                                         joined_to_tip, marker_continuity,
                                         surface_band, tip_position)
+from geosph.analysis.fault.report import headline, report
 from geosph.analysis.fault.metrics import (analyse, load_series,
                                            read_params, references,
                                            surface_profile)
@@ -72,4 +73,4 @@ from geosph.analysis.fault.metrics import (analyse, load_series,
 __all__ = ["load_series", "read_params", "references", "tip_position",
            "band_increment", "joined_to_tip", "surface_band",
            "surface_profile", "marker_continuity", "analyse",
-           "BAND_FRACTION"]
+           "BAND_FRACTION", "headline", "report"]

@@ -102,6 +102,7 @@ from geosph.analysis.retaining_wall.forces import (G, MOBILE, WallForce,
 from geosph.analysis.retaining_wall.limits import (at_rest_force,
                                                    limit_values,
                                                    reference_delta)
+from geosph.analysis.retaining_wall.report import headline, report
 from geosph.analysis.retaining_wall.summary import analyse, output_files
 
 __all__ = ["MOBILE", "G", "WallForce", "band_centres", "band_angle",
@@ -109,4 +110,5 @@ __all__ = ["MOBILE", "G", "WallForce", "band_centres", "band_angle",
            "strain_traced", "STRAIN_LEVELS", "limit_values",
            "reference_delta", "at_rest_force", "retained_height",
            "mobilised_delta", "backfill_surface", "deformed_bound",
-           "deformed_bound_name", "analyse", "output_files"]
+           "deformed_bound_name", "analyse", "output_files", "headline",
+           "report"]
