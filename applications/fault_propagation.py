@@ -24,23 +24,16 @@ DIR`` recomputes them from the files.
 import math
 import sys
 
-
 from geosph.analysis import fault
-from geosph.run import fidelity, validate
 from geosph.core.errors import UserError
-from geosph.analysis.status import partial
-from geosph.run.messages import say
-from geosph.core.geometry import (at_rest_stress, fault_basement,
-                                  marker_layers, rectangle, soil_array,
-                                  wall_array, wall_layers_needed)
-from geosph.core.scheme import NO_PERIODIC_OUTPUT, GeoScheme
-from geosph.run.material_options import (add_material_options,
-                                         material_from,
-                                         retire_option)
-from geosph.run.stages import (StagedApplication, add_start_options,
-                               k0_choice, merge_summary, output_schedule,
-                               run_two_stage)
-from geosph.run.settle import add_settling_option
+from geosph.core.geometry import (at_rest_stress, fault_basement_for,
+                                  fault_slip_limit, marker_layers, rectangle,
+                                  soil_array, wall_array)
+from geosph.core.scheme import NO_PERIODIC_OUTPUT
+from geosph.run import validate
+from geosph.run.material_options import retire_option
+from geosph.run.stages import (StagedApplication, output_schedule,
+                               reanalyse, run_two_stage)
 
 DESCRIPTION = ("blind fault through a weak layer (paper section 5): "
                "shear band from the fault tip, critical slip, surface "
@@ -53,70 +46,59 @@ TABLE2 = dict(E=20.16e6, nu=0.3, rho=1800.0, phi=30.0, psi=0.0, c=0.0)
 HEIGHT, LENGTH = 40.0, 150.0
 
 
-def scene_options(parser):
-    """Options of the scene (shared by both stages)."""
-    parser.add_argument("--regime", choices=("extension", "contraction"),
-                        default="contraction", help="normal fault pulled "
-                        "down-dip (extension) or reverse fault pushed "
-                        "up-dip (contraction); default contraction")
-    parser.add_argument("--dip", type=float, default=30.0,
-                        help="blind fault dip theta [deg] (paper: 30, 45, "
-                        "60; default 30)")
-    add_material_options(parser, TABLE2, notes=dict(
-        c="paper: 0 or 100e3", psi="paper: 0 or 11"))
-    retire_option(parser, "--cohesion-kpa", "give --cohesion in Pa (e.g. "
-                  "--cohesion 100e3 for 100 kPa)")
-    retire_option(parser, "--dilation", "give the dilation angle as --psi "
-                  "[deg]")
-    parser.add_argument("--slip", type=float, default=None,
-                        help="final fault slip d [m] (default 12)")
-    parser.add_argument("--slip-velocity", type=float, default=0.01,
-                        dest="slip_velocity",
-                        help="hanging-wall speed V [m/s] (paper 0.01)")
-    parser.add_argument("--dx", type=float, default=1.0,
-                        help="particle spacing [m] (paper 1)")
-    parser.add_argument("--height", type=float, default=HEIGHT,
-                        help="layer height H [m] (default 40)")
-    parser.add_argument("--length", type=float, default=LENGTH,
-                        help="layer length [m] (default 150)")
-    parser.add_argument("--markers", type=int, default=8,
-                        help="number of coloured marker layers (default 8)")
-    parser.add_argument("--output-every", type=float, default=0.5,
-                        dest="output_every", help="slip between outputs "
-                        "[m] (default 0.5; five times finer up to "
-                        "--fine-until)")
-    parser.add_argument("--fine-until", type=float, default=3.0,
-                        dest="fine_until", help="slip [m] up to which "
-                        "outputs are five times finer (default 3)")
-    add_start_options(parser, "the sediment")
-    fidelity.add_option(parser, "fault_propagation")
-    add_settling_option(parser)
-
-
 class FaultPropagation(StagedApplication):
     description = DESCRIPTION
+    scene, analysis = "fault_propagation", fault
+    duration_options = ("--slip", "--slip-velocity")
     output_option = "--output-every"
 
-    def add_user_options(self, group):
-        scene_options(group)
+    material = TABLE2
+    material_notes = dict(c="paper: 0 or 100e3", psi="paper: 0 or 11")
+    soil_name = "the sediment"
+    rough_walls = ("wall",)     # the basement sticks
+    soil_outputs = ("layer",)   # the marker layers
 
-    def create_scheme(self):
-        return GeoScheme(soils=["soil"], walls=["wall"], damping=self.damping,
-                         rough_walls=["wall"])   # the basement sticks
+    def scene_options(self, parser):
+        """The scene's own options (shared by both stages)."""
+        add = parser.add_argument
+        add("--regime", choices=("extension", "contraction"),
+            default="contraction", help="normal fault pulled "
+            "down-dip (extension) or reverse fault pushed "
+            "up-dip (contraction); default contraction")
+        add("--dip", type=float, default=30.0,
+            help="blind fault dip theta [deg] (paper: 30, 45, "
+            "60; default 30)")
+        retire_option(parser, "--cohesion-kpa", "give --cohesion in Pa (e.g. "
+                      "--cohesion 100e3 for 100 kPa)")
+        retire_option(parser, "--dilation", "give the dilation angle as --psi "
+                      "[deg]")
+        add("--slip", type=float, default=None,
+            help="final fault slip d [m] (default 12)")
+        add("--slip-velocity", type=float, default=0.01,
+            help="hanging-wall speed V [m/s] (paper 0.01)")
+        add("--dx", type=float, default=1.0,
+            help="particle spacing [m] (paper 1)")
+        add("--height", type=float, default=HEIGHT,
+            help="layer height H [m] (default 40)")
+        add("--length", type=float, default=LENGTH,
+            help="layer length [m] (default 150)")
+        add("--markers", type=int, default=8,
+            help="number of coloured marker layers (default 8)")
+        add("--output-every", type=float, default=0.5,
+            dest="output_every", help="slip between outputs "
+            "[m] (default 0.5; five times finer up to "
+            "--fine-until)")
+        add("--fine-until", type=float, default=3.0,
+            dest="fine_until", help="slip [m] up to which "
+            "outputs are five times finer (default 3)")
 
-    # Material (Table 2 by default) and geometry, checked before anything
-    # runs.
-    def consume_user_options(self):
-        o = self.options
-        self.scheme.material = material_from(o)
-        if o.final_time is not None:
-            raise UserError("--tf conflicts with --slip and --slip-velocity, "
-                            "which set the duration; give those instead")
+    # Geometry and loading, checked before anything runs (the material,
+    # --tf and the start: StagedApplication).
+    def consume_scene_options(self, o):
         if o.slip is None:
             o.slip = 12.0
         validate.positive("--slip", o.slip, "m")
         validate.positive("--output-every", o.output_every, "m")
-        validate.open_fraction("--ke-ratio", o.ke_ratio)
         validate.non_negative("--fine-until", o.fine_until, "m")
         validate.at_least("--markers", o.markers, 1)
         if not 0.0 < o.dip < 90.0:
@@ -129,33 +111,14 @@ class FaultPropagation(StagedApplication):
         # the tip sits on a lattice line so each block owns whole columns
         o.x_tip = round(0.5 * o.length / o.dx) * o.dx
         if self.stage == "load":
-            self.check_slip(o)
-        k0_choice(o, self.scheme.material, o.height)
-        self.scheme.dx = o.dx
+            # the slip keeps the scene's geometry
+            limit, why = fault_slip_limit(o.slip, o.dip, o.x_tip, o.height,
+                                          o.regime == "extension")
+            if o.slip > limit:
+                raise UserError("--slip %g m %s; use --slip <= %.1f"
+                                % (o.slip, why, limit))
         validate.wall_speed("--slip-velocity", o.slip_velocity,
                             self.scheme.material)
-
-    @staticmethod
-    def check_slip(o):
-        """The slip keeps the scene's geometry: the hanging wall moves by at
-        most 80 % of its own width (contraction: towards the foot wall;
-        extension: away from it, opening its side), and in extension it
-        drops by at most the layer height (deeper, the foot wall's
-        basement would stand as a cliff over the whole layer)."""
-        a = math.radians(o.dip)
-        cos_a, sin_a = math.cos(a), math.sin(a)
-        limit = 0.8 * o.x_tip / cos_a
-        why = ("moves the hanging wall %.1f m %s, more than 80 %% of its "
-               "%.1f m" % (o.slip * cos_a, "towards the foot wall side"
-                           if o.regime == "contraction" else
-                           "away from the foot wall", o.x_tip))
-        if o.regime == "extension" and o.height / sin_a < limit:
-            limit = o.height / sin_a
-            why = ("drops the hanging wall %.1f m, more than the layer "
-                   "height %.1f m" % (o.slip * sin_a, o.height))
-        if o.slip > limit:
-            raise UserError("--slip %g m %s; use --slip <= %.1f"
-                            % (o.slip, why, limit))
 
     def configure_loading(self):
         o, s = self.options, self.scheme
@@ -177,14 +140,9 @@ class FaultPropagation(StagedApplication):
         """The basement: deep enough (and side walls high enough) for the
         whole slip of a loading run; a flat basement while settling."""
         o, s = self.options, self.scheme
-        layers = wall_layers_needed(s.hdx)
-        t = layers * o.dx
-        rise = o.slip * math.sin(math.radians(o.dip))
-        depth = t if self.stage == "settle" else rise + t + o.dx
-        depth = math.ceil(depth / o.dx - 1e-9) * o.dx
-        top = math.ceil((o.height + rise + t) / o.dx) * o.dx
-        parts = fault_basement(o.length, o.dx, layers, o.x_tip, o.dip,
-                               depth, top)
+        parts = fault_basement_for(o.length, o.height, o.dx, s.hdx, o.x_tip,
+                                   o.dip, 0.0 if self.stage == "settle"
+                                   else o.slip)
         vel = {}
         if self.stage == "load":
             vel["hangingwall"] = self.hanging_velocity()
@@ -202,12 +160,8 @@ class FaultPropagation(StagedApplication):
         pa.add_property("layer", data=marker_layers(y, o.height, o.markers))
         return pa
 
-    def state_metadata(self):
-        o = self.options
-        return dict(scene="fault_propagation",
-                    material=self.scheme.material.as_dict(),
-                    length=o.length, height=o.height, dx=o.dx,
-                    hdx=self.scheme.hdx, markers=o.markers)
+    def state_extra(self):
+        return dict(markers=self.options.markers)
 
     def create_particles(self):
         if self.stage == "load" and self.state:
@@ -215,12 +169,6 @@ class FaultPropagation(StagedApplication):
         else:
             soil = self.soil()
         return [soil, self.walls()]
-
-    def _create_particles(self, particle_factory, *args, **kw):
-        super()._create_particles(particle_factory, *args, **kw)
-        for pa in self.particles:
-            if pa.name == "soil":
-                pa.add_output_arrays(["layer"])
 
     loading_label = "fault slip [m]"
 
@@ -234,23 +182,11 @@ class FaultPropagation(StagedApplication):
                     slip_velocity=o.slip_velocity, length=o.length,
                     height=o.height, x_tip=o.x_tip, markers=o.markers)
 
-    def finish_loading(self, stats):
-        params = self.run_params()
-        self.write_params()
-        summary = fault.analyse(self.output_dir, params)
-        summary.update(stats)
-        self.write_summary(summary)
-        self._message(partial(summary) + fault.headline(summary))
-        self._message("summary: %s" % self.output_path("summary.json"))
-
 
 def analyse(directory):
     """``geosph analyse fault_propagation DIR``: metrics, profiles and
     figures again from the output files; ``summary.json`` updated."""
-    summary = merge_summary(directory, fault.analyse(directory))
-    for line in [fault.headline(summary)] + fault.report(summary):
-        say(partial(summary) + line)
-    return summary
+    return reanalyse(directory, fault)
 
 
 def main(argv=None):

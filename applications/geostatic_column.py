@@ -19,7 +19,7 @@ import sys
 
 
 from geosph.run.app import GeoApplication
-from geosph.analysis.status import partial
+from geosph.io.summary import partial
 from geosph.run import validate
 from geosph.core.geometry import (box_walls, rectangle, soil_array,
                                   wall_array, wall_layers_needed)

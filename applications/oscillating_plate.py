@@ -33,7 +33,7 @@ import numpy as np
 
 from geosph.run import validate
 from geosph.run.app import GeoApplication
-from geosph.analysis.status import partial
+from geosph.io.summary import partial
 from geosph.core.geometry import rectangle, soil_array, wall_array, \
     wall_layers_needed
 from geosph.core.scheme import NO_PERIODIC_OUTPUT, GeoScheme

@@ -17,25 +17,17 @@ retaining_wall DIR`` recomputes them from the files.
 """
 import sys
 
-import numpy as np
-
-from geosph.run import fidelity
 from geosph.analysis import retaining_wall as rw
-from geosph.run import validate
 from geosph.core.errors import UserError
-from geosph.analysis.status import partial
-from geosph.run.messages import say
-from geosph.core.geometry import (PART_CODES, at_rest_stress, box_walls,
+from geosph.core.geometry import (PART_CODES, at_rest_stress, base_start,
+                                  base_travel, box_walls,
                                   friction_coefficient, rectangle, soil_array,
                                   wall_array, wall_layers_needed)
-from geosph.core.scheme import NO_PERIODIC_OUTPUT, GeoScheme
-from geosph.run.material_options import (add_material_options,
-                                         material_from)
-from geosph.run.stages import (StagedApplication, add_start_options,
-                               k0_choice, merge_summary, output_schedule,
-                               run_two_stage,
+from geosph.core.scheme import NO_PERIODIC_OUTPUT
+from geosph.run import validate
+from geosph.run.stages import (StagedApplication, output_schedule,
+                               reanalyse, run_two_stage,
                                steps_between_outputs)
-from geosph.run.settle import add_settling_option
 
 DESCRIPTION = ("backfill behind a moving retaining wall (paper section 4): "
                "active/passive shear band, wall forces, band angle")
@@ -46,62 +38,48 @@ TABLE1 = dict(E=26e6, nu=0.3, rho=2000.0, phi=23.1, psi=10.6, c=0.0)
 HEIGHT = 5.0
 
 
-def scene_options(parser):
-    """Options of the scene (shared by both stages)."""
-    parser.add_argument("--mode", choices=("active", "passive"),
-                        default="active", help="pull (active) or push "
-                        "(passive) the wall (default active)")
-    parser.add_argument("--dx", type=float, default=0.1,
-                        help="particle spacing [m] (paper: 0.1; 0.05, 0.15)")
-    parser.add_argument("--wall-velocity", type=float, default=0.01,
-                        dest="wall_velocity",
-                        help="wall speed [m/s] (default 0.01)")
-    parser.add_argument("--wall-displacement", type=float, default=None,
-                        dest="wall_displacement",
-                        help="final wall movement [m] (default 0.16 active, "
-                        "0.8 passive)")
-    parser.add_argument("--wall-friction", default="rough",
-                        dest="wall_friction",
-                        help="'rough' (default), 'free' or a wall friction "
-                        "angle delta [deg]")
-    parser.add_argument("--length", type=float, default=None,
-                        help="backfill length [m] (default 10 active, 20 "
-                        "passive)")
-    parser.add_argument("--height", type=float, default=HEIGHT,
-                        help="backfill height H [m] (default 5)")
-    add_material_options(parser, TABLE1)
-    add_start_options(parser, "the backfill")
-    parser.add_argument("--fine-until", type=float, default=0.0,
-                        dest="fine_until", help="wall displacement [m] up "
-                        "to which outputs are five times more frequent "
-                        "(resolves onset and trace; default 0: uniform)")
-    parser.add_argument("--outputs", type=int, default=None,
-                        help="number of outputs along the wall movement, "
-                        "evenly spaced in steps, the last at its end "
-                        "(default 32)")
-    fidelity.add_option(parser, "retaining_wall")
-    add_settling_option(parser)
-
-
 class RetainingWall(StagedApplication):
     description = DESCRIPTION
+    scene, analysis = "retaining_wall", rw
+    duration_options = ("--wall-displacement", "--wall-velocity")
     output_option = "--outputs"
 
-    def add_user_options(self, group):
-        scene_options(group)
+    material = TABLE1
+    soil_name = "the backfill"
 
-    def create_scheme(self):
-        return GeoScheme(soils=["soil"], walls=["wall"], damping=self.damping)
+    def scene_options(self, parser):
+        """The scene's own options (shared by both stages)."""
+        add = parser.add_argument
+        add("--mode", choices=("active", "passive"),
+            default="active", help="pull (active) or push "
+            "(passive) the wall (default active)")
+        add("--dx", type=float, default=0.1,
+            help="particle spacing [m] (paper: 0.1; 0.05, 0.15)")
+        add("--wall-velocity", type=float, default=0.01,
+            help="wall speed [m/s] (default 0.01)")
+        add("--wall-displacement", type=float, default=None,
+            help="final wall movement [m] (default 0.16 active, "
+            "0.8 passive)")
+        add("--wall-friction", default="rough",
+            help="'rough' (default), 'free' or a wall friction "
+            "angle delta [deg]")
+        add("--length", type=float, default=None,
+            help="backfill length [m] (default 10 active, 20 "
+            "passive)")
+        add("--height", type=float, default=HEIGHT,
+            help="backfill height H [m] (default 5)")
+        add("--fine-until", type=float, default=0.0,
+            dest="fine_until", help="wall displacement [m] up "
+            "to which outputs are five times more frequent "
+            "(resolves onset and trace; default 0: uniform)")
+        add("--outputs", type=int, default=None,
+            help="number of outputs along the wall movement, "
+            "evenly spaced in steps, the last at its end "
+            "(default 32)")
 
-    # Material (Table 1 by default) and geometry, checked before anything
-    # runs.
-    def consume_user_options(self):
-        o = self.options
-        self.scheme.material = material_from(o)
-        if o.final_time is not None:
-            raise UserError("--tf conflicts with --wall-displacement and "
-                            "--wall-velocity, which set the duration; give "
-                            "those instead")
+    # Geometry and loading, checked before anything runs (the material,
+    # --tf and the start: StagedApplication).
+    def consume_scene_options(self, o):
         if o.freq is not None and o.outputs is not None:
             raise UserError("--pfreq and --outputs both set the output "
                             "interval; give only one")
@@ -116,7 +94,6 @@ class RetainingWall(StagedApplication):
                             self.scheme.material)
         validate.at_least("--outputs", o.outputs, 2)
         validate.non_negative("--fine-until", o.fine_until, "m")
-        validate.open_fraction("--ke-ratio", o.ke_ratio)
         validate.contact("--wall-friction", o.wall_friction)
         # base and static wall are rough; the mobile wall as asked
         self.scheme.rough_walls = (["wall"] if o.wall_friction in
@@ -131,8 +108,6 @@ class RetainingWall(StagedApplication):
                             "than half the backfill length %g m; use a "
                             "longer --length or a smaller displacement"
                             % (o.wall_displacement, o.length))
-        k0_choice(o, self.scheme.material, o.height)
-        self.scheme.dx = o.dx
 
     def configure_loading(self):
         o, s = self.options, self.scheme
@@ -165,13 +140,6 @@ class RetainingWall(StagedApplication):
                           contact={"left": o.wall_friction})
         return soil, wall
 
-    def state_metadata(self):
-        o = self.options
-        return dict(scene="retaining_wall",
-                    material=self.scheme.material.as_dict(),
-                    length=o.length, height=o.height, dx=o.dx,
-                    hdx=self.scheme.hdx)
-
     def create_particles(self):
         o = self.options
         if self.stage == "load" and self.state:
@@ -196,21 +164,17 @@ class RetainingWall(StagedApplication):
         """Left end of the base this run needs: under the wall's whole
         travel (active) and the wall's own layers."""
         o = self.options
-        t = wall_layers_needed(self.scheme.hdx) * o.dx
-        travel = o.wall_displacement if o.mode == "active" else 0.0
-        n_extra = int(np.ceil(travel / o.dx)) + 1
-        return -t - n_extra * o.dx
+        return base_start(o.dx, self.scheme.hdx, o.wall_displacement
+                          if o.mode == "active" else 0.0)
 
     def check_base_reach(self, wall):
         """Refuse a saved state whose base ends before this loading's
         wall travel does (it was settled for a shorter displacement)."""
         o = self.options
-        base = wall.part == PART_CODES["base"]
-        have = float(wall.x[base].min()) - 0.5 * o.dx
+        reach, have = base_travel(float(wall.x[wall.part == PART_CODES[
+            "base"]].min()), o.dx, self.scheme.hdx)
         need = self.base_x_min()
         if have > need + 1e-9 * o.dx:
-            reach = max(0.0, -have - wall_layers_needed(self.scheme.hdx)
-                        * o.dx - o.dx)
             raise UserError(
                 "--init-from %s: the base of that state reaches %.3g m "
                 "behind the wall, enough for about %.3g m of active wall "
@@ -232,25 +196,11 @@ class RetainingWall(StagedApplication):
                     wall_friction=o.wall_friction, length=o.length,
                     height=o.height)
 
-    def finish_loading(self, stats):
-        params = self.run_params()
-        self.write_params()
-        summary = rw.analyse(self.output_dir, params)
-        summary.update(stats)
-        if self.state:
-            summary["geostatic_state"] = self.state
-        self.write_summary(summary)
-        self._message(partial(summary) + rw.headline(summary))
-        self._message("summary: %s" % self.output_path("summary.json"))
-
 
 def analyse(directory):
     """``geosph analyse retaining_wall DIR``: metrics, ``wall_force.csv``
     and figures again from the output files, ``summary.json`` updated."""
-    summary = merge_summary(directory, rw.analyse(directory))
-    for line in [rw.headline(summary)] + rw.report(summary):
-        say(partial(summary) + line)
-    return summary
+    return reanalyse(directory, rw)
 
 
 def main(argv=None):

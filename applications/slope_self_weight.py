@@ -26,7 +26,7 @@ import numpy as np
 
 from geosph.run import validate
 from geosph.run.app import GeoApplication
-from geosph.analysis.status import partial
+from geosph.io.summary import partial
 from geosph.run.messages import say
 from geosph.core.errors import UserError
 from geosph.core.geometry import (at_rest_stress, box_walls, rectangle,

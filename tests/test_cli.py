@@ -289,7 +289,7 @@ def test_particle_escaping_the_domain_stops_the_run(tmp_path):
 def test_a_result_of_a_run_cut_short_is_marked_partial(tmp_path):
     """A run stopped by --max-steps prints its numbers as partial, as its
     summary's status says; a completed run's lines carry no mark."""
-    from geosph.analysis.status import partial
+    from geosph.io.summary import partial
     assert partial({}) == "" and partial(dict(status="completed")) == ""
     assert partial(dict(status="stopped_at_max_steps")) == \
         "partial (stopped at --max-steps): "

@@ -24,6 +24,22 @@ def wall_layers_needed(hdx, radius_scale=2.0):
     return int(math.ceil(radius_scale * hdx - 1e-9)) - 1
 
 
+def base_start(dx, hdx, travel):
+    """Left end [m] of a base under a wall whose face is at ``x = 0``: the
+    wall's own layers, the ``travel`` [m] the wall will move away from
+    the soil, and one particle more."""
+    layers = wall_layers_needed(hdx) * dx
+    return -layers - (int(math.ceil(travel / dx)) + 1) * dx
+
+
+def base_travel(base_x, dx, hdx):
+    """The travel a base starting at ``base_x`` [m] (its leftmost
+    particle) allows a wall behind it (the inverse of
+    :func:`base_start`)."""
+    start = base_x - 0.5 * dx
+    return max(0.0, -start - wall_layers_needed(hdx) * dx - dx), start
+
+
 def rectangle(x0, x1, y0, y1, dx):
     """Cell centres filling ``[x0, x1] x [y0, y1]`` at spacing ``dx``."""
     nx = int(round((x1 - x0) / dx))
@@ -125,6 +141,40 @@ def fault_basement(length, dx, layers, x_tip, dip_deg, depth, side_height):
     hanging = np.where(side, x > length, s > 0.0)
     return {"footwall": (x[keep & ~hanging], y[keep & ~hanging]),
             "hangingwall": (x[keep & hanging], y[keep & hanging])}
+
+
+def fault_basement_for(length, height, dx, hdx, x_tip, dip_deg, slip):
+    """:func:`fault_basement` for a layer ``length`` x ``height`` [m]
+    whose hanging wall will slip ``slip`` [m] along the fault: deep enough
+    below the layer, and its side walls high enough, for that whole slip
+    (``slip = 0``: a flat basement, as for settling)."""
+    layers = wall_layers_needed(hdx)
+    t = layers * dx
+    rise = slip * math.sin(math.radians(dip_deg))
+    depth = t if slip == 0.0 else rise + t + dx
+    depth = math.ceil(depth / dx - 1e-9) * dx
+    top = math.ceil((height + rise + t) / dx) * dx
+    return fault_basement(length, dx, layers, x_tip, dip_deg, depth, top)
+
+
+def fault_slip_limit(slip, dip_deg, x_tip, height, extension):
+    """``(limit, why)``: the largest slip [m] that keeps a fault scene's
+    geometry, and what ``slip`` beyond it would do.  The hanging wall
+    moves by at most 80 % of its own width ``x_tip`` (contraction: towards
+    the foot wall; extension: away from it, opening its side), and in
+    extension it drops by at most the layer ``height`` (deeper, the foot
+    wall's basement would stand as a cliff over the whole layer)."""
+    a = math.radians(dip_deg)
+    cos_a, sin_a = math.cos(a), math.sin(a)
+    limit = 0.8 * x_tip / cos_a
+    why = ("moves the hanging wall %.1f m %s, more than 80 %% of its %.1f m"
+           % (slip * cos_a, "away from the foot wall" if extension else
+              "towards the foot wall side", x_tip))
+    if extension and height / sin_a < limit:
+        limit = height / sin_a
+        why = ("drops the hanging wall %.1f m, more than the layer height "
+               "%.1f m" % (slip * sin_a, height))
+    return limit, why
 
 
 def marker_layers(y0, height, n):

@@ -65,6 +65,9 @@ class GeoApplication(Application):
     #: planned outputs would not fit on the disk)
     output_option = "--pfreq"
 
+    #: properties of the scene's own the soils' output files carry
+    soil_outputs = ()
+
     def initialize(self):
         self.cache_nnps = True
         self._wall_start = None
@@ -244,6 +247,9 @@ class GeoApplication(Application):
             self.safety.restart_step()
         # properties and output arrays the scheme needs, on every rank
         self.scheme.setup_properties(self.particles)
+        for pa in self.particles:
+            if pa.name in self.scheme.soils and self.soil_outputs:
+                pa.add_output_arrays(list(self.soil_outputs))
 
     def customize_output(self):
         """Write the ``pysph view`` configuration (:mod:`geosph.io.viewer`)."""

@@ -11,26 +11,30 @@ of ``"settle"`` and ``"load"``.
 import argparse
 import io
 import math
-import json
 import os
 import sys
 
 import numpy as np
 
 from geosph.core.constants import GRAVITY
-from geosph.core.scheme import NO_PERIODIC_OUTPUT
+from geosph.core.scheme import NO_PERIODIC_OUTPUT, GeoScheme
 from geosph.run import fidelity
 from geosph.run.app import GeoApplication
 from geosph.run.folder import write_json
 from geosph.run.options import resume_elsewhere, strip_options
 from geosph.core.errors import UserError
 from geosph.io.files import latest_output, other_scene
-from geosph.run.settle import (KineticEnergySettling, check_state, load_state,
+from geosph.io.summary import merge_summary, partial
+from geosph.run import validate
+from geosph.run.material_options import add_material_options, material_from
+from geosph.run.messages import say
+from geosph.run.settle import (KineticEnergySettling, add_settling_option,
+                               check_state, load_state,
                                save_state)
 
 __all__ = ["StagedApplication", "run_two_stage", "strip_options",
            "add_start_options", "k0_choice",
-           "state_file", "merge_summary", "saved_state_complete",
+           "state_file", "saved_state_complete", "reanalyse",
            "output_schedule", "settle_time", "steps_between_outputs"]
 
 #: options that belong to one stage only and are not passed to the other
@@ -233,6 +237,22 @@ class StagedApplication(GeoApplication):
     reused) and read :attr:`damping` when they build their scheme.
     """
 
+    #: the scene's name (``geosph run NAME``; its settling stage's files
+    #: are named ``geostatic``)
+    scene = None
+    #: the scene's analysis: a module with ``analyse(directory, params)``,
+    #: ``headline(summary)`` and ``report(summary)``
+    analysis = None
+    #: the options that set the loading's duration (``--tf`` is refused)
+    duration_options = ()
+    #: the material options' defaults (``E, nu, rho, phi, psi, c``: the
+    #: paper's table for the scene) and notes for their help
+    material = None
+    material_notes = None
+    #: what the start options' help calls the soil
+    soil_name = "the soil"
+    #: the wall arrays on which soil does not slip
+    rough_walls = ()
     #: damping factor ``xi`` of the settling stage (paper eq. 46)
     settling_damping = 0.1
     #: the stages read their output files (the settled state, the analysis)
@@ -250,8 +270,55 @@ class StagedApplication(GeoApplication):
         return self.settling_damping if self.stage == "settle" else 0.0
 
     def state_metadata(self):
-        """Scene, material and geometry a saved state records."""
-        raise NotImplementedError
+        """Scene, material and geometry a saved state records (what a
+        loading that reuses it must share); :meth:`state_extra` adds a
+        scene's own."""
+        o, s = self.options, self.scheme
+        return dict(scene=self.scene, material=s.material.as_dict(),
+                    length=o.length, height=o.height, dx=o.dx, hdx=s.hdx,
+                    **self.state_extra())
+
+    def state_extra(self):
+        """More a saved state of this scene must match (override)."""
+        return {}
+
+    def create_scheme(self):
+        """One soil array and one wall array (``soil``, ``wall``); the
+        settling stage damped."""
+        return GeoScheme(soils=["soil"], walls=["wall"], damping=self.damping,
+                         rough_walls=list(self.rough_walls))
+
+    def add_user_options(self, group):
+        """The scene's options (:meth:`scene_options`), then those every
+        staged scene has: the material, the start, the preset (where the
+        scene has one) and the end of the settling."""
+        self.scene_options(group)
+        add_material_options(group, self.material, self.material_notes)
+        add_start_options(group, self.soil_name)
+        if self.scene in fidelity.PRESETS:
+            fidelity.add_option(group, self.scene)
+        add_settling_option(group)
+
+    def scene_options(self, group):
+        """The scene's own options (override)."""
+
+    def consume_user_options(self):
+        """The material, the checks every staged scene shares, the scene's
+        own (:meth:`consume_scene_options`), then the start (K0 or
+        settled) and the spacing; all before any particle is made."""
+        o = self.options
+        self.scheme.material = material_from(o)
+        if o.final_time is not None:
+            raise UserError("--tf conflicts with %s, which set the duration; "
+                            "give those instead"
+                            % " and ".join(self.duration_options))
+        validate.open_fraction("--ke-ratio", o.ke_ratio)
+        self.consume_scene_options(o)
+        k0_choice(o, self.scheme.material, o.height)
+        self.scheme.dx = o.dx
+
+    def consume_scene_options(self, o):
+        """The scene's own checks of its options (override)."""
 
     def configure_scheme(self):
         """The settling stage ends on its kinetic energy (bounded by
@@ -379,7 +446,17 @@ class StagedApplication(GeoApplication):
             self.finish_loading(stats)
 
     def finish_loading(self, stats):
-        """Analyse the loading stage and write its summary (override)."""
+        """Analyse the loading stage, write its summary and print its
+        headline (rank 0)."""
+        params = self.run_params()
+        self.write_params()
+        summary = self.analysis.analyse(self.output_dir, params)
+        summary.update(stats)
+        if self.state:
+            summary["geostatic_state"] = self.state
+        self.write_summary(summary)
+        self._message(partial(summary) + self.analysis.headline(summary))
+        self._message("summary: %s" % self.output_path("summary.json"))
 
     def state_record(self):
         """The state this loading starts from, as ``params.json`` records
@@ -432,22 +509,6 @@ def _ratio(settling):
     return "%.3g" % (final / peak)
 
 
-def merge_summary(directory, summary):
-    """Update ``DIR/summary.json`` with ``summary`` (the run's counts and
-    timings are kept) after a re-analysis; returns the merged dict."""
-    path = os.path.join(directory, "summary.json")
-    if os.path.exists(path):
-        with open(path) as f:
-            old = json.load(f)
-        old.update(summary)
-        summary = old
-    tmp = path + ".tmp"
-    with open(tmp, "w") as f:
-        json.dump(summary, f, indent=2)
-    os.replace(tmp, path)
-    return summary
-
-
 def steps_between_outputs(total, outputs, rate, dt):
     """Steps between ``outputs`` evenly spaced outputs of a loading of
     ``total`` at ``rate`` per second with step ``dt``: ``ceil(per / dt)``,
@@ -457,6 +518,16 @@ def steps_between_outputs(total, outputs, rate, dt):
     rounding as it is."""
     per = total / outputs / rate
     return max(1, math.ceil(per / dt - 1e-9))
+
+
+def reanalyse(directory, analysis):
+    """``geosph analyse NAME DIR`` of a staged scene: its ``analysis``
+    module run again on the output files, ``summary.json`` updated (the
+    run's counts and timings kept), its lines printed."""
+    summary = merge_summary(directory, analysis.analyse(directory))
+    for line in [analysis.headline(summary)] + analysis.report(summary):
+        say(partial(summary) + line)
+    return summary
 
 
 def output_schedule(total, every, fine_until):
