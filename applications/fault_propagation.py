@@ -50,6 +50,7 @@ class FaultPropagation(StagedApplication):
     description = DESCRIPTION
     scene, analysis = "fault_propagation", fault
     duration_options = ("--slip", "--slip-velocity")
+    loading = ("fault slip [m]", "slip_velocity", "slip")
     output_option = "--output-every"
 
     material = TABLE2
@@ -169,11 +170,6 @@ class FaultPropagation(StagedApplication):
         else:
             soil = self.soil()
         return [soil, self.walls()]
-
-    loading_label = "fault slip [m]"
-
-    def loading_amount(self):
-        return self.options.slip_velocity, self.options.slip
 
     # Results.
     def loading_params(self):

@@ -20,9 +20,9 @@ import sys
 from geosph.analysis import retaining_wall as rw
 from geosph.core.errors import UserError
 from geosph.core.geometry import (PART_CODES, at_rest_stress, base_start,
-                                  base_travel, box_walls,
-                                  friction_coefficient, rectangle, soil_array,
-                                  wall_array, wall_layers_needed)
+                                  base_travel, box_walls, rectangle,
+                                  set_wall_part, soil_array, wall_array,
+                                  wall_layers_needed)
 from geosph.core.scheme import NO_PERIODIC_OUTPUT
 from geosph.run import validate
 from geosph.run.stages import (StagedApplication, output_schedule,
@@ -42,6 +42,7 @@ class RetainingWall(StagedApplication):
     description = DESCRIPTION
     scene, analysis = "retaining_wall", rw
     duration_options = ("--wall-displacement", "--wall-velocity")
+    loading = ("wall displacement [m]", "wall_velocity", "wall_displacement")
     output_option = "--outputs"
 
     material = TABLE1
@@ -50,32 +51,26 @@ class RetainingWall(StagedApplication):
     def scene_options(self, parser):
         """The scene's own options (shared by both stages)."""
         add = parser.add_argument
-        add("--mode", choices=("active", "passive"),
-            default="active", help="pull (active) or push "
-            "(passive) the wall (default active)")
+        add("--mode", choices=("active", "passive"), default="active",
+            help="pull (active) or push (passive) the wall")
         add("--dx", type=float, default=0.1,
             help="particle spacing [m] (paper: 0.1; 0.05, 0.15)")
         add("--wall-velocity", type=float, default=0.01,
-            help="wall speed [m/s] (default 0.01)")
+            help="wall speed [m/s]")
         add("--wall-displacement", type=float, default=None,
-            help="final wall movement [m] (default 0.16 active, "
-            "0.8 passive)")
-        add("--wall-friction", default="rough",
-            help="'rough' (default), 'free' or a wall friction "
-            "angle delta [deg]")
+            help="final wall movement [m] (default 0.16 active, 0.8 passive)")
+        add("--wall-friction", default="rough", help="'rough' (default), "
+            "'free' or a wall friction angle delta [deg]")
         add("--length", type=float, default=None,
-            help="backfill length [m] (default 10 active, 20 "
-            "passive)")
+            help="backfill length [m] (default 10 active, 20 passive)")
         add("--height", type=float, default=HEIGHT,
-            help="backfill height H [m] (default 5)")
-        add("--fine-until", type=float, default=0.0,
-            dest="fine_until", help="wall displacement [m] up "
-            "to which outputs are five times more frequent "
-            "(resolves onset and trace; default 0: uniform)")
-        add("--outputs", type=int, default=None,
-            help="number of outputs along the wall movement, "
-            "evenly spaced in steps, the last at its end "
-            "(default 32)")
+            help="backfill height H [m]")
+        add("--fine-until", type=float, default=0.0, help="wall displacement "
+            "[m] up to which outputs are five times more frequent (resolves "
+            "onset and trace; 0: uniform)")
+        add("--outputs", type=int, default=None, help="number of outputs "
+            "along the wall movement, evenly spaced in steps, the last at "
+            "its end (default 32)")
 
     # Geometry and loading, checked before anything runs (the material,
     # --tf and the start: StagedApplication).
@@ -148,16 +143,10 @@ class RetainingWall(StagedApplication):
         else:
             soil, wall = self.geometry()
         if self.stage == "load":
-            mobile = wall.part == rw.MOBILE
-            v = -o.wall_velocity if o.mode == "active" else o.wall_velocity
-            wall.uw[mobile] = v
-            wall.vw[mobile] = 0.0
             if self.state:
                 self.check_base_reach(wall)
-                # the contact of this loading, whatever the settling had
-                mu = friction_coefficient(o.wall_friction)
-                wall.mu[mobile] = mu
-                wall.slid[mobile] = 1.0 if mu == 0.0 else 0.0
+            v = -o.wall_velocity if o.mode == "active" else o.wall_velocity
+            set_wall_part(wall, rw.MOBILE, (v, 0.0), o.wall_friction)
         return [soil, wall]
 
     def base_x_min(self):
@@ -182,11 +171,6 @@ class RetainingWall(StagedApplication):
                 "again with --wall-displacement %g (the base is laid for "
                 "it)" % (self.state, -have, reach, o.wall_displacement,
                          -need, o.wall_displacement))
-
-    loading_label = "wall displacement [m]"
-
-    def loading_amount(self):
-        return self.options.wall_velocity, self.options.wall_displacement
 
     # Results.
     def loading_params(self):

@@ -260,3 +260,15 @@ def wall_array(name, parts, rho, dx, hdx=1.5, contact=None, velocity=None,
     # (two short loops over its soil neighbours), so Zoltan weighs it so
     pa.add_constant("lb_weight", WALL_LB_WEIGHT)
     return pa
+
+
+def set_wall_part(wall, part, velocity, contact):
+    """Give the particles of wall ``part`` (a :data:`PART_CODES` value)
+    the ``velocity`` ``(u, v)`` [m/s] and the ``contact`` (as
+    :func:`wall_array`'s: ``"rough"``, ``"free"`` or a friction angle)
+    of a loading, whatever they had before (a saved state's walls)."""
+    mine = wall.part == part
+    wall.uw[mine], wall.vw[mine] = velocity
+    mu = friction_coefficient(contact)
+    wall.mu[mine] = mu
+    wall.slid[mine] = 1.0 if mu == 0.0 else 0.0   # free slip slides

@@ -417,13 +417,15 @@ class StagedApplication(GeoApplication):
             self.solver.add_post_step_callback(self.settling)
         return []
 
-    #: label of the amount of loading shown in the progress lines
-    loading_label = "loading"
+    #: the loading as the progress lines show it: its label and the
+    #: options giving its rate and its total (e.g. wall speed [m/s] and
+    #: final wall movement [m])
+    loading = ("loading", None, None)
 
     def loading_amount(self):
-        """``(rate, total)`` of the loading stage (e.g. wall speed [m/s]
-        and final wall movement [m])."""
-        raise NotImplementedError
+        """``(rate, total)`` of the loading stage."""
+        _, rate, total = self.loading
+        return getattr(self.options, rate), getattr(self.options, total)
 
     def progress_quantity(self, t):
         """Live quantity of :mod:`geosph.run.progress`: the amount of loading
@@ -432,7 +434,7 @@ class StagedApplication(GeoApplication):
             return None
         rate, total = self.loading_amount()
         d = rate * t
-        return self.loading_label, d, d / total
+        return self.loading[0], d, d / total
 
     def finish(self):
         """After the solve (every rank): the settled state, or the
