@@ -31,12 +31,14 @@ import sys
 
 import numpy as np
 
+from geosph.analysis.plate import (SUPPORTS, beam_period, headline,
+                                   mode_shape, tip_summary)
+from geosph.core.geometry import (rectangle, soil_array, wall_array,
+                                  wall_layers_needed)
+from geosph.core.scheme import NO_PERIODIC_OUTPUT, GeoScheme
+from geosph.io.summary import partial
 from geosph.run import validate
 from geosph.run.app import GeoApplication
-from geosph.io.summary import partial
-from geosph.core.geometry import rectangle, soil_array, wall_array, \
-    wall_layers_needed
-from geosph.core.scheme import NO_PERIODIC_OUTPUT, GeoScheme
 from geosph.run.material_options import add_material_options, material_from
 
 DESCRIPTION = ("elastic plate clamped by a rough wall (oscillating-plate "
@@ -45,65 +47,6 @@ DESCRIPTION = ("elastic plate clamped by a rough wall (oscillating-plate "
 #: the plate's material (the material options' defaults), as PySPH's
 #: example: no friction, and a cohesion that keeps it elastic
 MATERIAL = dict(E=2e6, nu=0.3975, rho=1000.0, phi=0.0, psi=0.0, c=1e9)
-
-#: beta L of the first bending mode: clamped-free and free-free
-BETA_L = {"wall": 1.875, "embedded": 1.875, "free": 4.730}
-SUPPORTS = tuple(BETA_L)
-
-
-def beam_period(length, thickness, E, nu, rho, support="wall",
-                plane_strain=True):
-    """Euler-Bernoulli first-mode period [s] of a plate ``length`` x
-    ``thickness`` (per unit width), with ``E / (1 - nu^2)`` in plane
-    strain."""
-    Ep = E / (1.0 - nu * nu) if plane_strain else E
-    bl = BETA_L[support]
-    f = bl * bl / (2.0 * math.pi * length ** 2) * math.sqrt(
-        Ep * thickness ** 2 / (12.0 * rho))
-    return 1.0 / f
-
-
-def mode_shape(x, length, support="wall"):
-    """First bending mode at ``x`` (0 at the root, ``length`` at the tip),
-    scaled as PySPH's example scales it (about 1 at a clamped plate's tip),
-    0 for ``x < 0``."""
-    x = np.asarray(x, dtype=float)
-    if support == "free":
-        bl = BETA_L["free"]
-        k = bl / length
-        s = (math.cosh(bl) - math.cos(bl)) / (math.sinh(bl) - math.sin(bl))
-        phi = (np.cosh(k * x) + np.cos(k * x) -
-               s * (np.sinh(k * x) + np.sin(k * x)))
-        return 0.5 * phi
-    kl = BETA_L["wall"]
-    k = kl / length
-    m = math.sin(kl) + math.sinh(kl)
-    n = math.cos(kl) + math.cosh(kl)
-    q = 2.0 * (math.cos(kl) * math.sinh(kl) - math.sin(kl) * math.cosh(kl))
-    phi = (m * (np.cos(k * x) - np.cosh(k * x)) -
-           n * (np.sin(k * x) - np.sinh(k * x))) / q
-    return np.where(x > 0.0, phi, 0.0)
-
-
-def zero_crossings(t, u):
-    """Times at which ``u(t)`` changes sign (linearly interpolated)."""
-    t = np.asarray(t, dtype=float)
-    u = np.asarray(u, dtype=float)
-    s = np.signbit(u)
-    i = np.nonzero(s[1:] != s[:-1])[0]
-    return t[i] - u[i] * (t[i + 1] - t[i]) / (u[i + 1] - u[i])
-
-
-def period_from_displacement(t, u):
-    """Period of a displacement ``u(t)`` that starts at 0 (t = 0 with the
-    initial velocity): twice the mean spacing of its zero crossings, the
-    start counted; ``None`` before the first half period.  (The tip's
-    velocity carries the higher modes the start excites and crosses zero
-    more often than the fundamental does; its displacement does not.)"""
-    tc = zero_crossings(t, u)
-    if len(tc) < 1:
-        return None
-    return 2.0 * float(tc[-1]) / len(tc)
 
 
 class TipRecorder(object):
@@ -240,25 +183,13 @@ class OscillatingPlate(GeoApplication):
             w = csv.writer(f)
             w.writerow(["t", "v_tip", "uy_tip", "root_slip"])
             w.writerows(rows.tolist())
-        period = period_from_displacement(rows[:, 0], rows[:, 2])
-        theory = self.theory()
         summary = dict(scene="oscillating_plate", support=o.support,
-                       wall_contact=o.wall_contact,
-                       dx=o.dx, vf=o.vf, length=o.length,
-                       thickness=o.thickness, period_s=period,
-                       theory_period_s=theory,
-                       relative_error=(None if period is None else
-                                       period / theory - 1.0),
-                       root_slip_m=float(rows[:, 3].max()) if len(rows)
-                       else 0.0,
-                       tip_amplitude_m=float(np.abs(rows[:, 2]).max())
-                       if len(rows) else 0.0)
+                       wall_contact=o.wall_contact, dx=o.dx, vf=o.vf,
+                       length=o.length, thickness=o.thickness,
+                       **tip_summary(rows, self.theory()))
         summary.update(stats)
         self.write_summary(summary)
-        self._message("%speriod %s s (beam theory %.4g s), root slip %.3g m"
-                      % (partial(summary), "%.4g" % period if period else "-", theory,
-                         summary["root_slip_m"]))
-
+        self._message(partial(summary) + headline(summary))
 
 def main(argv=None):
     OscillatingPlate(fname="oscillating_plate").run(argv)
