@@ -32,8 +32,8 @@ from geosph.core.geometry import (at_rest_stress, fault_basement_for,
 from geosph.core.scheme import NO_PERIODIC_OUTPUT
 from geosph.run import validate
 from geosph.run.material_options import retire_option
-from geosph.run.stages import (StagedApplication, output_schedule,
-                               reanalyse, run_two_stage)
+from geosph.run.staged import StagedApplication, output_schedule, reanalyse
+from geosph.run.stages import run_two_stage
 
 DESCRIPTION = ("blind fault through a weak layer (paper section 5): "
                "shear band from the fault tip, critical slip, surface "

@@ -25,9 +25,9 @@ from geosph.core.geometry import (PART_CODES, at_rest_stress, base_start,
                                   wall_layers_needed)
 from geosph.core.scheme import NO_PERIODIC_OUTPUT
 from geosph.run import validate
-from geosph.run.stages import (StagedApplication, output_schedule,
-                               reanalyse, run_two_stage,
-                               steps_between_outputs)
+from geosph.run.staged import (StagedApplication, output_schedule,
+                               reanalyse, steps_between_outputs)
+from geosph.run.stages import run_two_stage
 
 DESCRIPTION = ("backfill behind a moving retaining wall (paper section 4): "
                "active/passive shear band, wall forces, band angle")

@@ -384,7 +384,7 @@ def test_rerun_into_the_same_folder(state):
 def test_output_schedule():
     """Five times finer up to fine_until, then regular, ending on the
     total (shared by the fault slip and the retaining wall's movement)."""
-    from geosph.run.stages import output_schedule
+    from geosph.run.staged import output_schedule
     s = output_schedule(12.0, 0.5, 3.0)
     assert np.allclose(s[:30], 0.1 * np.arange(1, 31))
     assert np.allclose(np.diff(s[29:]), 0.5) and s[-1] == pytest.approx(12)

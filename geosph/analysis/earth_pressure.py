@@ -65,6 +65,10 @@ Active bound
     for that force whatever the wall's contact law.  Rankine's stress field is
     statically admissible at a rough wall too (it puts no shear on it), so
     Rankine's ``Ka`` bounds the active force from above.
+
+Why one long module: a kinematic mechanism, its power balance and the
+search over its corners are one computation; split, the mechanism would
+be read apart from the bound it gives.
 """
 import functools
 import hashlib

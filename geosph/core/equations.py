@@ -29,6 +29,11 @@ References
    SPH", J. Comput. Phys. 110 (1994) 399-406 (boundary force, section 4).
 .. [Paper] "Fault propagation and surface rupture in geologic materials with
    a meshfree continuum method", eqs. 6-17, 22, 30-46.
+
+Why one long module: every physics term of the solver is here, one
+``Equation`` class each with its helpers, so that a reader finds any term
+by its name in one place; the length is the number of terms, not the
+length of any one of them.
 """
 from math import sqrt, fabs
 from compyle.api import declare

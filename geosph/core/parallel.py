@@ -51,6 +51,10 @@ waiting") two ranks lost 3-18 % of the CPUs to steal in the timed steps
 with MPI's waiting and 0-8 % with geosph's; their mean rate at 5,000
 and 20,000 particles was 0.98-1.23x that with MPI's waiting (the median
 ratio over the rounds of each of five interleaved runs, 34 rounds).
+
+Why one long module: the MPI halo is one mechanism -- what each group
+writes, what the ghosts need, the exchange, the waits and the skin check
+-- and each part reads the others' bookkeeping.
 """
 import inspect
 import time

@@ -36,6 +36,11 @@ across steps like the neighbour lists.
 
 Time integration is symplectic Euler with one evaluation per step
 (``v += dt a; x += dt v``; density and stress advanced with their rates).
+
+Why one long module: the scheme is one PySPH ``Scheme`` (the unit an
+application configures) with the integrator steps it uses; its length is
+the assembly of the groups each scene needs, with their MPI and GPU
+variants, in short methods.
 """
 import os
 

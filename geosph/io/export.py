@@ -35,6 +35,9 @@ the runs being plane strain).  The XDMF files say so for every field (an
 ``Information Name="units"`` element, and a ``units`` attribute on each
 HDF5 dataset); a ``.vtu`` file, whose format has no place for units,
 lists them in a comment at its top.
+
+Why one long module: the VTK and XDMF writers share the field names,
+units and the manifest of what was exported; each writer is short.
 """
 import json
 import os

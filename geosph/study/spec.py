@@ -19,6 +19,10 @@ Everything is checked here, before any case runs: the keys, the scene,
 every option against the scene's own parser (the one ``geosph run SCENE
 -h`` shows), each case's values against that parser's types and choices.
 A problem is a :class:`StudyError` whose text is one line naming it.
+
+Why one long module: the study file's schema, its cases and every check
+of them against the scene's own parser live together, so that a study is
+refused in one place before any case runs.
 """
 import argparse
 import contextlib
