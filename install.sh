@@ -62,7 +62,9 @@ if ! "$PY" -c "import mayavi, PyQt5, meshio, vtk, pyopencl" 2>/dev/null; then
     pipq mayavi PyQt5 meshio vtk pyopencl
 fi
 
-# the manual's tools (python -m sphinx -b html docs docs/_build/html)
+# the manual's tools (python -m sphinx -b html docs docs/_build/html); its
+# API page (autodoc, napoleon) and command-line page (docs/_ext) need
+# nothing more than Sphinx and geosph itself
 if ! "$PY" -c "import sphinx, furo" 2>/dev/null; then
     say "installing the manual's tools (sphinx, furo)"
     pipq sphinx furo

@@ -44,6 +44,14 @@ E_MIN = 1e5
 class DruckerPrager:
     """Elastic-perfectly-plastic Drucker-Prager material (plane strain).
 
+    Derived (attributes): ``K`` bulk and ``G`` shear modulus, ``M``
+    oedometric (constrained) modulus, ``lame`` (Lame's first parameter),
+    ``alpha_phi``, ``k_c``, ``alpha_psi``, ``sound_speed`` (eq. 38).
+
+    >>> soil = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=23.1, psi=10.6, c=0)
+    >>> round(soil.K / 1e6, 3), round(soil.G / 1e6, 3)
+    (21.667, 10.0)
+
     Parameters
     ----------
     E : Young's modulus [Pa], >= ``E_MIN`` (0.1 MPa)
@@ -52,14 +60,6 @@ class DruckerPrager:
     phi : friction angle [deg], in [0, 90)
     psi : dilation angle [deg], in [0, phi]
     c : cohesion [Pa], >= 0
-
-    Derived (attributes): ``K`` bulk and ``G`` shear modulus, ``M``
-    oedometric (constrained) modulus, ``lame`` (Lame's first parameter),
-    ``alpha_phi``, ``k_c``, ``alpha_psi``, ``sound_speed`` (eq. 38).
-
-    >>> soil = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=23.1, psi=10.6, c=0)
-    >>> round(soil.K / 1e6, 3), round(soil.G / 1e6, 3)
-    (21.667, 10.0)
     """
     E: float
     nu: float
