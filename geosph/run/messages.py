@@ -1,4 +1,4 @@
-"""geosph's own lines on the terminal: each begins with ``geosph: ``."""
+"""geosph's own lines on the terminal: each begins with ``"geosph: "``."""
 
 from geosph.run.compiles import compiles
 
