@@ -2,12 +2,11 @@
 
 A K0 start (``--k0-start``) replaces the damped settling by the stress
 state ``sigma_h = K0 sigma_v``.  Jaky's ``K0 = 1 - sin(phi)`` (0.608 for
-Table 1; ``--k0 jaky``, the only choice before 2026-12-13) is the
-geotechnical rule for normally consolidated sand; the state the settling
+Table 1; ``--k0 jaky``) is the geotechnical rule for normally consolidated sand; the state the settling
 itself produces is the material's own at-rest ratio: for Table 1's
 cohesionless soil, whose elastic ``nu/(1-nu)`` = 0.43 lies outside the
-cone, the ratio on the cone, 0.540 (``--k0 material``, the default since
-these runs).  This script runs the active retaining wall with
+cone, the ratio on the cone, 0.540 (``--k0 material``, the default,
+chosen from these runs).  This script runs the active retaining wall with
 the study's commands (``retaining_wall_tradeoff.run_case``: resumable;
 its start ``k0`` is Jaky's K0, ``k0_material`` the material's)
 at the fast loading (0.1 m/s), at dx 0.1 m and 0.05 m: settled, Jaky
@@ -15,11 +14,11 @@ and material,
 reads for each run the lateral ratio its loading starts from (the first
 output, interior particles), the band angle, ``P_n`` and the onset, and
 compares them with the settled run at the same dx and with the study's
-reference (dx 0.05 m, 0.01 m/s, settled; re-measured in
-``results/retaining_wall_refit.json``).  Writes
+reference (dx 0.05 m, 0.01 m/s, settled, measured with the band fit
+x(y) in ``results/retaining_wall_refit.json``).  Writes
 ``benchmarks/results/k0_start.json``, with the errors of the dx 0.05 m
-run from the material's K0 (the ``balanced`` preset of session 14 until
-the study's re-measurement moved it) in the form of
+run from the material's K0 (a candidate for the ``balanced`` preset;
+the preset now comes from ``retaining_wall_tradeoff.json``) in the form of
 ``retaining_wall_refit.json``.
 
     python benchmarks/k0_start.py [--out DIR] [--threads N]
@@ -96,8 +95,8 @@ def main(argv=None):
                  r["band_angle"], r["Pn_final"] / 1e3, r["onset"],
                  r["angle_error_deg"], 100 * r["Pn_error"],
                  r["particle_steps"], r["wall_time_s"]))
-    # the dx 0.05 m run from the material's K0 (the balanced preset for
-    # part of session 14) in the form of retaining_wall_refit.json
+    # the dx 0.05 m run from the material's K0 (a candidate for the
+    # balanced preset) in the form of retaining_wall_refit.json
     b = by[(0.05, "k0_material")]
     tol = refit["tolerance"]
     e = {k: b[k] for k in ("angle_error_deg", "Pn_error",

@@ -31,8 +31,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 #: (dx [m], wall speed [m/s]) of the runs made here
 RUNS = ((0.25, 0.05), (0.2, 0.05), (0.15, 0.05))
 #: the backfill of a dx that does not divide the default 20 m x 5 m: the
-#: whole number of particles the runs of session 18 had (geosph now
-#: refuses a dx that does not divide the layer)
+#: largest whole number of particles that fits (geosph refuses a dx that
+#: does not divide the layer)
 BACKFILL = {0.15: ["--length", "19.95", "--height", "4.95"]}
 
 

@@ -1,14 +1,15 @@
 """Band angles of the retaining-wall study's key runs, re-measured with
 the band-angle fit x(y).
 
-The trade-off study (``retaining_wall_tradeoff.py``, 2026-12-12) measured
-its angles with a line fitted as y(x) to the band centres; each centre is
+The trade-off study's first table (``retaining_wall_tradeoff.py``, the
+first line of its history) measured its angles with a line fitted as y(x)
+to the band centres; each centre is
 the band's x in a slice of fixed height, so that fit was flattened by
 the centres' scatter (``geosph.analysis.retaining_wall.band_angle``).  Its output files
-were not kept.  This script reruns the four runs the fidelity presets
-stood on in session 13 -- the study's reference (dx 0.05, 0.01 m/s), the
-paper setting (dx 0.1, 0.01 m/s) and the then ``fast`` (dx 0.1, 0.1 m/s)
-and ``balanced`` (dx 0.05, 0.1 m/s, a K0 start with Jaky's K0) presets
+were not kept.  This script reruns the four runs that first table's
+presets stood on -- the study's reference (dx 0.05, 0.01 m/s), the
+paper setting (dx 0.1, 0.01 m/s) and that table's ``fast`` (dx 0.1,
+0.1 m/s) and ``balanced`` (dx 0.05, 0.1 m/s, a K0 start with Jaky's K0)
 -- with the study's own commands
 (``retaining_wall_tradeoff.run_case``: resumable, a completed case is
 not rerun; ``--paper-run DIR`` takes an existing paper-setting run, e.g.
@@ -19,8 +20,8 @@ with the current analysis, and writes
 was doing) with the study's angle, the re-measured one and ``P_n``, and
 each preset's errors against the re-measured reference and paper setting
 (the study's own ``_against``), with whether it keeps the study's
-tolerances (``fast``: 1 deg and 3 %, ``balanced``: half).  Since session
-14 the presets come from the re-measured study
+tolerances (``fast``: 1 deg and 3 %, ``balanced``: half).  The
+presets come from the study measured with the fit x(y)
 (``retaining_wall_tradeoff.py --references-from`` this file's
 reference and paper runs).
 

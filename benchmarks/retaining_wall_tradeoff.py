@@ -145,7 +145,7 @@ def main(argv=None):
     a = p.parse_args(argv)
     cases = [(dx, v, "settled") for dx in DXS for v in SPEEDS]
     cases += [(0.1, v, "k0") for v in SPEEDS] + [(0.05, 0.1, "k0")]
-    # the default K0 since 2026-12-13, the material's own, where it was run
+    # the material's own K0 (--k0 material, the default), where it was run
     cases += [(0.1, v, "k0_material") for v in SPEEDS[1:]] + [
         (0.05, 0.1, "k0_material")]
     rdx, rv = _pair(p, "--reference", a.reference)
@@ -230,8 +230,8 @@ def main(argv=None):
 
 
 def first_table():
-    """The study as first measured (2026-12-12, band fit y(x), every case
-    of the grid): the oldest entry of its history."""
+    """The study as first measured (band fit y(x), every case of the
+    grid): the oldest entry of its history."""
     first = [h["figures"] for h in results_file.read_history(
         "retaining_wall_tradeoff") if h["figures"].get("fit") != "x(y)"]
     if not first:
