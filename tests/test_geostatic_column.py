@@ -31,7 +31,7 @@ def test_column_matches_oedometer(settled):
     out, s = settled
     e = s["checks"]["relative_errors"]
     assert s["settling"]["settled"] is True
-    assert e["vertical_stress"] < 0.02          # issue: 2 % of rho g depth
+    assert e["vertical_stress"] < 0.02          # 2 % of rho g depth
     assert e["lateral_ratio"] < 0.05            # 5 % of nu / (1 - nu)
     # plane strain keeps sigma_zz: it carries the same elastic ratio
     lat = s["checks"]["lateral_ratio"]

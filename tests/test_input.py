@@ -411,8 +411,8 @@ def test_resume_with_other_settings_is_refused(tmp_path, capsys):
     # nothing written beside the run's own files
     assert sorted(os.listdir(out)) == ["params.json",
                                        "retaining_wall_00200.hdf5"]
-    # another K0 is another run; a K0 start from before --k0 (2026-12-13)
-    # recorded none and started from Jaky's, the default then
+    # another K0 is another run; a K0 start recorded before the --k0
+    # option existed has no k0: it started from Jaky's
     code, err = run_scene("retaining_wall", ["--resume", str(out), "--k0",
                                              "jaky"] + first, capsys)
     assert code == 2 and 'k0 "material" then, "jaky" now' in err, err

@@ -130,7 +130,7 @@ def test_refresh_sends_what_changed(monkeypatch):
     from geosph.core.scheme import GeoScheme
     import geosph.core.scheme
     # assemble as on two ranks (MPI may already be initialised, serially,
-    # by an earlier test of the session)
+    # by an earlier test of this pytest run)
     monkeypatch.setattr(geosph.core.scheme, "_mpi_size", lambda: 2)
     m = DruckerPrager(rho=1700.0, E=12e6, nu=0.3, phi=30.0, psi=0.0, c=0.0)
     sc = GeoScheme(["soil"], ["wall"], m, 0.1)

@@ -69,7 +69,7 @@ def test_active_force_on_retained_height_meets_kinematic_bound(active):
     angle cannot hold itself with less); the no-slip wall mobilises
     nearly phi, more than the references' 0.79 phi.  At this coarse
     setting (20 particles over H) the force sits 1.9 % below the bound
-    (measured 2026-12-13; at dx = 0.1 it is 0.4 % above, and H_r, read to
+    (at dx = 0.1 it is 0.4 % above, and H_r, read to
     about dx/4, carries about 1 % on its own there): 4 % is allowed, about
     the 2.6 % P_n moves between dx 0.2 and 0.05 in the trade-off study,
     with a margin.  The bound would be 3 % higher at the references'
@@ -418,8 +418,8 @@ def test_band_chain_passes_over_strays_but_not_a_second_band():
     """The trace's chain (geosph.analysis.retaining_wall.band_chain) on synthetic centres
     of a 30-degree band (dx 0.1, h 0.15, H 5, centres scattered by 0.05 m):
     a stray centre at the bottom (the pushed wall's toe) or in the middle is
-    passed over and the band counts as traced (chained from the lowest
-    centre, as before session 18, the toe's stray cut off the whole band);
+    passed over and the band counts as traced (a chain that had to start
+    from the lowest centre would let the toe's stray cut off the whole band);
     a band whose upper fifth is a second band 1 m away, or with three
     slices in the middle off it, is not traced."""
     from geosph.analysis.retaining_wall import band_chain, traced_fraction

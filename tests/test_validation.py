@@ -41,9 +41,9 @@ def test_active_retaining_wall_paper_resolution(active_wall):
     assert m["localisation_onset_displacement"] <= 0.02
     # the band deforms from the toe to the surface within 10 mm; a contour
     # of its accumulated plastic strain at 0.05 / 0.08 / 0.1 shows it from
-    # the toe to near the surface at 0.045 / 0.075 / 0.10 m (measured
-    # 2026-12-14 on the 2026-12-13 run), about the paper's "fully traced
-    # after 0.08 m" at 0.08
+    # the toe to near the surface at 0.045 / 0.075 / 0.10 m (a paper-setting
+    # run, benchmarks/results/band_contour_trace.json), about the paper's
+    # "fully traced after 0.08 m" at 0.08
     level = m["strain_traced_displacement"]
     assert m["fully_traced_displacement"] <= 0.0101
     assert level["0.05"] < 0.08 <= level["0.1"] * (1 + 1e-3)
@@ -86,7 +86,7 @@ def test_active_band_nearer_arthur_at_dx_005(tmp_path):
 @pytest.fixture(scope="module")
 def passive_wall(tmp_path_factory):
     """Passive wall at the paper's setting (0.01 m/s to 0.8 m, 608,000
-    steps of 10,670 particles: 96 min on 2 threads, 2026-12-13)."""
+    steps of 10,670 particles: 96 min on 2 threads)."""
     d = str(tmp_path_factory.mktemp("passive"))
     env = dict(os.environ, OMP_NUM_THREADS="2")
     r = subprocess.run([sys.executable, "-m", "geosph.cli", "run",
@@ -100,9 +100,11 @@ def passive_wall(tmp_path_factory):
 
 def test_passive_retaining_wall_paper_resolution(passive_wall):
     """The limit force and the band reaching the surface as the paper
-    describes (measured 2026-12-13: P_n 907.6 kN/m, Coulomb 909.8; the band
-    at the surface 31.8 deg, traced at 0.05 m).  As in the paper ("the
-    normal passive force slightly overshoots the NAVFAC solution", the
+    describes (a paper-setting run gave P_n 907.6 kN/m, Coulomb 909.8; the
+    band at the surface 31.8 deg, traced at 0.05 m:
+    benchmarks/results/passive_band_turn.json, band_contour_trace.json).
+    As in the paper ("the normal passive force slightly overshoots the
+    NAVFAC solution", the
     wedge growing as the surface heaves) P_n at 0.8 m lies above the
     small-deformation limit of the level backfill (the limit-analysis
     upper bound, 831.3 kN/m, reached at 0.3 m), and below 1.05 times
@@ -123,8 +125,9 @@ def test_passive_retaining_wall_paper_resolution(passive_wall):
     # the pushed wall needs about twice the pulled wall's movement for a
     # contour of the band's strain to show it from the toe to near the
     # surface (0.05 / 0.08 / 0.1 at 0.10 / 0.15 / 0.20 m against 0.045 /
-    # 0.075 / 0.10 m, measured 2026-12-14 on the 2026-12-13 runs; outputs
-    # every 25 mm after 0.1 m); the 0.5 contour arrives at 0.525 m, before
+    # 0.075 / 0.10 m in the paper-setting runs of
+    # benchmarks/results/band_contour_trace.json; outputs every 25 mm
+    # after 0.1 m); the 0.5 contour arrives at 0.525 m, before
     # the paper's 0.65 m
     level = m["strain_traced_displacement"]
     assert 0.08 < level["0.05"] < 0.13 and 0.15 < level["0.1"] < 0.25
@@ -134,7 +137,8 @@ def test_passive_retaining_wall_paper_resolution(passive_wall):
 def test_passive_deforming_band_turns(passive_wall):
     """The band deforming at each output turns from near Roscoe towards
     Coulomb and past it as the wedge heaves (the paper's order for the
-    fault's band).  Measured on the 2026-12-13 run (recomputed): medians
+    fault's band).  The paper-setting run of
+    benchmarks/results/passive_band_turn.json gives medians
     37.8 deg over the first third of the traced outputs (0.055-0.15 m),
     30.0 over the last (0.525-0.8 m), 28.6 at 0.8 m; Arthur's 36.58 passed
     at about 0.16 m, Coulomb's 33.45 at about 0.28 m."""
@@ -228,8 +232,8 @@ def test_fault_contraction_30_contour_reaches_surface_later(contraction_30):
     reaches the surface no sooner than 1.6 m at any level: the 0.001
     contour joins the tip to the surface at 1.6-1.7 m, 0.01 at 2.1 m (dx
     1 m at 0.1 m/s and at the paper's 0.01 m/s; d_cr 1.9 and 2.0 m;
-    measured 2026-12-14 on the stored trade-off runs), so the paper's
-    1.0 m is not a matter of reading such a figure."""
+    read from the runs of ``benchmarks/fault_study.py tradeoff``), so the
+    paper's 1.0 m is not a matter of reading such a figure."""
     m = contraction_30["metrics"]
     assert m["d_cr_contour"]["0.01"] >= m["d_cr"]
     assert m["d_cr_contour"]["0.001"] > 1.0 + 3 * m["d_cr_resolution"]

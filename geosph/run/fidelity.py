@@ -93,7 +93,7 @@ PRESETS = {
     # study: benchmarks/fault_study.py tradeoff (the 30-degree reverse
     # fault to 4 m of slip; tolerances: d_cr within max(0.25 m, 25 %), mean
     # surface angle within 5 deg, final profile within 1 % of H); the
-    # reference is the paper's setting, dx = 1 m at 0.01 m/s (2026-12-13).
+    # reference is the paper's setting, dx = 1 m at 0.01 m/s.
     # fast: the fastest setting inside the tolerances; balanced: the
     # fastest at the paper's resolution inside them
     "fault_propagation": {

@@ -200,7 +200,9 @@ class RunFolder:
         with open(path) as f:
             then = json.load(f)
         if then.get("start") == "k0" and "k0" not in then:
-            then["k0"] = "jaky"     # the only K0 before --k0 (2026-12-13)
+            # a run recorded before the --k0 option existed has no k0:
+            # it started from Jaky's
+            then["k0"] = "jaky"
         diff = ["%s %s then, %s now" % (k, json.dumps(then.get(k)),
                                         json.dumps(now.get(k)))
                 for k in sorted(set(then) | set(now))
