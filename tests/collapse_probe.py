@@ -30,19 +30,12 @@ from geosph.core.geometry import (box_walls, rectangle, soil_array,
                                   wall_array, wall_layers_needed)
 from geosph.core.materials import DruckerPrager
 from geosph.core.scheme import GeoScheme
+from support import StepProbe
 
 G = 9.81
 
 
-class Probe:
-    def __init__(self, app, every):
-        self.app, self.every, self.rows = app, every, []
-
-    def __call__(self, solver):
-        if (solver.count + 1) % self.every:
-            return
-        self.rows.append(self.row(solver.count + 1, solver.t + solver.dt))
-
+class Probe(StepProbe):
     def row(self, step, t):
         app, o = self.app, self.app.options
         soil, wall = app.particles

@@ -17,6 +17,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(HERE), "applications"))
 import geostatic_column as gc  # noqa: E402
+from support import StepProbe  # noqa: E402
 
 G = 9.81
 
@@ -42,13 +43,8 @@ def yield_values(pa, mat):
     return ns + mat.alpha_phi * I1 - mat.k_c, np.maximum(scale, 1.0)
 
 
-class Probe:
-    def __init__(self, app, every):
-        self.app, self.every, self.rows = app, every, []
-
-    def __call__(self, solver):
-        if (solver.count + 1) % self.every:
-            return
+class Probe(StepProbe):
+    def row(self, step, t):
         app, mat = self.app, self.app.scheme.material
         soil = [pa for pa in app.particles if pa.name == "soil"][0]
         o = app.options
@@ -58,8 +54,8 @@ class Probe:
         # (faces x = 0, x = width, y = 0), in units of dx
         pen = max(float(-soil.x.min()), float(soil.x.max() - o.width),
                   float(-soil.y.min())) / o.dx
-        self.rows.append(dict(
-            step=solver.count + 1, t=solver.t + solver.dt, ke=ke,
+        return dict(
+            step=step, t=t, ke=ke,
             elastic=elastic_energy(soil, mat),
             grav=float(np.sum(soil.m * G * soil.y)),
             f_max=float(np.max(F / scale)),
@@ -72,7 +68,7 @@ class Probe:
             penetration=pen, mass=float(soil.m.sum()),
             count=int(soil.get_number_of_particles()),
             speed=float(np.sqrt(
-                (soil.u ** 2 + soil.v ** 2).max()))))
+                (soil.u ** 2 + soil.v ** 2).max())))
 
     def write(self):
         with open(self.app.output_path("probe.json"), "w") as f:

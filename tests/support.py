@@ -13,3 +13,19 @@ def mpirun(ranks):
                     "openmpi-bin libopenmpi-dev; install.sh does)")
     return ["mpirun", "--allow-run-as-root", "--oversubscribe", "-np",
             str(ranks)]
+
+
+class StepProbe:
+    """Post-step callback of the probe scenes: every ``every`` steps a row
+    (``self.row(step, t)``, of the state after the step) in ``rows``."""
+
+    def __init__(self, app, every):
+        self.app, self.every, self.rows = app, every, []
+
+    def __call__(self, solver):
+        if (solver.count + 1) % self.every:
+            return
+        self.rows.append(self.row(solver.count + 1, solver.t + solver.dt))
+
+    def row(self, step, t):
+        raise NotImplementedError
