@@ -142,8 +142,7 @@ class FaultPropagation(StagedApplication):
         whole slip of a loading run; a flat basement while settling."""
         o, s = self.options, self.scheme
         parts = fault_basement_for(o.length, o.height, o.dx, s.hdx, o.x_tip,
-                                   o.dip, 0.0 if self.stage == "settle"
-                                   else o.slip)
+                                   o.dip, o.slip, flat=self.stage == "settle")
         vel = {}
         if self.stage == "load":
             vel["hangingwall"] = self.hanging_velocity()

@@ -143,15 +143,17 @@ def fault_basement(length, dx, layers, x_tip, dip_deg, depth, side_height):
             "hangingwall": (x[keep & hanging], y[keep & hanging])}
 
 
-def fault_basement_for(length, height, dx, hdx, x_tip, dip_deg, slip):
+def fault_basement_for(length, height, dx, hdx, x_tip, dip_deg, slip,
+                       flat=False):
     """:func:`fault_basement` for a layer ``length`` x ``height`` [m]
     whose hanging wall will slip ``slip`` [m] along the fault: deep enough
     below the layer, and its side walls high enough, for that whole slip
-    (``slip = 0``: a flat basement, as for settling)."""
+    (``flat``: the basement one wall thick, as for settling, with the
+    side walls as high)."""
     layers = wall_layers_needed(hdx)
     t = layers * dx
     rise = slip * math.sin(math.radians(dip_deg))
-    depth = t if slip == 0.0 else rise + t + dx
+    depth = t if flat else rise + t + dx
     depth = math.ceil(depth / dx - 1e-9) * dx
     top = math.ceil((height + rise + t) / dx) * dx
     return fault_basement(length, dx, layers, x_tip, dip_deg, depth, top)
