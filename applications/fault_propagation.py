@@ -102,9 +102,7 @@ class FaultPropagation(StagedApplication):
         validate.positive("--output-every", o.output_every, "m")
         validate.non_negative("--fine-until", o.fine_until, "m")
         validate.at_least("--markers", o.markers, 1)
-        if not 0.0 < o.dip < 90.0:
-            raise UserError("--dip %g is invalid; valid: 0 < dip < 90 deg"
-                            % o.dip)
+        validate.inclination("--dip", o.dip)
         o.length = validate.particles_across("--length", o.length, o.dx,
                                              minimum=20) * o.dx
         o.height = validate.particles_across("--height", o.height, o.dx,

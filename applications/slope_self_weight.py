@@ -23,7 +23,6 @@ import numpy as np
 
 from geosph.analysis import slope
 from geosph.analysis.slope import is_crest, slope_surface
-from geosph.core.errors import UserError
 from geosph.core.geometry import (at_rest_stress, box_walls, rectangle,
                                   soil_array, wall_array, wall_layers_needed)
 from geosph.core.scheme import GeoScheme
@@ -66,9 +65,7 @@ class SlopeSelfWeight(GeoApplication):
 
     def consume_user_options(self):
         o = self.options
-        if not 0.0 < o.angle < 90.0:
-            raise UserError("--angle %g is invalid; valid: 0 < angle < 90 "
-                            "degrees" % o.angle)
+        validate.inclination("--angle", o.angle)
         o.height = validate.particles_across("--height", o.height, o.dx,
                                              minimum=5) * o.dx
         o.crest = validate.particles_across("--crest", o.crest, o.dx,

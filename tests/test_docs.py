@@ -1,9 +1,11 @@
 """The manual's generated pages: the command-line reference lists every
 scene and every option each command's parser accepts; the API reference's
 docstring reader turns geosph's ``name : description`` parameter lines
-into numpy style.  Nothing here builds the manual."""
+into numpy style; the example scene the manual builds runs.  Nothing here
+builds the manual."""
 import argparse
 import importlib.util
+import json
 import os
 import re
 
@@ -106,3 +108,33 @@ def test_parameter_lines_become_numpy_fields():
                      "material", "    the soil; a scene",
                      "    sets it itself", "dx", "    spacing [m]", "",
                      "Other text : not a parameter"]
+
+
+def test_the_manuals_example_scene_runs(tmp_path):
+    """docs/examples/cut_slope.py, the scene "Write your own scene" builds
+    block by block, is a scene as it stands: listed, run, refused."""
+    import subprocess
+    import sys
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env = dict(os.environ, GEOSPH_APPS=os.path.join(root, "docs",
+                                                    "examples"),
+               OMP_NUM_THREADS="1")
+    cmd = [sys.executable, "-m", "geosph.cli"]
+    r = subprocess.run(cmd + ["list"], capture_output=True, text=True,
+                       env=env, cwd=root)
+    assert "cut_slope" in r.stdout, r.stdout
+    out = tmp_path / "run"
+    r = subprocess.run(cmd + ["run", "cut_slope", "--dx", "0.2",
+                              "--max-steps", "20", "-d", str(out)],
+                       capture_output=True, text=True, env=env, cwd=root,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr
+    with open(out / "summary.json") as f:
+        s = json.load(f)
+    assert s["scene"] == "cut_slope" and s["steps"] == 20
+    r = subprocess.run(cmd + ["run", "cut_slope", "--angle", "95", "-d",
+                              str(tmp_path / "bad")], capture_output=True,
+                       text=True, env=env, cwd=root)
+    assert r.returncode == 2 and r.stderr == (
+        "geosph: error: --angle 95 is invalid; valid: 0 < angle < 90 "
+        "degrees\n")

@@ -90,6 +90,16 @@ def at_least(name, value, minimum, unit=""):
     return value
 
 
+def inclination(name, value):
+    """An angle from the horizontal strictly between 0 and 90 degrees (a
+    slope, a fault dip)."""
+    v = _number(name, value)
+    if not 0.0 < v < 90.0:
+        raise UserError("%s %g is invalid; valid: 0 < %s < 90 degrees"
+                        % (name, v, name.lstrip("-")))
+    return v
+
+
 def open_fraction(name, value):
     """``0 < value < 1``."""
     v = _number(name, value)
