@@ -18,7 +18,7 @@ small velocity field so the arithmetic is not all zeros.
 Two modes:
 
 * driver (default, ``python benchmarks/throughput.py [--steps N]
-  [--repeats R] [--groups main,variants,scaling] [--wait-idle S]
+  [--repeats R] [--groups main,variants,scaling,load] [--wait-idle S]
   [--json PATH]``): compiles every configuration once, then runs each as
   its own subprocess, in ``R`` interleaved rounds (the fastest of each
   counts), collects the JSON each writes, prints a table, writes the
@@ -32,7 +32,10 @@ Two modes:
   every step), PySPH's elastic scheme serial / 2 threads, two serial
   runs side by side and the lock-step job of ``lockstep.py`` with 1 and 2
   threads at 5k and 20k (the machine's ceilings for two independent and
-  for two synchronised streams of work); ``variants`` --
+  for two synchronised streams of work); ``load`` -- serial, 2 threads
+  and the threads geosph chooses (``OMP_NUM_THREADS`` unset), each with
+  one CPU-bound process the driver starts beside it, and the chosen
+  threads on the idle machine; ``variants`` --
   kernel correction off, artificial stress on; ``scaling`` -- serial at
   80k and 320k particles (with the 5k and 20k of ``main``: the scaling
   table, with peak memory and bytes per particle).  Every run records
@@ -405,10 +408,14 @@ def run_single(argv):
 # Driver
 # ---------------------------------------------------------------------------
 def _cfg(key, label, scheme="geosph", threads=1, openmp=False, ranks=1,
-         extra=(), scale=1, group="main", copies=1):
+         extra=(), scale=1, group="main", copies=1, competitor=False):
+    """A configuration; ``threads=None``: ``OMP_NUM_THREADS`` unset, so
+    geosph chooses the thread count (geosph.run.threads);
+    ``competitor``: one CPU-bound process runs beside it, started and
+    stopped by the driver."""
     return dict(key=key, label=label, scheme=scheme, threads=threads,
                 openmp=openmp, ranks=ranks, extra=list(extra), scale=scale,
-                group=group, copies=copies)
+                group=group, copies=copies, competitor=competitor)
 
 
 def _configs(ranks):
@@ -469,6 +476,19 @@ def _configs(ranks):
              "MPI's waiting" % ranks, ranks=ranks, scale=2,
              extra=["--mpi-wait", "poll"], group="variants"),
     ]
+    # a machine that is not idle: one other CPU-bound process beside the
+    # run (a second case of a study, a compile), and the threads geosph
+    # chooses from the cores free, idle and beside it
+    load = dict(group="load", competitor=True)
+    c += [
+        _cfg("load_serial", "geosph serial, 1 other process", **load),
+        _cfg("load_omp2", "geosph 2 threads, 1 other process", threads=2,
+             openmp=True, **load),
+        _cfg("load_omp_auto", "geosph --openmp (threads chosen), 1 other",
+             threads=None, openmp=True, **load),
+        _cfg("idle_omp_auto", "geosph --openmp (threads chosen), idle",
+             threads=None, openmp=True, group="load"),
+    ]
     # 5k and 20k serial are in "main"
     for k in (4, 8):
         c.append(_cfg("scaling_%dk" % (5 * k * k), "geosph serial, %dk"
@@ -523,15 +543,32 @@ def _children_cpu_s():
     return r.ru_utime + r.ru_stime
 
 
-def _run(cmd, threads, timeout):
+#: the competing process of the ``load`` group: one core kept busy
+COMPETITOR = [sys.executable, "-c", "while True: pass"]
+
+
+def _run(cmd, threads, timeout, competitor=False):
     """Run ``cmd``; returns (rc, stdout, stderr, wall, foreign, steal),
     where ``foreign`` is the CPU used by other processes during the run and
     ``steal`` the CPU time the hypervisor took from this VM, both as
     fractions of all CPUs over the run (load checks: close to 0 on a
-    quiet machine)."""
+    quiet machine; with ``competitor`` the competing process counts as
+    foreign load).  ``threads=None`` leaves ``OMP_NUM_THREADS`` unset."""
     env = dict(os.environ)
-    env["OMP_NUM_THREADS"] = str(threads)
+    env.pop("OMP_NUM_THREADS", None)
+    if threads is not None:
+        env["OMP_NUM_THREADS"] = str(threads)
     env.setdefault("PYTHONPATH", ROOT)
+    rival = subprocess.Popen(COMPETITOR) if competitor else None
+    try:
+        return _timed_run(cmd, env, timeout)
+    finally:
+        if rival is not None:
+            rival.kill()
+            rival.wait()
+
+
+def _timed_run(cmd, env, timeout):
     (b0, s0), c0 = _proc_stat_busy_s(), _children_cpu_s()
     t0 = time.time()
     try:
@@ -622,14 +659,17 @@ def _run_config(cfg, a, tmp, tries):
     print("running %-36s ..." % cfg["label"], end="", flush=True)
     if cfg.get("copies", 1) > 1:
         return _run_copies(cfg, a, tmp, tries, busy)
-    rc, out, err, dur, foreign, steal = _run(cmd, cfg["threads"], a.timeout)
+    rc, out, err, dur, foreign, steal = _run(cmd, cfg["threads"], a.timeout,
+                                             cfg.get("competitor", False))
     if rc == 0 and os.path.exists(res_path):
         with open(res_path) as f:
             res = json.load(f)
         res["cpu_busy_before"] = busy
         res["foreign_cpu_during"] = foreign
         res["steal_during"] = steal
-        res["disturbed"] = (foreign or 0.0) > 0.1
+        # the load group's own competitor is the load it measures
+        res["disturbed"] = (foreign or 0.0) > (
+            0.6 if cfg.get("competitor") else 0.1)
         print(" %6.2f s timed, %.4g p-steps/s, %.4g per CPU-s, at the "
               "median step %.4g, %d steps > 3x median, steal %.0f%% "
               "(%.0f%% in the timed steps)%s"
@@ -720,9 +760,9 @@ def run_driver(argv):
                    help="before each timed run wait up to this many seconds "
                    "for other load to go away (default 600; 0 on a shared "
                    "machine)")
-    p.add_argument("--groups", default="main,variants,scaling",
+    p.add_argument("--groups", default="main,variants,scaling,load",
                    help="configuration groups to run (default all: "
-                   "main,variants,scaling)")
+                   "main,variants,scaling,load)")
     p.add_argument("--only", default=None,
                    help="comma-separated config keys to run")
     a = p.parse_args(argv)
@@ -873,6 +913,12 @@ def run_driver(argv):
     def share(x, y):
         return s_[x] / s_[y] if s_[x] and s_[y] else None
 
+    # a machine that is not idle (the load group)
+    summary.update(
+        loaded_openmp2_over_serial=ratio("load_omp2", "load_serial"),
+        loaded_openmp_chosen_over_serial=ratio("load_omp_auto",
+                                               "load_serial"),
+        idle_openmp_chosen_speedup=ratio("idle_omp_auto", "geosph_serial"))
     summary.update(
         geosph_openmp2_share_of_lockstep_ceiling=share(
             "geosph_openmp2_speedup", "machine_lockstep_ceiling"),
@@ -897,7 +943,15 @@ def run_driver(argv):
         openmp_speedup_at_least_1_7=None if s_["geosph_openmp2_speedup"]
         is None else s_["geosph_openmp2_speedup"] >= 1.7,
         mpi2_20k_at_least_1_6=None if s_["geosph_mpi_speedup_20k"] is None
-        else s_["geosph_mpi_speedup_20k"] >= 1.6)
+        else s_["geosph_mpi_speedup_20k"] >= 1.6,
+        # --openmp as geosph runs it: 1.7x serial when idle, and no slower
+        # than 0.95x serial beside one other CPU-bound process
+        openmp_idle_at_least_1_7=None
+        if s_["idle_openmp_chosen_speedup"] is None
+        else s_["idle_openmp_chosen_speedup"] >= 1.7,
+        openmp_loaded_at_least_0_95=None
+        if s_["loaded_openmp_chosen_over_serial"] is None
+        else s_["loaded_openmp_chosen_over_serial"] >= 0.95)
     # the same two ratios between the VM's stalls (benchmarks/README.md,
     # section 3); the targets above count the stalls
     summary["targets_at_the_median_step"] = dict(

@@ -100,3 +100,46 @@ def test_the_wall_force_uses_the_runs_numerics():
     s = GeoScheme(["soil"], ["wall"], mat, 0.1)
     assert (old.alpha, old.beta, old.contact_distance) == (
         s.alpha, s.beta, s.contact_distance)
+
+
+def test_free_cores_leave_one_core_per_busy_process():
+    from geosph.run.threads import free_cores
+    # 2 cores, 10 s: this run used 20 CPU-s, nothing else
+    assert free_cores(busy=20.0, own=20.0, wall=10.0, cores=2) == 2
+    # one other CPU-bound process (10 CPU-s of it), however this run fared
+    assert free_cores(busy=20.0, own=10.0, wall=10.0, cores=2) == 1
+    assert free_cores(busy=16.0, own=9.0, wall=10.0, cores=2) == 1
+    # a little background (a tenth of a core) takes no core
+    assert free_cores(busy=21.0, own=20.0, wall=10.0, cores=2) == 2
+    # at least one core stays, however busy the machine
+    assert free_cores(busy=40.0, own=2.0, wall=10.0, cores=2) == 1
+
+
+def test_the_thread_count_follows_the_load():
+    """Fewer threads when another process takes a core, back when it goes;
+    every change asked of OpenMP and recorded."""
+    from geosph.run.threads import ThreadCount
+    asked = []
+    lib = SimpleNamespace(omp_set_num_threads=asked.append)
+    t = [0.0]
+    busy, own = [0.0], [0.0]
+    tc = ThreadCount(2, lib=lib, clock=lambda: t[0], busy=lambda: busy[0],
+                     own=lambda: own[0])
+
+    def after(seconds, others, mine, count):
+        t[0] += seconds
+        busy[0] += (others + mine) * seconds
+        own[0] += mine * seconds
+        tc(SimpleNamespace(count=count))
+
+    after(0.0, 0.0, 0.0, 1)         # the first look only starts the clock
+    after(3.0, 0.0, 2.0, 10)        # idle: 2 threads stay
+    assert asked == [] and tc.threads == 2
+    after(3.0, 1.0, 1.0, 20)        # one process beside: 1 thread
+    assert asked == [1] and tc.changes == [(20, 1)]
+    after(1.0, 0.0, 1.0, 25)        # too soon to look again
+    assert asked == [1]
+    after(3.0, 0.0, 1.0, 30)        # it went: 2 threads again, no more
+    assert asked == [1, 2] and tc.changes == [(20, 1), (30, 2)]
+    after(3.0, 0.0, 2.0, 40)
+    assert asked == [1, 2] and tc.threads == tc.most == 2

@@ -31,6 +31,7 @@ from geosph.run.progress import attach_progress
 from geosph.run.restart import Interrupted
 from geosph.run.safety import SafeRun
 from geosph.run.statistics import run_statistics
+from geosph.run.threads import ThreadCount
 
 __all__ = ["GeoApplication"]
 
@@ -101,10 +102,6 @@ class GeoApplication(Application):
         recorded (override)."""
         return None
 
-    def write_params(self):
-        """``params.json`` of this run (rank 0, before the solve)."""
-        self.folder.write_params()
-
     def check_run_options(self, o):
         """PySPH's run options and the output folder (before any work)."""
         check_run_options(self, o)
@@ -131,7 +128,7 @@ class GeoApplication(Application):
             self.safety.prepare()
         except (UserError, ValueError) as e:
             self._fail(e)
-        self.write_params()
+        self.folder.write_params()
         # the run's step (the solver's own shrinks to land on output times
         # and on the final time)
         self._step_dt = float(self.solver.dt)
@@ -217,6 +214,9 @@ class GeoApplication(Application):
                                    box=self.domain_box())
             self.solver.add_post_step_callback(self._guard)
             self._progress = attach_progress(self)
+            self._threads = ThreadCount.wanted(self)
+            if self._threads is not None:
+                self.solver.add_post_step_callback(self._threads)
 
     def _setup_parallel_manager_and_initial_load_balance(self):
         super()._setup_parallel_manager_and_initial_load_balance()

@@ -309,7 +309,7 @@ class StagedApplication(GeoApplication):
         """Analyse the loading stage, write its summary and print its
         headline (rank 0)."""
         params = self.run_params()
-        self.write_params()
+        self.folder.write_params()
         summary = self.analysis.analyse(self.output_dir, params)
         summary.update(stats)
         if self.state:

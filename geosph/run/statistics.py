@@ -42,4 +42,8 @@ def run_statistics(app):
                omp_threads=(int(os.environ.get("OMP_NUM_THREADS", 0))
                             or os.cpu_count()) if get_config().use_openmp
                else 1)
+    threads = getattr(app, "_threads", None)
+    if threads is not None:     # chosen from the cores free (run.threads)
+        out.update(omp_threads=threads.most,
+                   omp_thread_changes=threads.changes)
     return out
