@@ -133,6 +133,10 @@ def test_the_thread_count_follows_the_load():
         tc(SimpleNamespace(count=count))
 
     after(0.0, 0.0, 0.0, 1)         # the first look only starts the clock
+    after(0.2, 0.0, 2.0, 5)         # too soon for the first look
+    assert tc._looked is False
+    after(0.4, 0.0, 2.0, 8)         # the first, after half a second
+    assert tc._looked is True
     after(3.0, 0.0, 2.0, 10)        # idle: 2 threads stay
     assert asked == [] and tc.threads == 2
     after(3.0, 1.0, 1.0, 20)        # one process beside: 1 thread

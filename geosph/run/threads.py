@@ -64,8 +64,10 @@ class ThreadCount:
     OpenMP thread count for the cores the other processes leave free
     (between 1 and ``threads``, the count the run started with)."""
 
-    #: wall-clock seconds between two looks at the machine's load
+    #: wall-clock seconds between two looks at the machine's load, and
+    #: before the first (soon: a busy machine costs most at its start)
     every_s = 2.0
+    first_s = 0.5
 
     def __init__(self, threads, lib=None, clock=time.time,
                  busy=cpu_busy_s, own=own_cpu_s):
@@ -74,6 +76,7 @@ class ThreadCount:
         self.clock, self.busy, self.own = clock, busy, own
         self.changes = []
         self._last = None
+        self._looked = False
 
     def __call__(self, solver):
         now = self.clock()
@@ -81,8 +84,9 @@ class ThreadCount:
             self._last = (now, self.busy(), self.own())
             return
         t0, b0, o0 = self._last
-        if now - t0 < self.every_s:
+        if now - t0 < (self.first_s if not self._looked else self.every_s):
             return
+        self._looked = True
         b1, o1 = self.busy(), self.own()
         self._last = (now, b1, o1)
         if b0 is None or b1 is None or self.lib is None:
