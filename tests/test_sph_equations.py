@@ -285,8 +285,9 @@ def test_scheme_assembles_only_what_is_needed():
     off = GeoScheme(["soil"], ["wall"], MAT, dx=0.1, kernel_correction=False)
     assert correcting(off) == [False]
     # the wall contact with walls only, after the stress terms
-    assert "WallContact" in base
-    assert "WallContact" not in names(GeoScheme(["soil"], [], MAT, dx=0.1))
+    assert "MaterialWallContact" in base
+    assert "MaterialWallContact" not in names(
+        GeoScheme(["soil"], [], MAT, dx=0.1))
     # one process: kinematics, walls only, momentum (MPI: test_parallel)
     groups = GeoScheme(["soil"], ["wall"], MAT, dx=0.1).get_equations()
     assert [g.real for g in groups] == [False, False, True]

@@ -279,6 +279,12 @@ class DruckerPragerStress(Equation):
     update ``F <= 0`` up to round-off.  Accumulates
     ``eps_acc_p += ||d eps_p||`` and ``eps_vol += dt tr(d)``.
 
+    The material constants are the particle's own (properties ``K``,
+    ``G``, ``alpha_phi``, ``k_c``, ``alpha_psi``:
+    :data:`geosph.core.particle_materials.MATERIAL_PROPS`,
+    set from its material by :func:`geosph.core.geometry.soil_array`), so
+    one array can hold several soils (layers, lenses).
+
     The update runs in ``post_loop`` of the kinematics pass, before the
     momentum pass reads the stress: stress first with the current velocity,
     then velocity with the new stress -- the symplectic order.  (Advancing
@@ -288,19 +294,12 @@ class DruckerPragerStress(Equation):
     Theory page (``docs/theory.rst``): eq. (16)-(17), (R1)-(R5).
     """
 
-    def __init__(self, dest, sources, K, G, alpha_phi, k_c, alpha_psi):
-        self.K = K
-        self.G = G
-        self.alpha_phi = alpha_phi
-        self.k_c = k_c
-        self.alpha_psi = alpha_psi
-        super().__init__(dest, sources)
-
     def _get_helpers_(self):
         return [jaumann_elastic_trial, drucker_prager_return]
 
     def post_loop(self, d_idx, d_s00, d_s01, d_s11, d_s22, d_v00, d_v01,
-                  d_v10, d_v11, d_eps_acc_p, d_eps_vol, dt):
+                  d_v10, d_v11, d_eps_acc_p, d_eps_vol, d_K, d_G,
+                  d_alpha_phi, d_k_c, d_alpha_psi, dt):
         sig = declare('matrix(4)')
         lv = declare('matrix(4)')
         sig[0] = d_s00[d_idx]
@@ -311,9 +310,11 @@ class DruckerPragerStress(Equation):
         lv[1] = d_v01[d_idx]
         lv[2] = d_v10[d_idx]
         lv[3] = d_v11[d_idx]
-        trd = jaumann_elastic_trial(sig, lv, dt, self.K, self.G)
-        deps = drucker_prager_return(sig, self.K, self.G, self.alpha_phi,
-                                     self.k_c, self.alpha_psi)
+        K = d_K[d_idx]
+        G = d_G[d_idx]
+        trd = jaumann_elastic_trial(sig, lv, dt, K, G)
+        deps = drucker_prager_return(sig, K, G, d_alpha_phi[d_idx],
+                                     d_k_c[d_idx], d_alpha_psi[d_idx])
         d_s00[d_idx] = sig[0]
         d_s11[d_idx] = sig[1]
         d_s22[d_idx] = sig[2]
@@ -372,32 +373,94 @@ class MomentumEquation(Equation):
         d_av[d_idx] += f * (a01 * g[0] + a11 * g[1])
 
 
+def monaghan_pi(vij=[0.0, 0.0, 0.0], xij=[0.0, 0.0, 0.0], r2ij=0.0,
+                hij=1.0, c=0.0, rho_bar=1.0, alpha=0.0, beta=0.0):
+    """Monaghan's :math:`\\Pi_{ij}`: for an approaching pair (``v_ij .
+    x_ij < 0``) :math:`(\\alpha c \\phi - \\beta \\phi^2)/\\bar\\rho`
+    with :math:`\\phi = h v_{ij}\\cdot x_{ij}/(r^2 + \\eta^2)`,
+    :math:`\\eta = 0.01 h`, ``c`` the pair's sound speed; 0 for a pair
+    moving apart.
+
+    Theory page (``docs/theory.rst``): eq. (36)-(37)."""
+    vx = vij[0] * xij[0] + vij[1] * xij[1]
+    if vx >= 0.0:
+        return 0.0
+    phi = hij * vx / (r2ij + 1e-4 * hij * hij)
+    return (alpha * c * phi - beta * phi * phi) / rho_bar
+
+
 class MonaghanArtificialViscosity(Equation):
     r"""Monaghan artificial viscosity (eqs. 36-37), paper's sign:
     :math:`\dot v_i \mathrel{+}= \sum_j m_j \Pi_{ij} \nabla W_{ij}`,
     :math:`\Pi_{ij} = (\alpha \bar c \phi_{ij} - \beta\phi_{ij}^2)/\bar\rho`
     for approaching pairs, :math:`\phi_{ij} = h v_{ij}\cdot x_{ij}/(r^2 +
-    \eta^2)`, :math:`\eta = 0.01 h`.  ``c0`` is the material sound speed
-    (eq. 38).
+    \eta^2)`, :math:`\eta = 0.01 h` (:func:`monaghan_pi`).  ``c0`` is one
+    sound speed for every pair (eq. 38); the scheme's own terms use the
+    particles' sound speeds (:class:`PairArtificialViscosity`,
+    :class:`WallArtificialViscosity`).
 
     Theory page (``docs/theory.rst``): eq. (36)-(38).
     """
 
-    def __init__(self, dest, sources, c0, alpha=0.2, beta=0.4):
+    def __init__(self, dest, sources, c0=0.0, alpha=0.2, beta=0.4):
         self.c0 = c0
         self.alpha = alpha
         self.beta = beta
         super().__init__(dest, sources)
 
+    def _get_helpers_(self):
+        return [monaghan_pi]
+
     def loop(self, d_idx, s_idx, d_rho, s_rho, s_m, d_au, d_av, VIJ, XIJ,
              R2IJ, HIJ, DWIJ):
-        vx = VIJ[0] * XIJ[0] + VIJ[1] * XIJ[1]
-        if vx < 0.0:
-            phi = HIJ * vx / (R2IJ + 1e-4 * HIJ * HIJ)
-            pi = (self.alpha * self.c0 * phi - self.beta * phi * phi) / (
-                0.5 * (d_rho[d_idx] + s_rho[s_idx]))
-            d_au[d_idx] += s_m[s_idx] * pi * DWIJ[0]
-            d_av[d_idx] += s_m[s_idx] * pi * DWIJ[1]
+        f = s_m[s_idx] * monaghan_pi(VIJ, XIJ, R2IJ, HIJ, self.c0, 0.5 * (
+            d_rho[d_idx] + s_rho[s_idx]), self.alpha, self.beta)
+        d_au[d_idx] += f * DWIJ[0]
+        d_av[d_idx] += f * DWIJ[1]
+
+
+class PairArtificialViscosity(MonaghanArtificialViscosity):
+    r"""Monaghan artificial viscosity between particles that each have a
+    material: :math:`\bar c = (c_i + c_j)/2` from their sound speeds
+    (property ``cs``), so a pair across the interface of two soils uses
+    the mean of theirs, a pair inside one soil that soil's (exactly: the
+    mean of two equal numbers is the number).  Sources: the soil arrays
+    and the bonded walls (which have a material).
+
+    Theory page (``docs/theory.rst``): eq. (36)-(38).
+    """
+
+    def __init__(self, dest, sources, alpha=0.2, beta=0.4):
+        super().__init__(dest, sources, 0.0, alpha, beta)
+
+    def loop(self, d_idx, s_idx, d_rho, s_rho, s_m, d_cs, s_cs, d_au, d_av,
+             VIJ, XIJ, R2IJ, HIJ, DWIJ):
+        c = 0.5 * (d_cs[d_idx] + s_cs[s_idx])
+        f = s_m[s_idx] * monaghan_pi(VIJ, XIJ, R2IJ, HIJ, c, 0.5 * (
+            d_rho[d_idx] + s_rho[s_idx]), self.alpha, self.beta)
+        d_au[d_idx] += f * DWIJ[0]
+        d_av[d_idx] += f * DWIJ[1]
+
+
+class WallArtificialViscosity(MonaghanArtificialViscosity):
+    r"""Monaghan artificial viscosity of a soil particle against wall
+    particles that have no material of their own (the walls whose stress
+    is the soil's, extrapolated): the pair's sound speed is the soil
+    particle's own (property ``cs``), as the wall stands for the soil
+    beyond it.
+
+    Theory page (``docs/theory.rst``): eq. (36)-(38).
+    """
+
+    def __init__(self, dest, sources, alpha=0.2, beta=0.4):
+        super().__init__(dest, sources, 0.0, alpha, beta)
+
+    def loop(self, d_idx, s_idx, d_rho, s_rho, s_m, d_cs, d_au, d_av, VIJ,
+             XIJ, R2IJ, HIJ, DWIJ):
+        f = s_m[s_idx] * monaghan_pi(VIJ, XIJ, R2IJ, HIJ, d_cs[d_idx], 0.5 * (
+            d_rho[d_idx] + s_rho[s_idx]), self.alpha, self.beta)
+        d_au[d_idx] += f * DWIJ[0]
+        d_av[d_idx] += f * DWIJ[1]
 
 
 class PengArtificialStress(Equation):
@@ -434,17 +497,20 @@ class PengArtificialStress(Equation):
 
 class VelocityDamping(Equation):
     r"""Damping of the geostatic stage (eqs. 45-46): :math:`D_i = -\zeta v_i`
-    with :math:`\zeta = \xi c/h`.  Assembled only while settling.
+    with :math:`\zeta = \xi c/h`, ``c`` the particle's own sound speed
+    (property ``cs``).  Assembled only while settling.
 
     Theory page (``docs/theory.rst``): eq. (45)-(46)."""
 
-    def __init__(self, dest, sources, zeta):
-        self.zeta = zeta
+    def __init__(self, dest, sources, xi, h):
+        self.xi = xi
+        self.h = h
         super().__init__(dest, sources)
 
-    def post_loop(self, d_idx, d_u, d_v, d_au, d_av):
-        d_au[d_idx] -= self.zeta * d_u[d_idx]
-        d_av[d_idx] -= self.zeta * d_v[d_idx]
+    def post_loop(self, d_idx, d_u, d_v, d_cs, d_au, d_av):
+        zeta = self.xi * d_cs[d_idx] / self.h
+        d_au[d_idx] -= zeta * d_u[d_idx]
+        d_av[d_idx] -= zeta * d_v[d_idx]
 
 
 # ---------------------------------------------------------------------------
@@ -576,6 +642,17 @@ class RoughWallVelocity(Equation):
         d_v[d_idx] = d_vw[d_idx]
 
 
+def lennard_jones(r=1.0, r0=1.0, D=0.0, mass_factor=1.0):
+    """Monaghan's boundary force per unit ``x_iw`` at the distance ``r <
+    r0``: ``mass_factor D [(r0/r)^12 - (r0/r)^4] / r^2``
+    (:class:`WallContact`).
+
+    Theory page (``docs/theory.rst``): eq. (W4)."""
+    q = r0 / r
+    q4 = q * q * q * q
+    return mass_factor * D * (q4 * q4 * q4 - q4) / (r * r)
+
+
 class WallContact(Equation):
     r"""No-penetration contact of soil with wall particles: the
     Lennard-Jones boundary force of Monaghan (1994),
@@ -611,17 +688,42 @@ class WallContact(Equation):
     Theory page (``docs/theory.rst``): eq. (W4).
     """
 
-    def __init__(self, dest, sources, r0, D):
+    def __init__(self, dest, sources, r0, D=0.0):
         self.r0 = r0
         self.D = D
         super().__init__(dest, sources)
 
+    def _get_helpers_(self):
+        return [lennard_jones]
+
     def loop(self, d_idx, s_idx, d_m, s_m, d_au, d_av, XIJ, RIJ):
         if RIJ < self.r0 and RIJ > 1e-12 * self.r0:
-            q = self.r0 / RIJ
-            q4 = q * q * q * q
-            f = (2.0 * s_m[s_idx] / (d_m[d_idx] + s_m[s_idx]) * self.D *
-                 (q4 * q4 * q4 - q4) / (RIJ * RIJ))
+            f = lennard_jones(RIJ, self.r0, self.D,
+                              2.0 * s_m[s_idx] / (d_m[d_idx] + s_m[s_idx]))
+            d_au[d_idx] += f * XIJ[0]
+            d_av[d_idx] += f * XIJ[1]
+
+
+class MaterialWallContact(WallContact):
+    r""":class:`WallContact` of soil particles each with the strength of
+    its own material: ``D = (c r0 / dx)^2 / 8`` from the particle's sound
+    speed ``c`` (property ``cs``), the lattice stiffness ``c^2 / dx^2`` of
+    its soil at ``r0``
+    (:meth:`geosph.core.scheme.GeoScheme.contact_strength`).  The
+    destination is the soil.
+
+    Theory page (``docs/theory.rst``): eq. (W4).
+    """
+
+    def __init__(self, dest, sources, r0, dx):
+        self.dx = dx
+        super().__init__(dest, sources, r0)
+
+    def loop(self, d_idx, s_idx, d_m, s_m, d_cs, d_au, d_av, XIJ, RIJ):
+        if RIJ < self.r0 and RIJ > 1e-12 * self.r0:
+            t = d_cs[d_idx] * self.r0 / self.dx
+            f = lennard_jones(RIJ, self.r0, t * t / 8.0,
+                              2.0 * s_m[s_idx] / (d_m[d_idx] + s_m[s_idx]))
             d_au[d_idx] += f * XIJ[0]
             d_av[d_idx] += f * XIJ[1]
 

@@ -10,9 +10,12 @@ import numpy as np
 from pysph.base.utils import get_particle_array
 
 from geosph.core.constants import GRAVITY
+from geosph.core.particle_materials import (as_materials, material_columns,
+                                            set_material)
 
 __all__ = ["rectangle", "box_walls", "fault_basement", "soil_array",
-           "wall_array", "wall_layers_needed",
+           "set_material", "material_columns", "wall_array",
+           "wall_layers_needed",
            "friction_coefficient", "marker_layers", "PART_CODES",
            "at_rest_stress"]
 
@@ -56,13 +59,26 @@ def box_walls(width, height, dx, layers, base=True, left=True, right=True,
     return parts
 
 
-def soil_array(name, x, y, material, dx, hdx=1.5, stress=None):
-    """A soil particle array with mass ``rho dx^2`` and optional initial
-    stress ``stress = (s00, s11, s22, s01)`` (arrays or scalars)."""
+def soil_array(name, x, y, material, dx, hdx=1.5, stress=None, index=None):
+    """A soil particle array with optional initial stress ``stress =
+    (s00, s11, s22, s01)`` (arrays or scalars).
+
+    ``material`` is one :class:`~geosph.core.materials.DruckerPrager`, or
+    the run's materials (a sequence; the scheme must have the same,
+    :meth:`geosph.core.scheme.GeoScheme.set_materials`) with ``index``,
+    each particle's index into them (for layers:
+    :meth:`geosph.core.material_file.Layers.index_at` of its depth).  A
+    particle has the density of its material and the mass ``rho dx^2``,
+    and carries its material's constants (:func:`set_material`)."""
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
-    pa = get_particle_array(name=name, x=x, y=y, m=material.rho * dx * dx,
-                            rho=material.rho, h=hdx * dx)
+    materials, index = as_materials(material, index, len(x))
+    if len(materials) == 1:
+        rho = materials[0].rho
+    else:
+        rho = np.array([m.rho for m in materials])[index]
+    pa = get_particle_array(name=name, x=x, y=y, m=rho * dx * dx,
+                            rho=rho, h=hdx * dx)
     from geosph.core.scheme import SOIL_PROPS
     for p in SOIL_PROPS:
         if p not in pa.properties:
@@ -71,6 +87,7 @@ def soil_array(name, x, y, material, dx, hdx=1.5, stress=None):
     pa.bl11[:] = 1.0
     pa.add_property("x0", data=x.copy())
     pa.add_property("y0", data=y.copy())
+    set_material(pa, materials, index)
     if stress is not None:
         pa.s00[:], pa.s11[:], pa.s22[:], pa.s01[:] = stress
     return pa

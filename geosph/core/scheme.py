@@ -52,10 +52,12 @@ from geosph.core import equations as eq
 from geosph.core.constants import GRAVITY
 from geosph.core.parallel import (GroupSync, ghost_inputs, restrict,
                                   source_props, stepped_props, written_props)
+from geosph.core.particle_materials import (MATERIAL_INDEX, MATERIAL_PROPS,
+                                            material_columns)
 
 __all__ = ["GeoScheme", "SoilStep", "WallStep", "SymplecticEuler",
-           "SOIL_PROPS", "WALL_PROPS", "OUTPUT_PROPS", "NEIGHBOUR_SKIN",
-           "CONTACT_DISTANCE"]
+           "SOIL_PROPS", "WALL_PROPS", "OUTPUT_PROPS", "MATERIAL_PROPS",
+           "MATERIAL_INDEX", "NEIGHBOUR_SKIN", "CONTACT_DISTANCE"]
 
 #: ``pfreq`` of a run without periodic outputs (it writes at the times it
 #: is given and at its end)
@@ -81,26 +83,28 @@ NEIGHBOUR_SKIN = 0.1
 #: dx = 4 mm: tests/test_walls.py)
 CONTACT_DISTANCE = 0.6
 
-#: properties a soil array carries (beyond PySPH's defaults)
+#: properties a soil array carries (beyond PySPH's defaults and
+#: :data:`MATERIAL_INDEX`)
 SOIL_PROPS = ["s00", "s01", "s11", "s22", "v00", "v01", "v10", "v11",
               "bl00", "bl01", "bl10", "bl11", "eps_acc_p", "eps_vol",
-              "ux", "uy", "arho"]
+              "ux", "uy", "arho"] + MATERIAL_PROPS
 #: properties a wall array carries
 WALL_PROPS = ["s00", "s01", "s11", "s22", "wsum", "wsumv", "uw", "vw",
               "mu", "nx", "ny", "part", "slid"]
 #: what a bonded wall carries besides: the soil's kinematics and
 #: stress-update properties (:meth:`GeoScheme.setup_properties`)
 BONDED_WALL_PROPS = ["v00", "v01", "v10", "v11", "bl00", "bl01", "bl10",
-                     "bl11", "eps_acc_p", "eps_vol"]
+                     "bl11", "eps_acc_p", "eps_vol"] + MATERIAL_PROPS
 #: what goes into the output files: every field a user looks at, and
 #: everything a run needs to continue from the file (the rest is
 #: recomputed in the first pass of a step)
 _BASE = ["x", "y", "u", "v", "m", "rho", "h", "pid", "gid", "tag", "s00",
          "s01", "s11", "s22"]
 OUTPUT_PROPS = {
-    "soil": _BASE + ["eps_acc_p", "eps_vol", "ux", "uy", "x0", "y0"],
+    "soil": _BASE + ["eps_acc_p", "eps_vol", "ux", "uy", "x0", "y0",
+                     MATERIAL_INDEX],
     "wall": _BASE + ["uw", "vw", "au", "av", "mu", "nx", "ny", "part",
-                     "slid"],
+                     "slid", MATERIAL_INDEX],
 }
 
 
@@ -311,7 +315,11 @@ class GeoScheme(Scheme):
     soils, walls : lists of particle array names
     material : :class:`geosph.core.materials.DruckerPrager`; a scene
         whose material comes from its options sets it (and ``dx``) in its
-        ``consume_user_options``
+        ``consume_user_options``.  With several materials
+        (:meth:`set_materials`) it is the stiffest of them, the one whose
+        sound speed bounds the run (time step, run guard)
+    materials : the materials the particles' ``material`` index refers to
+        (:attr:`materials`; default: ``material`` alone)
     dx : initial particle spacing [m]
     hdx : smoothing-length factor ``k_h`` (``h = hdx * dx``)
     gravity : ``(gx, gy)`` [m/s^2]
@@ -355,10 +363,14 @@ class GeoScheme(Scheme):
                  correct_momentum=False, artificial_stress=None, alpha=ALPHA,
                  beta=BETA, eps_as=0.2, n_as=4, cfl=0.1, damping=0.0,
                  neighbour_skin=NEIGHBOUR_SKIN, rough_walls=(),
-                 contact_distance=CONTACT_DISTANCE, bonded_walls=()):
+                 contact_distance=CONTACT_DISTANCE, bonded_walls=(),
+                 materials=None):
         self.soils = list(soils)
         self.walls = list(walls)
         self.material = material
+        self._materials = ()
+        if materials:
+            self.set_materials(materials)
         self.dx = dx
         self.hdx = hdx
         self.gravity = tuple(gravity)
@@ -435,16 +447,44 @@ class GeoScheme(Scheme):
     def h(self):
         return self.hdx * self.dx
 
+    @property
+    def materials(self):
+        """The materials of the run, in the order of the particles'
+        ``material`` index (:data:`MATERIAL_INDEX`): those given to
+        :meth:`set_materials`, else :attr:`material` alone."""
+        if self._materials:
+            return self._materials
+        return () if self.material is None else (self.material,)
+
+    def set_materials(self, materials):
+        """Give the scheme the run's materials (a sequence of
+        :class:`~geosph.core.materials.DruckerPrager`, index = the
+        particles' ``material``); :attr:`material` becomes the stiffest
+        (:meth:`timestep_material`)."""
+        materials = tuple(materials)
+        if not materials:
+            raise ValueError("set_materials: no material given")
+        self._materials = materials
+        self.material = materials[self.timestep_material()]
+
+    def timestep_material(self):
+        """Index of the material that sets the time step: the one with the
+        largest sound speed (the first of equals)."""
+        speeds = [m.sound_speed for m in self.materials]
+        return speeds.index(max(speeds))
+
     def uses_artificial_stress(self):
         """Whether the artificial stress term is assembled (by default only
-        for a cohesive material, where tension can arise)."""
+        where some material is cohesive, where tension can arise)."""
         if self.artificial_stress is None:
-            return self.material.c > 0.0
+            return any(m.c > 0.0 for m in self.materials)
         return bool(self.artificial_stress)
 
     def get_timestep(self):
-        """The CFL step ``a h / c`` (eq. 44)."""
-        return self.material.critical_dt(self.h, self.cfl)
+        """The CFL step ``a h / c`` (eq. 44) of the stiffest material
+        (:meth:`timestep_material`)."""
+        return self.materials[self.timestep_material()].critical_dt(
+            self.h, self.cfl)
 
     def kernel(self):
         """The smoothing kernel (Wendland quintic, 2D)."""
@@ -458,7 +498,6 @@ class GeoScheme(Scheme):
         particles and the ghosts get what they wrote by message
         (:mod:`geosph.core.parallel`); the walls' velocity then has a group of
         its own, and the walls' groups run on the ghost walls too."""
-        mat = self.material
         gx, gy = self.gravity
         all_ = self.soils + self.walls
         mpi = _mpi_size() > 1
@@ -491,10 +530,7 @@ class GeoScheme(Scheme):
             kin.append(eq.VelocityGradient(
                 dest=s, sources=all_, correct=self.kernel_correction))
             kin.append(eq.Continuity(dest=s, sources=None))
-            kin.append(eq.DruckerPragerStress(
-                dest=s, sources=None, K=mat.K, G=mat.G,
-                alpha_phi=mat.alpha_phi, k_c=mat.k_c,
-                alpha_psi=mat.alpha_psi))
+            kin.append(eq.DruckerPragerStress(dest=s, sources=None))
         groups.append(Group(equations=kin, real=mpi))
         # bonded walls: their stress from their own velocity gradient (the
         # soil's motion past them), as the soil's; a group of their own,
@@ -503,10 +539,7 @@ class GeoScheme(Scheme):
         for w in self.bonded_walls:
             bonded.append(eq.VelocityGradient(
                 dest=w, sources=all_, correct=self.kernel_correction))
-            bonded.append(eq.DruckerPragerStress(
-                dest=w, sources=None, K=mat.K, G=mat.G,
-                alpha_phi=mat.alpha_phi, k_c=mat.k_c,
-                alpha_psi=mat.alpha_psi))
+            bonded.append(eq.DruckerPragerStress(dest=w, sources=None))
         if bonded:
             groups.append(Group(equations=bonded, real=False))
         # pass 2a: the other walls' stress from the new soil stress, and
@@ -521,27 +554,35 @@ class GeoScheme(Scheme):
                 wall.append(eq.WallFriction(dest=w, sources=None))
         if wall:
             groups.append(Group(equations=wall, real=False))
-        # pass 2b: momentum with the new stress
+        # pass 2b: momentum with the new stress; the viscosity of a pair
+        # with the mean of the two sound speeds, against a wall of no
+        # material with the soil particle's own (one equation after the
+        # other: every pair adds its terms in the order of one material)
         mom = []
+        with_material = self.soils + self.bonded_walls
+        without = [w for w in self.walls if w not in self.bonded_walls]
         for s in self.soils:
             mom.append(eq.MomentumEquation(dest=s, sources=all_, gx=gx,
                                            gy=gy,
                                            correct=self.correct_momentum))
-            mom.append(eq.MonaghanArtificialViscosity(
-                dest=s, sources=all_, c0=mat.sound_speed, alpha=self.alpha,
+            mom.append(eq.PairArtificialViscosity(
+                dest=s, sources=with_material, alpha=self.alpha,
                 beta=self.beta))
+            if without:
+                mom.append(eq.WallArtificialViscosity(
+                    dest=s, sources=without, alpha=self.alpha,
+                    beta=self.beta))
             if self.uses_artificial_stress():
                 mom.append(eq.PengArtificialStress(
                     dest=s, sources=all_, wdeltap=self.kernel_at_dx(),
                     eps=self.eps_as, n=self.n_as))
             if self.walls:
-                mom.append(eq.WallContact(
+                mom.append(eq.MaterialWallContact(
                     dest=s, sources=self.walls, r0=self.contact_range(),
-                    D=self.contact_strength()))
+                    dx=self.dx))
             if self.damping > 0.0:
                 mom.append(eq.VelocityDamping(
-                    dest=s, sources=None,
-                    zeta=self.damping * mat.sound_speed / self.h))
+                    dest=s, sources=None, xi=self.damping, h=self.h))
         groups.append(Group(equations=mom))
         # under MPI: after the soil kinematics, send the ghosts what it wrote
         # and a later loop reads from a neighbour (the stress); at the start
@@ -558,7 +599,10 @@ class GeoScheme(Scheme):
             read = source_props(groups)
             step = restrict(stepped_props(self._steppers()), read)
             for dest, props in ghost_inputs(groups).items():
-                step[dest] = sorted(set(step.get(dest, ())) | set(props))
+                # the material constants came with the halo
+                props = set(props) - set(MATERIAL_PROPS)
+                if props:
+                    step[dest] = sorted(set(step.get(dest, ())) | props)
             self.ghost_step_props.update(step)
             for g in groups[:-1]:
                 if g.real:
@@ -571,9 +615,12 @@ class GeoScheme(Scheme):
         """``r0`` of :class:`~geosph.core.equations.WallContact` [m]."""
         return self.contact_distance * self.dx
 
-    def contact_strength(self):
-        """``D`` of :class:`~geosph.core.equations.WallContact` [m^2/s^2]:
-        its stiffness at ``r0``, ``8 D / r0^2``, is the soil lattice's
+    def contact_strength(self, material=None):
+        """``D`` of :class:`~geosph.core.equations.WallContact` [m^2/s^2]
+        for the soil of ``material`` (default :attr:`material`; the run's
+        :class:`~geosph.core.equations.MaterialWallContact` gives every
+        soil particle that of its own material): its stiffness at ``r0``,
+        ``8 D / r0^2``, is the soil lattice's
         ``c^2 / dx^2`` (a particle pressed by ``delta`` against a neighbour
         ``dx`` away carries the stress ``M delta / dx`` and, of mass
         ``rho dx^2``, is pushed back by ``c^2 delta / dx^2``).  With the
@@ -581,8 +628,45 @@ class GeoScheme(Scheme):
         default CFL factor and 0.75 at the largest accepted (stable below
         2)."""
         r0 = self.contact_range()
-        c = self.material.sound_speed
+        c = (material or self.material).sound_speed
         return (c * r0 / self.dx) ** 2 / 8.0
+
+    def _setup_materials(self, pa):
+        """The material constants of the particles of ``pa`` (a soil or a
+        bonded wall) from their ``material`` index and :attr:`materials`:
+        written where a particle has none (an array read from an output
+        file, which stores the index only; a wall the scene gave no
+        material: material 0), checked where it has some (made by
+        :func:`~geosph.core.geometry.soil_array` for other materials than
+        the scheme's: ``ValueError``)."""
+        if MATERIAL_INDEX not in pa.properties:
+            pa.add_property(MATERIAL_INDEX, type="int")
+        n = pa.get_number_of_particles()
+        if not n:
+            return
+        index = pa.get(MATERIAL_INDEX, only_real_particles=False)
+        count = len(self.materials)
+        if index.min() < 0 or index.max() >= count:
+            raise ValueError(
+                "particle array '%s' has particles of material %d; the "
+                "scheme has %d material(s), 0 .. %d (give it the run's "
+                "materials: GeoScheme.set_materials)" % (
+                    pa.name, index.max() if index.max() >= count else
+                    index.min(), count, count - 1))
+        want = material_columns(self.materials, index)
+        unset = pa.get("K", only_real_particles=False) == 0.0
+        for p, v in want.items():
+            have = pa.get(p, only_real_particles=False)
+            wrong = ~unset & (have != v)
+            if np.any(wrong):
+                i = int(np.argmax(wrong))
+                raise ValueError(
+                    "particle array '%s': a particle of material %d has "
+                    "%s = %.6g, the scheme's material %d has %.6g: the "
+                    "particles were made with other materials than the "
+                    "scheme's (GeoScheme.set_materials)" % (
+                        pa.name, index[i], p, have[i], index[i], v[i]))
+            have[unset] = v[unset]
 
     def _start_bonded_walls(self, particles):
         """A bonded wall that starts with no stress while the soil has some
@@ -650,6 +734,8 @@ class GeoScheme(Scheme):
                         pa.add_property(p)
                 pa.bl00[:] = 1.0
                 pa.bl11[:] = 1.0
+            if pa.name in self.soils or pa.name in self.bonded_walls:
+                self._setup_materials(pa)
             if pa.name in self.rough_walls:
                 sliding = int(np.count_nonzero(pa.mu >= 0.0))
                 if sliding:

@@ -27,6 +27,10 @@ Each particle array carries every quantity the output file stores, plus
 * ``displacement`` (vector ``ux, uy, 0``) and ``displacement_magnitude``
   where the array has a displacement, and ``velocity`` (``u, v, 0``).
 
+Among the stored quantities, ``material`` is each particle's material:
+its index in the run's materials, for a layered soil its layer counted
+from the top (0 first), so ParaView can colour or threshold the layers.
+
 The derived fields are computed by :func:`derived_fields`, which the
 viewer configuration (:mod:`geosph.io.viewer`) uses as well.
 
@@ -59,7 +63,8 @@ TENSOR_COMPONENTS = ("xx", "xy", "xz", "yx", "yy", "yz", "zx", "zy", "zz")
 STRESS_NAMES = {"s00": "sigma_xx", "s11": "sigma_yy", "s22": "sigma_zz",
                 "s01": "sigma_xy"}
 #: SI units of the fields an export writes ("1": dimensionless); fields
-#: not named here (integer labels such as ``pid``, ``tag``, ``part``, and
+#: not named here (integer labels such as ``pid``, ``tag``, ``part``,
+#: ``material``, and
 #: the wall's scratch sums of ``--detailed-output``) have none
 UNITS = dict(
     {k: "m" for k in ("x", "y", "z", "h", "ux", "uy", "x0", "y0",

@@ -8,8 +8,10 @@ it.  It calls :func:`configure`, which
   ``p`` (mean stress, tension positive), ``pressure = -p``, ``q`` and
   ``displacement_magnitude`` -- to the scalar menu of each particle array,
   beside the stored ones (``s00, s01, s11, s22``, ``eps_acc_p``,
-  ``eps_vol``, ``ux``, ``uy``, ``u``, ``v``, ``rho`` and, for walls,
-  ``part``, ``mu``, ``slid``; a layer marker where a scene stores one);
+  ``eps_vol``, ``ux``, ``uy``, ``u``, ``v``, ``rho``, ``material`` (each
+  particle's material: for a layered soil its layer from the top, 0
+  first) and, for walls, ``part``, ``mu``, ``slid``; a layer marker where
+  a scene stores one);
 * colours the soil by ``pressure`` with its legend and the time, and
   shows the walls in dark grey (Mayavi's default view already looks at
   the x-y plane of these plane-strain scenes).
