@@ -1,16 +1,26 @@
 """The material options every scene takes, with the same names and units:
 ``--E`` [Pa], ``--nu``, ``--rho`` [kg/m^3], ``--phi`` [deg], ``--psi``
-[deg], ``--cohesion`` [Pa].  A scene gives its defaults (the paper's
-table for that scene); :func:`material_from` builds the
-:class:`~geosph.core.materials.DruckerPrager` soil and refuses a bad value
-in one line naming the option.
+[deg], ``--cohesion`` [Pa], or instead of them ``--material FILE``, a
+TOML file of soil layers (:mod:`geosph.core.material_file`).  A scene
+gives its defaults (the paper's table for that scene).
+
+:func:`layers_from` gives the soil's layers
+(:class:`~geosph.core.material_file.Layers`, one layer of the six
+options' material without ``--material``), from which a scene takes the
+material of each particle from its depth below the top of the soil
+(:meth:`~geosph.core.material_file.Layers.index_at`);
+:func:`material_from` gives the one material of a scene that takes one.
+Both refuse a bad value in one line naming the option (or the file, the
+layer and the key).
 """
 import argparse
 
 from geosph.core.errors import UserError
+from geosph.core.material_file import Layers, read_material_file
 from geosph.core.materials import DruckerPrager
 
-__all__ = ["add_material_options", "material_from", "retire_option"]
+__all__ = ["add_material_options", "material_from", "layers_from",
+           "retire_option"]
 
 #: option, DruckerPrager field, what it is, unit
 OPTIONS = (("--E", "E", "Young's modulus", "Pa"),
@@ -36,22 +46,71 @@ def _number(v):
     return text
 
 
+class _Default(float):
+    """A scene's default value of a material option: a float that says
+    the option was not given (``--material`` refuses the options given,
+    not their defaults)."""
+
+
 def add_material_options(group, defaults, notes=None):
     """Add the six material options to ``group`` with the scene's
-    ``defaults`` (keys ``E, nu, rho, phi, psi, c``); ``notes`` adds a few
-    words to an option's help (keyed as ``defaults``)."""
+    ``defaults`` (keys ``E, nu, rho, phi, psi, c``), and ``--material
+    FILE``; ``notes`` adds a few words to an option's help (keyed as
+    ``defaults``)."""
     notes = notes or {}
     for option, key, what, unit in OPTIONS:
         help = "%s%s (default %s)%s" % (
             what, " [%s]" % unit if unit else "", _number(defaults[key]),
             "; " + notes[key] if key in notes else "")
-        group.add_argument(option, type=float, default=defaults[key],
+        group.add_argument(option, type=float,
+                           default=_Default(defaults[key]),
                            dest=option[2:], metavar="X", help=help)
+    group.add_argument("--material", default=None, dest="material",
+                       metavar="FILE",
+                       help="TOML file of soil layers, from the top down "
+                       "([[layer]] tables: name, thickness [m], E, nu, rho, "
+                       "phi, psi, cohesion); instead of the six options "
+                       "above")
+
+
+def _given(options):
+    """The material options given on the command line (not defaults)."""
+    return [option for option, _, _, _ in OPTIONS
+            if not isinstance(getattr(options, option[2:]), _Default)]
+
+
+def layers_from(options, soil_height):
+    """The soil's :class:`~geosph.core.material_file.Layers`: those of
+    ``--material FILE`` (checked against the soil's height
+    ``soil_height`` [m]), or one layer of the six options' material.
+    ``--material`` with any of the six options is refused, and so is a
+    file that asks for softening (not implemented yet)."""
+    path = getattr(options, "material", None)
+    if path is None:
+        return Layers.single(material_from(options))
+    given = _given(options)
+    if given:
+        raise UserError("--material %s and %s: the file gives every "
+                        "layer's material; leave out %s, or --material"
+                        % (path, " ".join(given), " ".join(given)))
+    layers = read_material_file(path, soil_height)
+    for i, layer in enumerate(layers):
+        if layer.softening is not None:
+            raise UserError("--material %s: layer %d '%s': [layer.softening]:"
+                            " softening is not implemented yet; remove the "
+                            "table" % (path, i + 1, layer.name))
+    return layers
 
 
 def material_from(options):
-    """The :class:`DruckerPrager` soil of the parsed ``options``."""
-    values = {key: getattr(options, option[2:])
+    """The :class:`DruckerPrager` soil of the parsed ``options`` (a scene
+    of one material; :func:`layers_from` gives the layers)."""
+    path = getattr(options, "material", None)
+    if path is not None:
+        raise UserError("--material %s: this scene takes one material; give "
+                        "it with --E, --nu, --rho, --phi, --psi, --cohesion"
+                        % path)
+    values = {key: float(getattr(options, option[2:]))
               for option, key, _, _ in OPTIONS}
     if values["psi"] > values["phi"] >= 0.0:
         raise UserError("--psi %g exceeds --phi %g: the dilation angle is at "

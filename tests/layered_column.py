@@ -1,0 +1,138 @@
+"""A test application: a layered soil column settling under its own weight
+in an oedometer (rough base, free-slip sides), its layers from
+``--material FILE`` or one layer of the six material options.
+
+The geostatic column's idea with the layers of
+:mod:`geosph.core.material_file`: every particle takes the material of
+its depth below the top of the soil; the scheme gets all of them.  The
+run ends on the kinetic-energy criterion (or at ``--tf``); its
+``summary.json`` holds, per layer, the vertical stress against ``g sum
+rho_i h_i``, the lateral ratio against the layer's own ``nu/(1-nu)`` and
+the surface settlement against the sum of the layers' oedometric
+settlements, measured on the particles at least ``GEOSTATIC_MARGIN``
+rows from the surface, the base and every interface.
+
+``python tests/layered_column.py -d DIR [--material FILE] ...``
+"""
+import sys
+
+import numpy as np
+
+from geosph.analysis.column import GEOSTATIC_MARGIN
+from geosph.core.geometry import (box_walls, rectangle, soil_array,
+                                  wall_array, wall_layers_needed)
+from geosph.core.scheme import GeoScheme
+from geosph.io.fields import load_arrays
+from geosph.run.app import GeoApplication
+from geosph.run.material_options import add_material_options, layers_from
+from geosph.run.settle import KineticEnergySettling, add_settling_option
+
+#: the six options' defaults: Table 1's stiffness, cohesive enough to
+#: stay elastic
+MATERIAL = dict(E=26e6, nu=0.3, rho=2000.0, phi=23.1, psi=10.6, c=1e6)
+
+
+class LayeredColumn(GeoApplication):
+    needs_output = True
+
+    def add_user_options(self, group):
+        group.add_argument("--width", type=float, default=0.5)
+        group.add_argument("--height", type=float, default=2.0)
+        group.add_argument("--dx", type=float, default=0.1)
+        add_material_options(group, MATERIAL)
+        add_settling_option(group, 1e-6)
+
+    def create_scheme(self):
+        return GeoScheme(soils=["soil"], walls=["wall"], damping=0.1)
+
+    def consume_user_options(self):
+        o = self.options
+        self.layers = layers_from(o, o.height)
+        self.scheme.set_materials(self.layers.materials)
+        self.scheme.dx = o.dx
+
+    def configure_scheme(self):
+        super().configure_scheme()
+        # the slowest sound wave crosses the column 20 times
+        slowest = min(m.sound_speed for m in self.layers.materials)
+        tf = 20.0 * self.options.height / slowest
+        self.scheme.configure_solver(tf=max(tf, 0.5), pfreq=100000)
+
+    def create_particles(self):
+        o, s = self.options, self.scheme
+        x, y = rectangle(0.0, o.width, 0.0, o.height, o.dx)
+        index = self.layers.index_at(o.height - y)
+        soil = soil_array("soil", x, y, self.layers.materials, o.dx, s.hdx,
+                          index=index)
+        parts = box_walls(o.width, o.height, o.dx, wall_layers_needed(s.hdx))
+        base_rho = self.layers.materials[-1].rho
+        wall = wall_array("wall", parts, base_rho, o.dx, s.hdx,
+                          contact={"left": "free", "right": "free"})
+        return [soil, wall]
+
+    def create_tools(self):
+        # the run ends once the column has settled (every rank alike)
+        o = self.options
+        self.settling = KineticEnergySettling(self, ["soil"], o.ke_ratio)
+        self.solver.add_post_step_callback(self.settling)
+        return []
+
+    def run_params(self):
+        o = self.options
+        return dict(width=o.width, height=o.height, dx=o.dx,
+                    layers=self.layers.as_dict())
+
+    def finish(self):
+        stats = self.run_statistics()  # collective: every rank takes part
+        if self.rank != 0:
+            return
+        o = self.options
+        checks = layered_checks(self.output_files[-1], self.layers,
+                                o.height, o.dx)
+        summary = dict(scene="layered_column",
+                       timestep_material=self.scheme.timestep_material(),
+                       dt=self.solver.dt, settling=self.settling.report(),
+                       checks=checks)
+        summary.update(stats)
+        self.write_summary(summary)
+
+
+def layered_checks(fname, layers, height, dx, margin=GEOSTATIC_MARGIN):
+    """The oedometer checks of a settled layered column, per layer."""
+    soil = load_arrays(fname)["soil"]
+    depth = height - soil.y0
+    index = soil.material
+    sv_ref = layers.vertical_stress(depth)
+    tops = layers.tops()
+    bottoms = np.concatenate((layers.interfaces, [height]))
+    out = []
+    for i, layer in enumerate(layers):
+        inside = ((index == i) & (depth > tops[i] + margin * dx) &
+                  (depth < bottoms[i] - margin * dx))
+        sv = soil.s11[inside]
+        k_ref = layer.material.k0_elastic
+        k = float(np.mean(soil.s00[inside] / sv))
+        out.append(dict(
+            name=layer.name, particles=int(np.count_nonzero(index == i)),
+            interior=int(np.count_nonzero(inside)),
+            vertical_stress=float(np.max(np.abs(sv - sv_ref[inside]) /
+                                         np.abs(sv_ref[inside]))),
+            lateral_ratio=k, lateral_ratio_ref=k_ref,
+            lateral_ratio_error=abs(k - k_ref) / k_ref))
+    top = depth < dx
+    z = float(np.mean(depth[top]))
+    w = -float(np.mean(soil.uy[top]))
+    try:
+        w_ref = layers.oedometric_settlement(height, z)
+    except ValueError:          # a layer yields: no layered reference
+        return dict(layers=out, settlement=w)
+    return dict(layers=out, settlement=w, settlement_ref=w_ref,
+                settlement_error=abs(w - w_ref) / w_ref)
+
+
+def main(argv=None):
+    LayeredColumn(fname="layered_column").run(argv)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

@@ -1,0 +1,229 @@
+"""Several materials in one soil array: each particle carries its own
+material's constants, the time step is the stiffest material's, two
+identical materials give the one-material result (serially, with two
+OpenMP threads and on two MPI ranks), and a two-layer elastic column
+settles to each layer's own oedometric state.
+
+The runs use the test application ``tests/layered_column.py`` (a column
+in an oedometer, its layers from ``--material FILE``).
+"""
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from pysph.solver.utils import get_files, load
+
+from geosph.core.geometry import (box_walls, rectangle, soil_array,
+                                  wall_array)
+from geosph.core.materials import DruckerPrager
+from geosph.core.scheme import GeoScheme, MATERIAL_PROPS
+from support import mpirun
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+APP = os.path.join(HERE, "layered_column.py")
+
+SOFT = DruckerPrager(E=26e6, nu=0.2, rho=2000.0, phi=30.0, psi=5.0, c=2e3)
+STIFF = DruckerPrager(E=60e6, nu=0.25, rho=2100.0, phi=23.1, psi=10.6,
+                      c=1e6)
+FIELDS = ("x", "y", "u", "v", "rho", "s00", "s01", "s11", "s22",
+          "eps_acc_p", "eps_vol")
+
+
+# -- per-particle materials ---------------------------------------------------
+def test_each_particle_carries_its_materials_constants():
+    x, y = rectangle(0.0, 0.4, 0.0, 0.4, 0.1)
+    index = (y < 0.2).astype(int)          # the lower half is stiff
+    soil = soil_array("soil", x, y, (SOFT, STIFF), 0.1, index=index)
+    assert list(soil.material) == list(index)
+    for i, m in enumerate((SOFT, STIFF)):
+        sel = index == i
+        assert np.all(soil.rho[sel] == m.rho)
+        assert np.all(soil.m[sel] == m.rho * 0.1 * 0.1)
+        for p, attr in zip(MATERIAL_PROPS, ("K", "G", "alpha_phi", "k_c",
+                                            "alpha_psi", "sound_speed")):
+            assert np.all(soil.get(p)[sel] == getattr(m, attr)), p
+    with pytest.raises(ValueError, match="material index 2 is invalid"):
+        soil_array("soil", x, y, (SOFT, STIFF), 0.1, index=2)
+    with pytest.raises(ValueError, match="2 materials and no index"):
+        soil_array("soil", x, y, (SOFT, STIFF), 0.1)
+
+
+def test_time_step_is_the_stiffest_materials():
+    s = GeoScheme(["soil"], [], dx=0.1, materials=(SOFT, STIFF))
+    assert s.timestep_material() == 1 and s.material is STIFF
+    assert s.get_timestep() == STIFF.critical_dt(s.h, s.cfl)
+    assert s.get_timestep() < SOFT.critical_dt(s.h, s.cfl)
+    s.set_materials((STIFF, SOFT))
+    assert s.timestep_material() == 0
+    # one material: as before
+    one = GeoScheme(["soil"], [], SOFT, dx=0.1)
+    assert one.materials == (SOFT,) and one.timestep_material() == 0
+    assert one.get_timestep() == SOFT.critical_dt(one.h, one.cfl)
+    # cohesion in any layer assembles the artificial stress
+    loose = DruckerPrager(E=26e6, nu=0.3, rho=2000.0, phi=30.0)
+    assert not GeoScheme(["soil"], [], loose, dx=0.1) \
+        .uses_artificial_stress()
+    assert GeoScheme(["soil"], [], dx=0.1, materials=(loose, SOFT)) \
+        .uses_artificial_stress()
+
+
+def test_scheme_fills_and_checks_the_constants():
+    """An array read back from an output file has only the index: the
+    scheme writes its constants; particles made with other materials than
+    the scheme's are refused; so is an index beyond the scheme's."""
+    x, y = rectangle(0.0, 0.4, 0.0, 0.4, 0.1)
+    index = (y < 0.2).astype(int)
+    made = soil_array("soil", x, y, (SOFT, STIFF), 0.1, index=index)
+    bare = soil_array("soil", x, y, (SOFT, STIFF), 0.1, index=index)
+    for p in MATERIAL_PROPS:
+        bare.get(p)[:] = 0.0
+    s = GeoScheme(["soil"], [], dx=0.1, materials=(SOFT, STIFF))
+    s.setup_properties([bare])
+    for p in MATERIAL_PROPS:
+        assert np.array_equal(bare.get(p), made.get(p)), p
+    other = GeoScheme(["soil"], [], dx=0.1, materials=(SOFT, SOFT))
+    with pytest.raises(ValueError, match="particle array 'soil': a particle "
+                       "of material 1 has K = "):
+        other.setup_properties([made])
+    with pytest.raises(ValueError, match="particle array 'soil' has "
+                       "particles of material 1; the scheme has 1 "
+                       "material"):
+        GeoScheme(["soil"], [], SOFT, dx=0.1).setup_properties(
+            [soil_array("soil", x, y, (SOFT, STIFF), 0.1, index=index)])
+
+
+def test_bonded_walls_get_a_material_and_no_refresh_of_it(monkeypatch):
+    """A bonded wall's particles take material 0 unless the scene gave
+    them one; under MPI the constants travel with the halo, so the
+    start-of-step refresh of the ghost walls does not carry them."""
+    import geosph.core.scheme
+    x, y = rectangle(0.0, 0.4, 0.0, 0.4, 0.1)
+    soil = soil_array("soil", x, y, SOFT, 0.1)
+    wall = wall_array("wall", box_walls(0.4, 0.4, 0.1, 2), SOFT.rho, 0.1)
+    s = GeoScheme(["soil"], ["wall"], SOFT, dx=0.1, rough_walls=["wall"],
+                  bonded_walls=["wall"])
+    s.setup_properties([soil, wall])
+    assert np.all(wall.material == 0) and np.all(wall.K == SOFT.K)
+    assert np.all(wall.cs == SOFT.sound_speed)
+    monkeypatch.setattr(geosph.core.scheme, "_mpi_size", lambda: 2)
+    s.get_equations()
+    for props in s.ghost_step_props.values():
+        assert not set(props) & set(MATERIAL_PROPS), props
+
+
+# -- runs of the test application -------------------------------------------
+def layer_text(name, m, thickness=None):
+    lines = ["[[layer]]", "name = %r" % name]
+    if thickness is not None:
+        lines.append("thickness = %r" % thickness)
+    lines += ["%s = %r" % (k, v) for k, v in (
+        ("E", m.E), ("nu", m.nu), ("rho", m.rho), ("phi", m.phi),
+        ("psi", m.psi), ("cohesion", m.c))]
+    return "\n".join(lines) + "\n"
+
+
+def run_app(out, extra, mpi=0, threads=1):
+    cmd = [sys.executable, APP, "-d", str(out), "-q"] + list(extra)
+    if mpi:
+        cmd = mpirun(mpi) + cmd
+    env = dict(os.environ, OMP_NUM_THREADS=str(threads))
+    env["PYTHONPATH"] = os.pathsep.join([ROOT, HERE] + [
+        p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env,
+                       timeout=900, cwd=ROOT)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:]
+    with open(os.path.join(str(out), "summary.json")) as f:
+        return json.load(f)
+
+
+def final_soil(out):
+    pa = load(get_files(str(out), "layered_column")[-1])["arrays"]["soil"]
+    order = np.lexsort((pa.y0, pa.x0))
+    return {p: pa.get(p)[order] for p in FIELDS + ("material",)}
+
+
+#: a cohesive-frictional soil that yields in the column's lower part (the
+#: Drucker-Prager return, the artificial stress and the damping all act)
+STEPS = ["--width", "0.5", "--height", "2", "--dx", "0.1",
+         "--max-steps", "400"]
+
+
+@pytest.mark.mpi
+def test_two_identical_materials_give_the_one_material_result(tmp_path):
+    """The column in two layers of the same material against one layer
+    of it: serially the same to the last bit; with two OpenMP threads
+    and on two MPI ranks (sums in other orders: round-off, as in
+    tests/test_parallel.py) within 1e-10 of each field's largest value
+    (measured: OpenMP the same to the last bit, two ranks 6e-13).  The
+    soil has yielded and moved, so a wrong constant anywhere (a layer's
+    K, its sound speed in the viscosity, damping or contact) shows far
+    above that."""
+    m = SOFT
+    path = tmp_path / "two.toml"
+    path.write_text(layer_text("upper", m, 1.0) + layer_text("lower", m))
+    one = ["--E", repr(m.E), "--nu", repr(m.nu), "--rho", repr(m.rho),
+           "--phi", repr(m.phi), "--psi", repr(m.psi), "--cohesion",
+           repr(m.c)]
+    run_app(tmp_path / "one", STEPS + one)
+    ref = final_soil(tmp_path / "one")
+    assert np.all(ref["material"] == 0)
+    assert ref["eps_acc_p"].max() > 1e-4            # it yielded
+    assert np.abs(ref["v"]).max() > 1e-3            # and moves
+    for name, kw in (("serial", {}), ("openmp", dict(threads=2)),
+                     ("mpi", dict(mpi=2))):
+        extra = STEPS + ["--material", str(path)]
+        if name == "openmp":
+            extra.append("--openmp")
+        summary = run_app(tmp_path / name, extra, **kw)
+        got = final_soil(tmp_path / name)
+        assert set(got["material"]) == {0, 1}, name
+        assert summary["timestep_material"] == 0
+        assert summary["ranks"] == (2 if name == "mpi" else 1)
+        worst = max(np.abs(got[p] - ref[p]).max() / np.abs(ref[p]).max()
+                    for p in FIELDS)
+        print("%s: largest difference %.3g of a field's largest value"
+              % (name, worst))
+        for p in FIELDS:
+            if name == "serial":
+                assert np.array_equal(got[p], ref[p]), (name, p)
+            else:
+                scale = np.abs(ref[p]).max()
+                assert np.abs(got[p] - ref[p]).max() <= 1e-10 * scale, \
+                    (name, p)
+
+
+def test_two_layer_elastic_column(tmp_path):
+    """materials/two_layers.toml (a soft layer over a stiff one, both
+    elastic) settles to the layered oedometer: vertical stress within 2 %
+    of g sum(rho_i h_i), each layer's lateral ratio within 5 % of its own
+    nu/(1 - nu) away from the interface (k0 0.429 above, 0.333 below:
+    the two differ by 22 %, so a column of one material fails), the
+    surface settlement within 5 % of the sum of the layers' oedometric
+    settlements; the stiffer, lower layer sets the time step.
+
+    dx = 0.05 m (50 rows a layer; measured: vertical stress 1.7 % off
+    at the worst particle, lateral ratios 0.03 % and 0.001 %, settlement
+    1.2 %).  The interface leaves a stress alternating from row to row
+    (the collocated gradient's odd-even mode, which the momentum sum does
+    not see), about 1 % of the local stress in the upper layer; at
+    dx = 0.1 m it makes the worst particle 2.8 % off, 3.5 dx below the
+    surface, where the stress is small (the one-material column at that
+    dx: 1.0 %)."""
+    s = run_app(tmp_path, ["--material", os.path.join(
+        ROOT, "materials", "two_layers.toml"), "--width", "0.25",
+        "--height", "5", "--dx", "0.05"])
+    assert s["settling"]["settled"], s["settling"]
+    assert s["timestep_material"] == 1
+    c = s["checks"]
+    upper, lower = c["layers"]
+    assert upper["interior"] >= 200 and lower["interior"] >= 200
+    for layer in (upper, lower):
+        assert layer["vertical_stress"] < 0.02, layer
+        assert layer["lateral_ratio_error"] < 0.05, layer
+    assert abs(upper["lateral_ratio_ref"] - lower["lateral_ratio_ref"]) > \
+        0.2 * lower["lateral_ratio_ref"]
+    assert c["settlement_error"] < 0.05, c
