@@ -61,9 +61,8 @@ class LayeredColumn(GeoApplication):
     def create_particles(self):
         o, s = self.options, self.scheme
         x, y = rectangle(0.0, o.width, 0.0, o.height, o.dx)
-        index = self.layers.index_at(o.height - y)
-        soil = soil_array("soil", x, y, self.layers.materials, o.dx, s.hdx,
-                          index=index)
+        soil = soil_array("soil", x, y, self.layers, o.dx, s.hdx,
+                          depth=o.height - y)
         parts = box_walls(o.width, o.height, o.dx, wall_layers_needed(s.hdx))
         base_rho = self.layers.materials[-1].rho
         wall = wall_array("wall", parts, base_rho, o.dx, s.hdx,

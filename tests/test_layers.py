@@ -46,6 +46,12 @@ def test_each_particle_carries_its_materials_constants():
         for p, attr in zip(MATERIAL_PROPS, ("K", "G", "alpha_phi", "k_c",
                                             "alpha_psi", "sound_speed")):
             assert np.all(soil.get(p)[sel] == getattr(m, attr)), p
+    # the same from the layers and each particle's depth below the top
+    from geosph.core.material_file import Layer, Layers
+    layers = Layers([Layer("soft", SOFT, 0.2), Layer("stiff", STIFF)])
+    again = soil_array("soil", x, y, layers, 0.1, depth=0.4 - y)
+    for p in ("material", "m", "rho") + tuple(MATERIAL_PROPS):
+        assert np.array_equal(again.get(p), soil.get(p)), p
     with pytest.raises(ValueError, match="material index 2 is invalid"):
         soil_array("soil", x, y, (SOFT, STIFF), 0.1, index=2)
     with pytest.raises(ValueError, match="2 materials and no index"):
@@ -227,3 +233,12 @@ def test_two_layer_elastic_column(tmp_path):
     assert abs(upper["lateral_ratio_ref"] - lower["lateral_ratio_ref"]) > \
         0.2 * lower["lateral_ratio_ref"]
     assert c["settlement_error"] < 0.05, c
+    # the output says which layer each particle is, and the ParaView
+    # export carries it
+    from geosph.io.export import point_data
+    soil = load(get_files(str(tmp_path), "layered_column")[-1])[
+        "arrays"]["soil"]
+    depth = 5.0 - soil.y0
+    assert np.array_equal(soil.material, np.where(depth < 2.5, 0, 1))
+    _, scalars, _, _ = point_data(soil)
+    assert np.array_equal(scalars["material"], soil.material)

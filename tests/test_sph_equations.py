@@ -22,9 +22,9 @@ def evaluate(scheme, arrays, dt=0.0):
     return arrays
 
 
-def free_block(dx=0.1, n=10):
+def free_block(dx=0.1, n=10, material=MAT):
     x, y = rectangle(0, n * dx, 0, n * dx, dx)
-    return soil_array("soil", x, y, MAT, dx)
+    return soil_array("soil", x, y, material, dx)
 
 
 @pytest.mark.parametrize("correction", [True, False])
@@ -369,7 +369,7 @@ def test_stress_update_in_pass_uses_dt():
     assert np.allclose(soil.s00, 0.0)
     assert np.allclose(soil.eps_vol, 1e-3 * e)
     strong = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=23.1, psi=0, c=1e7)
-    soil = free_block()
+    soil = free_block(material=strong)   # its particles carry its constants
     soil.u[:] = -e * soil.x        # compression, elastic (c large)
     evaluate(GeoScheme(["soil"], [], strong, dx=0.1, gravity=(0, 0),
                        artificial_stress=False), [soil], dt=1e-3)

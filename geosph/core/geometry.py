@@ -59,19 +59,27 @@ def box_walls(width, height, dx, layers, base=True, left=True, right=True,
     return parts
 
 
-def soil_array(name, x, y, material, dx, hdx=1.5, stress=None, index=None):
+def soil_array(name, x, y, material, dx, hdx=1.5, stress=None, index=None,
+               depth=None):
     """A soil particle array with optional initial stress ``stress =
     (s00, s11, s22, s01)`` (arrays or scalars).
 
-    ``material`` is one :class:`~geosph.core.materials.DruckerPrager`, or
-    the run's materials (a sequence; the scheme must have the same,
+    ``material`` is one :class:`~geosph.core.materials.DruckerPrager`;
+    or the run's materials (a sequence; the scheme must have the same,
     :meth:`geosph.core.scheme.GeoScheme.set_materials`) with ``index``,
-    each particle's index into them (for layers:
-    :meth:`geosph.core.material_file.Layers.index_at` of its depth).  A
-    particle has the density of its material and the mass ``rho dx^2``,
-    and carries its material's constants (:func:`set_material`)."""
+    each particle's index into them; or the soil's layers
+    (:class:`geosph.core.material_file.Layers`) with ``depth``, each
+    particle's depth below the top of the soil [m], which gives its layer
+    (:meth:`~geosph.core.material_file.Layers.index_at`).  A particle has
+    the density of its material and the mass ``rho dx^2``, and carries
+    its material's constants (:func:`set_material`)."""
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
+    if hasattr(material, "index_at"):
+        if depth is None:
+            raise ValueError("soil_array of layers: give each particle's "
+                             "depth below the top of the soil (depth=...)")
+        material, index = material.materials, material.index_at(depth)
     materials, index = as_materials(material, index, len(x))
     if len(materials) == 1:
         rho = materials[0].rho
