@@ -1,5 +1,5 @@
-"""The solver's physics: materials, constants, equations, integrator,
-scheme and particle geometry.
+"""The solver's physics: materials (and soil layers), constants,
+equations, integrator, scheme and particle geometry.
 
 ``geosph.core`` imports nothing else of geosph: a new physics term is an
 ``Equation`` in :mod:`geosph.core.equations` and is assembled by
