@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 from pysph.solver.utils import get_files, load
 
-from geosph.core.geometry import (box_walls, rectangle, soil_array,
-                                  wall_array)
+from geosph.core.geometry import (box_walls, rectangle, set_material,
+                                  soil_array, wall_array)
 from geosph.core.materials import DruckerPrager
 from geosph.core.scheme import GeoScheme, MATERIAL_PROPS
 from support import mpirun
@@ -103,8 +103,9 @@ def test_scheme_fills_and_checks_the_constants():
 
 
 def test_bonded_walls_get_a_material_and_no_refresh_of_it(monkeypatch):
-    """A bonded wall's particles take material 0 unless the scene gave
-    them one; under MPI the constants travel with the halo, so the
+    """A bonded wall's particles take the one material unless the scene
+    gave them one (with several it must); under MPI the constants travel
+    with the halo, so the
     start-of-step refresh of the ghost walls does not carry them."""
     import geosph.core.scheme
     x, y = rectangle(0.0, 0.4, 0.0, 0.4, 0.1)
@@ -115,6 +116,16 @@ def test_bonded_walls_get_a_material_and_no_refresh_of_it(monkeypatch):
     s.setup_properties([soil, wall])
     assert np.all(wall.material == 0) and np.all(wall.K == SOFT.K)
     assert np.all(wall.cs == SOFT.sound_speed)
+    # several materials: the scene says which is the wall's
+    wall2 = wall_array("wall", box_walls(0.4, 0.4, 0.1, 2), SOFT.rho, 0.1)
+    two = GeoScheme(["soil"], ["wall"], dx=0.1, rough_walls=["wall"],
+                    bonded_walls=["wall"], materials=(SOFT, STIFF))
+    with pytest.raises(ValueError, match="bonded wall 'wall' has no "
+                       "material and the scheme has 2"):
+        two.setup_properties([soil, wall2])
+    set_material(wall2, (SOFT, STIFF), 1)
+    two.setup_properties([soil, wall2])
+    assert np.all(wall2.K == STIFF.K) and np.all(wall2.material == 1)
     monkeypatch.setattr(geosph.core.scheme, "_mpi_size", lambda: 2)
     s.get_equations()
     for props in s.ghost_step_props.values():
@@ -242,3 +253,38 @@ def test_two_layer_elastic_column(tmp_path):
     assert np.array_equal(soil.material, np.where(depth < 2.5, 0, 1))
     _, scalars, _, _ = point_data(soil)
     assert np.array_equal(scalars["material"], soil.material)
+
+
+@pytest.mark.opencl
+def test_two_materials_on_opencl_give_the_cython_result(tmp_path):
+    """The column of two different materials (a yielding cohesive-
+    frictional soil over a stiff elastic one), 200 steps, on PySPH's
+    OpenCL backend (double precision) against Cython: the per-particle
+    constants reach the device (geosph.core.gpu pushes what the scheme
+    set) and the kernels read them; only the order of the sums differs
+    (tolerances of tests/test_opencl.py)."""
+    from geosph.core.errors import UserError
+    from geosph.run.validate import gpu_backend
+    try:
+        gpu_backend(opencl=True)
+    except UserError as e:
+        pytest.skip(str(e))
+    path = tmp_path / "two.toml"
+    path.write_text(layer_text("upper", SOFT, 1.0) +
+                    layer_text("lower", STIFF))
+    extra = ["--width", "0.5", "--height", "2", "--dx", "0.1",
+             "--max-steps", "200", "--material", str(path)]
+    run_app(tmp_path / "cython", extra)
+    run_app(tmp_path / "opencl", extra + ["--opencl"])
+    ref, got = final_soil(tmp_path / "cython"), final_soil(tmp_path /
+                                                           "opencl")
+    assert np.array_equal(got["material"], ref["material"])
+    assert set(ref["material"]) == {0, 1}
+    assert ref["eps_acc_p"].max() > 1e-5              # the upper one yields
+    scale = np.abs(ref["s11"]).max()
+    for p in ("s00", "s11", "s22", "s01"):
+        assert np.abs(got[p] - ref[p]).max() < 1e-9 * scale, p
+    for p in ("x", "y"):
+        assert np.abs(got[p] - ref[p]).max() < 1e-12, p
+    for p in ("u", "v"):
+        assert np.abs(got[p] - ref[p]).max() < 1e-10, p

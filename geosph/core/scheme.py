@@ -635,13 +635,21 @@ class GeoScheme(Scheme):
         """The material constants of the particles of ``pa`` (a soil or a
         bonded wall) from their ``material`` index and :attr:`materials`:
         written where a particle has none (an array read from an output
-        file, which stores the index only; a wall the scene gave no
-        material: material 0), checked where it has some (made by
+        file, which stores the index only; a bonded wall the scene gave
+        no material: the one material, refused where there are several),
+        checked where it has some (made by
         :func:`~geosph.core.geometry.soil_array` for other materials than
         the scheme's: ``ValueError``)."""
-        if MATERIAL_INDEX not in pa.properties:
-            pa.add_property(MATERIAL_INDEX, type="int")
         n = pa.get_number_of_particles()
+        if MATERIAL_INDEX not in pa.properties:
+            if n and pa.name in self.bonded_walls and \
+                    len(self.materials) > 1:
+                raise ValueError(
+                    "bonded wall '%s' has no material and the scheme has "
+                    "%d: give its particles theirs "
+                    "(geosph.core.geometry.set_material)"
+                    % (pa.name, len(self.materials)))
+            pa.add_property(MATERIAL_INDEX, type="int")
         if not n:
             return
         index = pa.get(MATERIAL_INDEX, only_real_particles=False)
