@@ -54,8 +54,7 @@ class LayeredColumn(GeoApplication):
     def configure_scheme(self):
         super().configure_scheme()
         # the slowest sound wave crosses the column 20 times
-        slowest = min(m.sound_speed for m in self.layers.materials)
-        tf = 20.0 * self.options.height / slowest
+        tf = 20.0 * self.options.height / self.layers.slowest.sound_speed
         self.scheme.configure_solver(tf=max(tf, 0.5), pfreq=100000)
 
     def create_particles(self):

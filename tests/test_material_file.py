@@ -80,6 +80,7 @@ def test_two_layers_are_read_from_the_top_down(tmp_path):
     assert list(layers.index_at([-0.1, 0.0, 1.99, 2.0, 4.9, 7.0])) == \
         [0, 0, 0, 1, 1, 1]
     assert layers.material_at(3.0) is layers.materials[1]
+    assert layers.slowest is layers.materials[1]      # clay: 74.5 m/s
 
 
 def test_layered_weight_and_at_rest_stress(tmp_path):

@@ -164,6 +164,14 @@ class Layers:
         return tuple(l.name for l in self.layers)
 
     @property
+    def slowest(self):
+        """The material of the smallest sound speed (the softest wave:
+        what bounds a settling time or a wall's speed; the scheme's time
+        step takes the largest,
+        :meth:`geosph.core.scheme.GeoScheme.timestep_material`)."""
+        return min(self.materials, key=lambda m: m.sound_speed)
+
+    @property
     def interfaces(self):
         """Depths below the top of the soil of the layers' bases but the
         last (the interfaces between layers) [m]."""
