@@ -415,8 +415,9 @@ class MonaghanArtificialViscosity(Equation):
              R2IJ, HIJ, DWIJ):
         f = s_m[s_idx] * monaghan_pi(VIJ, XIJ, R2IJ, HIJ, self.c0, 0.5 * (
             d_rho[d_idx] + s_rho[s_idx]), self.alpha, self.beta)
-        d_au[d_idx] += f * DWIJ[0]
-        d_av[d_idx] += f * DWIJ[1]
+        if f != 0.0:
+            d_au[d_idx] += f * DWIJ[0]
+            d_av[d_idx] += f * DWIJ[1]
 
 
 class PairArtificialViscosity(MonaghanArtificialViscosity):
@@ -438,8 +439,9 @@ class PairArtificialViscosity(MonaghanArtificialViscosity):
         c = 0.5 * (d_cs[d_idx] + s_cs[s_idx])
         f = s_m[s_idx] * monaghan_pi(VIJ, XIJ, R2IJ, HIJ, c, 0.5 * (
             d_rho[d_idx] + s_rho[s_idx]), self.alpha, self.beta)
-        d_au[d_idx] += f * DWIJ[0]
-        d_av[d_idx] += f * DWIJ[1]
+        if f != 0.0:
+            d_au[d_idx] += f * DWIJ[0]
+            d_av[d_idx] += f * DWIJ[1]
 
 
 class WallArtificialViscosity(MonaghanArtificialViscosity):
@@ -459,8 +461,9 @@ class WallArtificialViscosity(MonaghanArtificialViscosity):
              XIJ, R2IJ, HIJ, DWIJ):
         f = s_m[s_idx] * monaghan_pi(VIJ, XIJ, R2IJ, HIJ, d_cs[d_idx], 0.5 * (
             d_rho[d_idx] + s_rho[s_idx]), self.alpha, self.beta)
-        d_au[d_idx] += f * DWIJ[0]
-        d_av[d_idx] += f * DWIJ[1]
+        if f != 0.0:
+            d_au[d_idx] += f * DWIJ[0]
+            d_av[d_idx] += f * DWIJ[1]
 
 
 class PengArtificialStress(Equation):
