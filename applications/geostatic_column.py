@@ -24,7 +24,7 @@ from geosph.run import validate
 from geosph.core.geometry import (box_walls, rectangle, soil_array,
                                   wall_array, wall_layers_needed)
 from geosph.core.scheme import GeoScheme
-from geosph.run.material_options import add_material_options, material_from
+from geosph.run.material_options import add_material_options, layers_from
 from geosph.run.settle import (KineticEnergySettling, add_settling_option,
                                save_state)
 from geosph.analysis import column as analysis
@@ -75,24 +75,32 @@ class GeostaticColumn(GeoApplication):
         o.height = validate.particles_across("--height", o.height, o.dx,
                                              minimum=rows) * o.dx
         validate.open_fraction("--ke-ratio", o.ke_ratio)
-        self.scheme.material = material_from(o)
+        # one material, or the layers of --material FILE (top down)
+        self.layers = layers_from(o, o.height)
+        self.scheme.set_materials(self.layers.materials)
         self.scheme.dx = o.dx
 
     def configure_scheme(self):
         super().configure_scheme()
-        tf = 20.0 * self.options.height / self.scheme.material.sound_speed
+        # the slowest sound wave crosses the column twenty times
+        tf = 20.0 * self.options.height / self.layers.slowest.sound_speed
         self.scheme.configure_solver(tf=max(tf, 0.5), pfreq=500)
+        if len(self.layers.materials) > 1 and not self._checking:
+            stiffest = list(self.layers)[self.scheme.timestep_material()]
+            self._message("time step set by layer %s (the stiffest)"
+                          % stiffest.name)
 
     # Geometry: the column, and three wall layers below and beside it.
     def create_particles(self):
         o, s = self.options, self.scheme
-        mat = s.material
         x, y = rectangle(0.0, o.width, 0.0, o.height, o.dx)
-        soil = soil_array("soil", x, y, mat, o.dx, s.hdx)
-        layers = wall_layers_needed(s.hdx)
-        parts = box_walls(o.width, o.height, o.dx, layers)
+        soil = soil_array("soil", x, y, self.layers, o.dx, s.hdx,
+                          depth=o.height - y)
+        parts = box_walls(o.width, o.height, o.dx, wall_layers_needed(s.hdx))
         side = "rough" if o.rough_walls else "free"
-        wall = wall_array("wall", parts, mat.rho, o.dx, s.hdx,
+        # the walls take the density of the layer at the base
+        wall = wall_array("wall", parts, self.layers.materials[-1].rho,
+                          o.dx, s.hdx,
                           contact={"left": side, "right": side})
         return [soil, wall]
 
@@ -106,28 +114,40 @@ class GeostaticColumn(GeoApplication):
     # Results: checks against the analytic oedometer, and the saved state.
     needs_output = True
 
+    def material_record(self):
+        """The material as params.json and the saved state record it: one
+        material's constants, or the layers."""
+        if len(self.layers.materials) == 1:
+            return dict(material=self.layers.materials[0].as_dict())
+        return dict(layers=self.layers.as_dict())
+
     def run_params(self):
-        o, mat = self.options, self.scheme.material
+        o = self.options
         return dict(width=o.width, height=o.height, dx=o.dx,
                     hdx=self.scheme.hdx, cfl=self.scheme.cfl,
                     side_walls="rough" if o.rough_walls else "free-slip",
                     kernel_correction=self.scheme.kernel_correction,
-                    material=mat.as_dict(), ke_ratio=o.ke_ratio)
+                    ke_ratio=o.ke_ratio, **self.material_record())
 
     def finish(self):
         stats = self.run_statistics()  # collective: every rank takes part
         if self.rank != 0:
             return
-        o, mat = self.options, self.scheme.material
-        last = self.output_files[-1]
-        checks = analysis.geostatic_checks(last, height=o.height, dx=o.dx,
-                                           material=mat)
+        o, last = self.options, self.output_files[-1]
+        single = len(self.layers.materials) == 1
+        mat = self.layers.materials[0]
+        if single:
+            checks = analysis.geostatic_checks(last, height=o.height,
+                                               dx=o.dx, material=mat)
+        else:   # per layer, away from the interfaces
+            checks = analysis.layered_checks(last, self.layers, o.height,
+                                             o.dx)
         self.settling.write_history(self.output_path("settling.csv"))
         state = save_state(last, self.output_path("settled_state.hdf5"),
                            metadata=dict(scene="geostatic_column",
-                                         material=mat.as_dict(),
                                          width=o.width, height=o.height,
-                                         dx=o.dx, hdx=self.scheme.hdx))
+                                         dx=o.dx, hdx=self.scheme.hdx,
+                                         **self.material_record()))
         params = self.run_params()
         params.pop("ke_ratio")
         summary = dict(scene="geostatic_column", parameters=params,
@@ -135,9 +155,20 @@ class GeostaticColumn(GeoApplication):
                        checks=checks, state_file=state)
         summary.update(stats)
         self.write_summary(summary)
+        self._message("summary: %s" % self.output_path("summary.json"))
+        if not single:
+            for layer in checks["layers"]:
+                self._message("  %slayer %-10s vertical stress error %.3g, "
+                              "lateral ratio error %.3g" % (
+                                  partial(summary), layer["name"],
+                                  layer["vertical_stress"],
+                                  layer["lateral_ratio_error"]))
+            if "settlement_error" in checks:
+                self._message("  %ssettlement error %.3g" % (
+                    partial(summary), checks["settlement_error"]))
+            return
         analysis.plot_geostatic(last, checks, self.output_path(
             "geostatic_column.png"), height=o.height, material=mat)
-        self._message("summary: %s" % self.output_path("summary.json"))
         for k, v in checks["relative_errors"].items():
             self._message("  %s%-22s relative error %.3g"
                           % (partial(summary), k, v))

@@ -18,11 +18,10 @@ import sys
 
 import numpy as np
 
-from geosph.analysis.column import GEOSTATIC_MARGIN
+from geosph.analysis.column import layered_checks
 from geosph.core.geometry import (box_walls, rectangle, soil_array,
                                   wall_array, wall_layers_needed)
 from geosph.core.scheme import GeoScheme
-from geosph.io.fields import load_arrays
 from geosph.run.app import GeoApplication
 from geosph.run.material_options import add_material_options, layers_from
 from geosph.run.settle import KineticEnergySettling, add_settling_option
@@ -93,39 +92,6 @@ class LayeredColumn(GeoApplication):
                        checks=checks)
         summary.update(stats)
         self.write_summary(summary)
-
-
-def layered_checks(fname, layers, height, dx, margin=GEOSTATIC_MARGIN):
-    """The oedometer checks of a settled layered column, per layer."""
-    soil = load_arrays(fname)["soil"]
-    depth = height - soil.y0
-    index = soil.material
-    sv_ref = layers.vertical_stress(depth)
-    tops = layers.tops()
-    bottoms = np.concatenate((layers.interfaces, [height]))
-    out = []
-    for i, layer in enumerate(layers):
-        inside = ((index == i) & (depth > tops[i] + margin * dx) &
-                  (depth < bottoms[i] - margin * dx))
-        sv = soil.s11[inside]
-        k_ref = layer.material.k0_elastic
-        k = float(np.mean(soil.s00[inside] / sv))
-        out.append(dict(
-            name=layer.name, particles=int(np.count_nonzero(index == i)),
-            interior=int(np.count_nonzero(inside)),
-            vertical_stress=float(np.max(np.abs(sv - sv_ref[inside]) /
-                                         np.abs(sv_ref[inside]))),
-            lateral_ratio=k, lateral_ratio_ref=k_ref,
-            lateral_ratio_error=abs(k - k_ref) / k_ref))
-    top = depth < dx
-    z = float(np.mean(depth[top]))
-    w = -float(np.mean(soil.uy[top]))
-    try:
-        w_ref = layers.oedometric_settlement(height, z)
-    except ValueError:          # a layer yields: no layered reference
-        return dict(layers=out, settlement=w)
-    return dict(layers=out, settlement=w, settlement_ref=w_ref,
-                settlement_error=abs(w - w_ref) / w_ref)
 
 
 def main(argv=None):

@@ -205,3 +205,31 @@ def test_cohesionless_column_rests_on_the_yield_cone(tmp_path):
         mat.oedometric_settlement(5.0, st["row_depth"]), rel=1e-12)
     assert st["reference"] > 1.06 * 2000 * 9.81 * 25 / (2 * mat.M)
     assert st["measured"] == pytest.approx(st["reference"], rel=0.05)
+
+
+def test_two_layer_column_from_a_material_file(tmp_path):
+    """``--material materials/two_layers.toml`` (two elastic layers, 2.5 m
+    each): vertical stress within 2 % of g sum(rho_i h_i), each layer's
+    lateral ratio within 5 % of its own nu/(1-nu) away from the
+    interface, surface settlement within 5 % of the layers' summed
+    oedometric settlements; the run names the layer that sets the step."""
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    d = str(tmp_path / "layers")
+    r = run(["-d", d, "--material", os.path.join(here, "materials",
+                                                 "two_layers.toml"),
+             "--dx", "0.05", "--width", "0.5"])
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "time step set by layer lower (the stiffest)" in r.stdout
+    with open(os.path.join(d, "summary.json")) as f:
+        s = json.load(f)
+    layers = s["checks"]["layers"]
+    assert [x["name"] for x in layers] == ["upper", "lower"]
+    for x in layers:
+        assert x["interior"] > 0
+        assert x["vertical_stress"] < 0.02, x
+        assert x["lateral_ratio_error"] < 0.05, x
+    # the two layers' own ratios differ (nu 0.3 and 0.25): each is met
+    assert abs(layers[0]["lateral_ratio_ref"] -
+               layers[1]["lateral_ratio_ref"]) > 0.09
+    assert s["checks"]["settlement_error"] < 0.05
+    assert s["parameters"]["layers"]

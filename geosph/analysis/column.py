@@ -7,7 +7,8 @@ import numpy as np
 from geosph.core.constants import GRAVITY
 from geosph.io.fields import load_arrays
 
-__all__ = ["geostatic_checks", "plot_geostatic", "GEOSTATIC_MARGIN"]
+__all__ = ["geostatic_checks", "layered_checks", "plot_geostatic",
+           "GEOSTATIC_MARGIN"]
 
 
 #: rows (of dx) between the free surface or the base and the particles the
@@ -125,3 +126,36 @@ def plot_geostatic(fname, checks, png, height, material, g=GRAVITY):
     fig.savefig(png, dpi=120)
     plt.close(fig)
     return png
+
+
+def layered_checks(fname, layers, height, dx, margin=GEOSTATIC_MARGIN):
+    """The oedometer checks of a settled layered column, per layer."""
+    soil = load_arrays(fname)["soil"]
+    depth = height - soil.y0
+    index = soil.material
+    sv_ref = layers.vertical_stress(depth)
+    tops = layers.tops()
+    bottoms = np.concatenate((layers.interfaces, [height]))
+    out = []
+    for i, layer in enumerate(layers):
+        inside = ((index == i) & (depth > tops[i] + margin * dx) &
+                  (depth < bottoms[i] - margin * dx))
+        sv = soil.s11[inside]
+        k_ref = layer.material.k0_elastic
+        k = float(np.mean(soil.s00[inside] / sv))
+        out.append(dict(
+            name=layer.name, particles=int(np.count_nonzero(index == i)),
+            interior=int(np.count_nonzero(inside)),
+            vertical_stress=float(np.max(np.abs(sv - sv_ref[inside]) /
+                                         np.abs(sv_ref[inside]))),
+            lateral_ratio=k, lateral_ratio_ref=k_ref,
+            lateral_ratio_error=abs(k - k_ref) / k_ref))
+    top = depth < dx
+    z = float(np.mean(depth[top]))
+    w = -float(np.mean(soil.uy[top]))
+    try:
+        w_ref = layers.oedometric_settlement(height, z)
+    except ValueError:          # a layer yields: no layered reference
+        return dict(layers=out, settlement=w)
+    return dict(layers=out, settlement=w, settlement_ref=w_ref,
+                settlement_error=abs(w - w_ref) / w_ref)

@@ -110,7 +110,7 @@ RUN_OPTIONS = ("--help", "--directory", "--resume", "--overwrite", "--openmp",
                "--progress-every", "--mpi-wait")
 
 #: the material options (geosph.run.material_options)
-MATERIAL = ("E", "nu", "rho", "phi", "psi", "cohesion")
+MATERIAL = ("E", "nu", "rho", "phi", "psi", "cohesion", "material")
 
 
 def arrange_help(app):
