@@ -1068,7 +1068,7 @@ def _print_tables(out, configs, path):
         if r:
             print("%-36s %7d %5s %6d %10.4g %10.4g %8.0f" % (
                 c["label"], r["particles"]["total"],
-                "%dx%d" % (c["ranks"], c["threads"]), r["steps"],
+                "%dx%s" % (c["ranks"], c["threads"] or "auto"), r["steps"],
                 r["particle_steps_per_s"],
                 r["best_particle_steps_per_cpu_s"],
                 (r["peak_rss_bytes"] or 0) / 2 ** 20))

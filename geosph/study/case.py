@@ -8,8 +8,8 @@ time and exit status.  A case cut off and resumed has one attempt per
 command, so its cost is their sum whatever the scene's own summary says
 (a resumed run's ``wall_time_s`` is that of its last process only).
 
-The command runs in a session of its own: a signal meant for the study
-(Ctrl-C in its terminal, SIGTERM) reaches it once, forwarded from here,
+The command runs in a process group of its own: a signal meant for the
+study (Ctrl-C in its terminal, SIGTERM) reaches it once, forwarded from here,
 and a geosph run stops at a step boundary with its state written (a
 second signal would stop it at once, without that state).  This runs on
 whichever machine runs the case, local or remote (automan's workers).
