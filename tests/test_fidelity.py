@@ -22,6 +22,23 @@ def _study(scene):
     return d.get("tradeoff", d)
 
 
+_CLASSES = {"retaining_wall": "RetainingWall",
+            "fault_propagation": "FaultPropagation"}
+
+
+def _chosen(scene, argv, out=None):
+    """``(options, preset words)`` of ``geosph run SCENE argv``: the
+    scene's parser, its preset as defaults; what was chosen is written to
+    ``out``."""
+    from geosph.run.scenes import applications_dir, load_scene
+    mod = load_scene(os.path.join(applications_dir(), scene + ".py"))
+    app = getattr(mod, _CLASSES[scene])("load", fname=scene)
+    o = app.parse(argv)
+    if out is not None:
+        out.write(app.preset_text)
+    return o, app.preset_args
+
+
 def _history(script):
     """Every measurement of ``benchmarks/<script>.py``, oldest first."""
     with open(os.path.join(ROOT, "benchmarks", "results",
@@ -106,19 +123,23 @@ def test_retaining_wall_study_is_the_re_measured_one():
 
 
 def test_explicit_options_override_the_preset():
-    argv = fidelity.expand_argv("retaining_wall",
-                                ["--fidelity", "balanced", "--dx=0.2"],
-                                out=None)
-    assert "--dx=0.2" in argv and "--dx" not in argv
-    assert argv[argv.index("--wall-velocity") + 1] == "0.03"
-    assert "--k0-start" in argv and argv[argv.index("--k0") + 1] == "jaky"
+    """The preset's options are the defaults: what the command line gives
+    wins, the rest is the preset's, and the words the preset added are
+    what the run records beside the user's own."""
+    o, added = _chosen("retaining_wall", ["--fidelity", "balanced",
+                                          "--dx=0.2"])
+    assert o.dx == 0.2 and "--dx" not in added
+    assert o.wall_velocity == 0.03
+    assert added[added.index("--wall-velocity") + 1] == "0.03"
+    assert o.k0_start and o.k0 == "jaky" and "--k0-start" in added
     # a saved state replaces the preset's K0 start (they exclude each
     # other) and its K0 ratio with it
-    argv = fidelity.expand_argv("retaining_wall", ["--fidelity", "balanced",
-                                                   "--init-from", "s"],
-                                out=None)
-    assert "--k0-start" not in argv and "--k0" not in argv
-    assert fidelity.expand_argv("retaining_wall", ["-q"], out=None) == ["-q"]
+    o, added = _chosen("retaining_wall", ["--fidelity", "balanced",
+                                          "--init-from", "s"])
+    assert not o.k0_start and o.k0 is None and o.init_from == "s"
+    assert "--k0-start" not in added and "--k0" not in added
+    o, added = _chosen("retaining_wall", ["-q"])
+    assert added == [] and o.fidelity is None and o.dx == 0.1
 
 
 def test_init_from_is_named_only_where_the_timing_included_settling():
@@ -131,8 +152,8 @@ def test_init_from_is_named_only_where_the_timing_included_settling():
                                 ("retaining_wall", "fast", True),
                                 ("retaining_wall", "paper", True)):
         out = io.StringIO()
-        fidelity.expand_argv(scene, ["--fidelity", level, "--init-from",
-                                     "s/geostatic"], out=out)
+        _chosen(scene, ["--fidelity", level, "--init-from", "s/geostatic"],
+                out)
         said = out.getvalue()
         assert ("given explicitly, not from the preset: --init-from"
                 in said) == named, (scene, level, said)
@@ -144,24 +165,28 @@ def test_another_k0_is_named_as_not_from_the_preset():
     its own."""
     import io
     out = io.StringIO()
-    argv = fidelity.expand_argv("retaining_wall", ["--fidelity", "balanced",
-                                                   "--k0=material"], out=out)
+    o, added = _chosen("retaining_wall", ["--fidelity", "balanced",
+                                          "--k0=material"], out)
     assert "given explicitly, not from the preset: --k0 material" in \
         out.getvalue()
-    assert argv.count("--k0") == 0 and "--k0=material" in argv
+    assert "--k0" not in added and o.k0 == "material"
     # the preset's own values, given explicitly, are not named
     for own in (["--k0", "jaky"], ["--k0=jaky", "--dx", "0.1", "--k0-start"]):
         out = io.StringIO()
-        fidelity.expand_argv("retaining_wall", ["--fidelity", "balanced"] +
-                             own, out=out)
+        _chosen("retaining_wall", ["--fidelity", "balanced"] + own, out)
         assert "given explicitly" not in out.getvalue(), (own,
                                                           out.getvalue())
 
 
-def test_unknown_level_or_scene_is_a_clear_error():
+def test_unknown_level_or_scene_is_a_clear_error(capsys):
+    with pytest.raises(SystemExit) as e:
+        _chosen("retaining_wall", ["--fidelity", "best"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--fidelity" in err and \
+        "'fast', 'balanced', 'paper'" in err, err
     with pytest.raises(UserError, match="valid: fast|balanced|paper"):
-        fidelity.expand_argv("retaining_wall", ["--fidelity", "best"],
-                             out=None)
+        fidelity.preset("retaining_wall", "best")
     with pytest.raises(UserError, match="no presets for scene"):
         fidelity.preset("no_such_scene", "fast")
 
@@ -273,24 +298,22 @@ def test_options_outside_the_study_say_the_measurement_does_not_apply():
     with the warning that the measured cost and error do not apply."""
     import io
     out = io.StringIO()
-    fidelity.expand_argv("retaining_wall", ["--fidelity", "fast", "--mode",
-                                            "passive", "--length=20"],
-                         out=out)
+    _chosen("retaining_wall", ["--fidelity", "fast", "--mode", "passive",
+                               "--length=20"], out)
     line, = [l for l in out.getvalue().splitlines()
              if "not from the preset" in l]
     assert "--mode passive" in line and "--length 20" in line
     assert "do not apply" in line
     out = io.StringIO()
-    fidelity.expand_argv("retaining_wall", ["--fidelity", "fast", "--mode",
-                                            "active"], out=out)
+    _chosen("retaining_wall", ["--fidelity", "fast", "--mode", "active"],
+            out)
     assert "not from the preset" not in out.getvalue()
     # the times were measured with 2 threads: a serial run is told so
     assert out.getvalue().splitlines()[-1] == (
         "geosph: this run is serial; the measured time is with --openmp "
         "(2 threads): add --openmp")
     out = io.StringIO()
-    fidelity.expand_argv("retaining_wall", ["--fidelity", "fast",
-                                            "--openmp"], out=out)
+    _chosen("retaining_wall", ["--fidelity", "fast", "--openmp"], out)
     assert "serial" not in out.getvalue()
 
 
@@ -300,13 +323,66 @@ def test_fault_preset_says_what_its_time_covers_and_the_default_slip():
     case measured (three times the slip), one with --slip 4 is not."""
     import io
     out = io.StringIO()
-    fidelity.expand_argv("fault_propagation", ["--fidelity", "fast"], out)
+    _chosen("fault_propagation", ["--fidelity", "fast"], out)
     said = out.getvalue()
     assert "wall time for the loading only (2 OpenMP threads), 4 m of slip " \
         "from a saved settled state" in said
     assert "left at the scene's default, unlike the study: --slip 12 (the " \
         "study ran 4)" in said
     out = io.StringIO()
-    fidelity.expand_argv("fault_propagation",
-                         ["--fidelity", "fast", "--slip", "4"], out)
+    _chosen("fault_propagation", ["--fidelity", "fast", "--slip", "4"], out)
     assert "left at the scene's default" not in out.getvalue()
+
+
+def test_a_two_stage_run_parses_its_command_line_once(monkeypatch,
+                                                      tmp_path):
+    """The driver parses the command line once, with the preset as
+    defaults, and hands both stages those options: the settling with its
+    own folder, file name and duration, the loading with the run's."""
+    from geosph.run import command_line, stages
+    from geosph.run.scenes import applications_dir, load_scene
+    mod = load_scene(os.path.join(applications_dir(), "retaining_wall.py"))
+    parses, ran = [], []
+    real = command_line.parse_once
+    monkeypatch.setattr(command_line, "parse_once",
+                        lambda *a: parses.append(a) or real(*a))
+    monkeypatch.setattr(mod.RetainingWall, "run", lambda self, argv=None:
+                        ran.append((self.stage, self.fname, self.options
+                                    if self.solver else self.parsed,
+                                    argv)))
+    out = tmp_path / "run"
+    argv = ["--fidelity", "fast", "--max-steps", "7", "-d", str(out),
+            "--phi", "30"]
+    stages.run_two_stage(mod.RetainingWall, argv, "retaining_wall",
+                         str(tmp_path / "default"))
+    assert len(parses) == 1
+    (s_stage, s_name, s, s_argv), (l_stage, l_name, l, l_argv) = ran
+    assert (s_stage, s_name, l_stage, l_name) == (
+        "settle", "geostatic", "load", "retaining_wall")
+    assert s.output_dir == str(out / "geostatic") and \
+        l.output_dir == str(out)
+    assert s.max_steps == 2 ** 31 and l.max_steps == 7 and \
+        s.fname == "geostatic" and l.fname == "retaining_wall"
+    # the preset's options and the user's reach both stages
+    for o in (s, l):
+        assert o.dx == 0.2 and o.wall_velocity == 0.03 and o.phi == 30.0
+    # what both record as the command: the user's words, then the preset's
+    assert s_argv == l_argv == argv + ["--dx", "0.2", "--wall-velocity",
+                                       "0.03"]
+
+
+@pytest.mark.parametrize("argv", [
+    [], ["--dx", "0.25", "--openmp"], ["--dx=0.25", "-d", "x", "--k0-start",
+                                       "--k0", "jaky", "--pfreq", "3"]])
+def test_parsed_once_equals_argparse(argv):
+    """The one parse gives what argparse itself gives, defaults included,
+    and knows which options the command line set."""
+    from geosph.run.command_line import parse_once
+    from geosph.run.scenes import applications_dir, load_scene
+    mod = load_scene(os.path.join(applications_dir(), "retaining_wall.py"))
+    parser = mod.RetainingWall("load", fname="retaining_wall").arg_parse
+    o, given = parse_once(parser, argv)
+    assert vars(o) == vars(parser.parse_args(argv))
+    named = {parser._option_string_actions[a.split("=")[0]].dest
+             for a in argv if a.startswith("-")}
+    assert given == named

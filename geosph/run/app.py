@@ -5,7 +5,8 @@ A scene subclasses :class:`GeoApplication`, builds its particles with
 :class:`geosph.core.scheme.GeoScheme`, and writes what it measured with
 :meth:`GeoApplication.write_summary`.  The class is PySPH's
 ``Application`` with geosph's hooks; the work is done by collaborators:
-the command line (:mod:`geosph.run.options`), the output folder
+the command line (:mod:`geosph.run.command_line`, parsed once, and the
+run options of :mod:`geosph.run.options`), the output folder
 (:class:`~geosph.run.folder.RunFolder`), the safety net of the solve
 (:class:`~geosph.run.safety.SafeRun`), the printed lines
 (:mod:`geosph.run.messages`) and the run's statistics
@@ -25,8 +26,8 @@ from geosph.io.viewer import write_config
 from geosph.run.folder import RunFolder, write_json
 from geosph.run.guard import RunGuard, Unstable, padded_box
 from geosph.run.messages import report
-from geosph.run.options import (add_run_options, arrange_help,
-                                check_run_options, check_time_step)
+from geosph.run.command_line import CommandLine
+from geosph.run.options import check_run_options, check_time_step
 from geosph.run.progress import attach_progress
 from geosph.run.restart import Interrupted
 from geosph.run.safety import SafeRun
@@ -41,7 +42,7 @@ warnings.filterwarnings(
     "ignore", message="Creating a dataset without passing data or dtype")
 
 
-class GeoApplication(Application):
+class GeoApplication(CommandLine, Application):
     """PySPH Application with geosph's defaults and checks.
 
     * the neighbour-list cache is on (one search serves every group);
@@ -76,12 +77,6 @@ class GeoApplication(Application):
         self.folder = RunFolder(self)
         self.safety = SafeRun(self)
 
-    # -- options -----------------------------------------------------------
-    def _setup_argparse(self):
-        super()._setup_argparse()
-        add_run_options(self)
-        arrange_help(self)
-
     def _process_command_line(self):
         """Checks common to every scene, before the scene's own; then, for
         a resumed run, that its settings are those of the run it
@@ -96,10 +91,8 @@ class GeoApplication(Application):
     resuming = False
 
     def run_params(self):
-        """The settings of this run that its results depend on (a dict
-        that JSON can hold), written to ``params.json`` before the solve
-        and compared with it when the run is resumed; ``None``: not
-        recorded (override)."""
+        """The settings the results depend on (JSON), ``params.json``,
+        compared on a resume; ``None``: not recorded (override)."""
         return None
 
     def check_run_options(self, o):
@@ -163,11 +156,12 @@ class GeoApplication(Application):
         self.scheme.setup_properties(arrays)
         return arrays
 
-    def check_options(self, argv):
-        """Parse and check ``argv`` as :meth:`run` would, without making
-        particles (for a driver that runs several stages: all options are
-        checked before the first stage starts)."""
-        self.set_args(argv)
+    def check_options(self, argv=None):
+        """Check ``argv`` (or the options a driver handed in) as :meth:`run`
+        would, making no particles: a driver checks every stage first."""
+        if argv is not None:
+            self.parsed = None
+            self.set_args(argv)
         self._checking = True
         try:
             self._parse_command_line(force=True)
@@ -182,17 +176,14 @@ class GeoApplication(Application):
         return list(self.scheme.soils)
 
     def domain_box(self):
-        """``(xmin, xmax, ymin, ymax)`` no soil particle may leave: by
-        default the box of all particles widened by its larger side on
-        every side (scenes with far-moving parts override)."""
+        """``(xmin, xmax, ymin, ymax)`` no soil particle may leave: the
+        particles' box widened by its larger side (override)."""
         return padded_box(self.particles, pad=1.0, comm=self.mpi_comm)
 
     def solve(self):
-        """PySPH's ``Application.solve`` without the solver's progress bar:
-        geosph's own lines (:mod:`geosph.run.progress`) say how far a stage
-        is, and on a terminal the bar's last frame would stay between them.
-        ``tests/test_cli.py::test_solve_does_what_pysph_solve_does`` fails
-        if PySPH's own ``solve`` changes what it does."""
+        """PySPH's ``Application.solve`` without its progress bar (geosph's
+        progress lines say how far a stage is); a test in ``test_cli.py``
+        fails if PySPH's own ``solve`` changes what it does."""
         start = time.time()
         self.solver.solve(show_progress=False)
         took = time.time() - start
@@ -202,8 +193,7 @@ class GeoApplication(Application):
         self._write_profile_info()
 
     def _message(self, msg):
-        """PySPH's messages and geosph's, printed once, each line beginning
-        with "geosph:" (:func:`geosph.run.messages.report`)."""
+        """Print a message once, as "geosph: ..." (:mod:`~.messages`)."""
         report(self, msg)
 
     def _setup_solver_callbacks(self, obj):
@@ -264,9 +254,8 @@ class GeoApplication(Application):
 
     @property
     def mpi_comm(self):
-        """The communicator of a parallel run, ``None`` on one process
-        (PySPH sets ``comm`` whenever mpi4py is installed; a collective on
-        one rank is pure cost)."""
+        """The communicator of a parallel run, ``None`` on one process (a
+        collective on one rank is pure cost)."""
         comm = getattr(self, "comm", None)
         if comm is None or comm.Get_size() < 2:
             return None
@@ -281,8 +270,7 @@ class GeoApplication(Application):
         return os.path.join(self.output_dir, name)
 
     def scene_name(self):
-        """The scene's name, as ``geosph run NAME`` and every summary give
-        it."""
+        """The scene's name (``geosph run NAME``, the summaries)."""
         return self.fname
 
     def write_summary(self, data, name="summary.json"):

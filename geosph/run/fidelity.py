@@ -34,7 +34,7 @@ with the other options of ``fast``.
 import os
 import sys
 
-__all__ = ["PRESETS", "LEVELS", "preset", "expand_argv", "describe",
+__all__ = ["PRESETS", "LEVELS", "preset", "apply", "describe",
            "timed", "add_option"]
 
 LEVELS = ("fast", "balanced", "paper")
@@ -206,21 +206,6 @@ def _text(v):
     return v if isinstance(v, str) else repr(v)
 
 
-def _given(argv, name):
-    return any(a == name or a.startswith(name + "=") for a in argv)
-
-
-def _value(argv, name):
-    """The last value ``argv`` gives option ``name``."""
-    v = None
-    for i, a in enumerate(argv):
-        if a == name and i + 1 < len(argv):
-            v = argv[i + 1]
-        elif a.startswith(name + "="):
-            v = a.split("=", 1)[1]
-    return v
-
-
 def _same(given, studied):
     try:
         return float(given) == float(studied)
@@ -232,50 +217,52 @@ def _same(given, studied):
 _STARTS = ("--k0-start", "--init-from")
 
 
-def expand_argv(scene, argv, out=sys.stdout):
-    """``argv`` with the options of its ``--fidelity LEVEL`` added where
-    ``argv`` does not give them itself; prints what was chosen.  Without
-    ``--fidelity`` returns ``argv`` unchanged."""
-    argv = list(argv)
-    level = None
-    for i, a in enumerate(argv):
-        if a == "--fidelity":
-            if i + 1 >= len(argv):
-                from geosph.core.errors import UserError
-                raise UserError("--fidelity needs a value: %s"
-                                % "|".join(LEVELS))
-            level = argv[i + 1]
-        elif a.startswith("--fidelity="):
-            level = a.split("=", 1)[1]
+def apply(scene, parser, options, given, out=sys.stdout):
+    """Set the options of ``--fidelity LEVEL`` on the parsed ``options``
+    where the command line (``given``: the destinations it set) gave none
+    of its own: the preset's values are the defaults, explicit options
+    win.  Prints what was chosen to ``out`` and returns the preset's
+    options as command-line words (what the run's recorded command
+    adds); without ``--fidelity`` returns ``[]``."""
+    level = getattr(options, "fidelity", None)
     if level is None:
-        return argv
+        return []
+    from geosph.run.command_line import dest_of, set_option
     e = preset(scene, level)
+
+    def has(k):
+        return dest_of(parser, k) in given
+
+    def value(k):
+        return getattr(options, dest_of(parser, k))
+
     added, kept = [], []
     replaced = []
     for k, v in e["options"].items():
-        if k in _STARTS + ("--k0",) and _given(argv, "--init-from"):
+        if k in _STARTS + ("--k0",) and has("--init-from"):
             replaced.append(k if v is None else "%s %s" % (k, _text(v)))
             continue            # a saved state replaces the preset's start
-        if _given(argv, k):
+        if has(k):
             # the user's own value: named where it is not the preset's
-            if v is not None and not _same(_value(argv, k), v):
-                kept.append("%s %s" % (k, _value(argv, k)))
+            if v is not None and not _same(value(k), v):
+                kept.append("%s %s" % (k, value(k)))
             continue
+        set_option(parser, options, k, v)
         added += [k] if v is None else [k, _text(v)]
     if replaced:
         kept.append("--init-from (in place of %s)" % " ".join(replaced))
     measured_from_state = (e["start"] == "settled" and
                            PRESETS[scene].get("_timed_from_saved_state"))
-    kept += [k for k in _STARTS if _given(argv, k) and
+    kept += [k for k in _STARTS if has(k) and
              k not in e["options"] and not replaced and
              not (k == "--init-from" and measured_from_state)]
-    kept += ["%s %s" % (k, _value(argv, k))
+    kept += ["%s %s" % (k, value(k))
              for k, v in PRESETS[scene]["_study"].items()
-             if _given(argv, k) and not _same(_value(argv, k), v)]
+             if has(k) and not _same(value(k), v)]
     # study options left at a scene default other than the study's value
     unlike = ["%s %g (the study ran %g)" % (k, d, PRESETS[scene]["_study"][k])
               for k, d in PRESETS[scene].get("_defaults", {}).items()
-              if not _given(argv, k)]
+              if not has(k)]
     if out is not None:
         out.write("geosph: %s\n" % describe(scene, level))
         if kept:
@@ -286,9 +273,9 @@ def expand_argv(scene, argv, out=sys.stdout):
             out.write("geosph: left at the scene's default, unlike the "
                       "study: %s (the measured cost and error do not apply)"
                       "\n" % ", ".join(unlike))
-        if not _given(argv, "--openmp") and not os.environ.get(
+        if not has("--openmp") and not os.environ.get(
                 "OMPI_COMM_WORLD_SIZE"):
             # the times were measured with two threads
             out.write("geosph: this run is serial; the measured time is "
                       "with --openmp (2 threads): add --openmp\n")
-    return argv + added
+    return added

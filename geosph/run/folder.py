@@ -17,7 +17,7 @@ import numpy as np
 from geosph.core.errors import UserError
 from geosph.io.files import latest_output, output_file
 from geosph.run import validate
-from geosph.run.options import (option_value, recorded_state,
+from geosph.run.options import (recorded_state,
                                 resume_elsewhere, run_time_step,
                                 strip_options, strip_run_location)
 from geosph.run.restart import PARTIAL
@@ -91,7 +91,7 @@ class RunFolder:
     def find_resume_file(self, o):
         d = os.path.abspath(o.resume)
         # -d given (even as the scene's default folder) must be DIR
-        given = option_value(self.app.args, "-d", "--directory") is not None
+        given = "output_dir" in self.app.given
         if given and os.path.realpath(o.output_dir) != os.path.realpath(d):
             raise UserError(resume_elsewhere(d, os.path.abspath(
                 o.output_dir)))
@@ -185,7 +185,8 @@ class RunFolder:
         # part of it)
         p = dict(p, time_step=run_time_step(self.app),
                  command=strip_run_location(
-                     getattr(self.app, "command_argv", None) or self.app.args))
+                     getattr(self.app, "command_argv", None) or
+                     list(self.app.args) + list(self.app.preset_args)))
         return json.loads(json.dumps(p))
 
     def check_resumed_params(self):

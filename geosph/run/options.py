@@ -1,7 +1,8 @@
 """The command line of a run: geosph's own run options and defaults on
 PySPH's parser, the checks of PySPH's options a geosph scene cannot
-honour, and helpers that read or rewrite an argument list (the two-stage
-driver passes one stage's arguments to the other).
+honour, and helpers that read a recorded command (``params.json``'s,
+quoted back when a resume is refused).  The command line itself is
+parsed once, in :mod:`geosph.run.command_line`.
 """
 import argparse
 import os
@@ -199,8 +200,8 @@ def add_run_options(app):
         dest="overwrite",
         help="delete the output files of an earlier run in the output "
         "folder before starting (without it such a folder is refused)")
-    # options are matched in full: an abbreviation would slip past
-    # geosph's own reading of argv (--fidelity, the two-stage driver)
+    # options are matched in full: "--k0" is its own option, not the
+    # start of "--k0-start", and a recorded command means what it says
     app.arg_parse.allow_abbrev = False
     parser = app.arg_parse
     # PySPH's usage line and description name a script and

@@ -160,6 +160,13 @@ class StagedApplication(GeoApplication):
     def scene_options(self, group):
         """The scene's own options (override)."""
 
+    def apply_presets(self, options, given, out):
+        """``--fidelity LEVEL``: its options are the defaults of those the
+        command line does not give (:func:`geosph.run.fidelity.apply`)."""
+        if self.scene not in fidelity.PRESETS:
+            return []
+        return fidelity.apply(self.scene, self.arg_parse, options, given, out)
+
     def consume_user_options(self):
         """The material, the checks every staged scene shares, the scene's
         own (:meth:`consume_scene_options`), then the start (K0 or

@@ -9,34 +9,21 @@ class (a :class:`geosph.run.staged.StagedApplication`) is built as
 ``cls(stage, state=..., fname=...)`` with ``stage`` one of ``"settle"``
 and ``"load"``; every option is checked before the first stage starts.
 """
-import argparse
-import io
 import os
 import sys
 
 
-from geosph.run import fidelity
-from geosph.run.options import resume_elsewhere, strip_options
+from geosph.run.command_line import take_options, with_defaults
+from geosph.run.options import resume_elsewhere
 from geosph.core.errors import UserError
 from geosph.io.files import latest_output, other_scene
 
 __all__ = ["run_two_stage", "state_file", "saved_state_complete"]
 
-#: options that belong to one stage only and are not passed to the other
-#: (``-o``: the loading's file name, checked to be the scene's)
-_SETTLE_DROPS = ("--tf", "--pfreq", "--max-steps", "-d", "--directory",
-                 "-o", "--fname")
-
-
-def _known(argv):
-    # options matched in full (``--k0`` is not ``--k0-start``)
-    p = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
-    p.add_argument("-d", "--directory", dest="output_dir", default=None)
-    p.add_argument("--init-from", dest="init_from", default=None)
-    p.add_argument("--k0-start", dest="k0_start", action="store_true")
-    p.add_argument("--resume", dest="resume", default=None)
-    known, _ = p.parse_known_args(argv)
-    return known
+#: options that belong to the loading only: the settling takes its own
+#: defaults of them (``-o``: the loading's file name, checked to be the
+#: scene's)
+_SETTLE_DROPS = ("--tf", "--pfreq", "--max-steps", "-o")
 
 
 def state_file(path):
@@ -49,32 +36,29 @@ def state_file(path):
 
 def run_two_stage(cls, argv, fname, default_dir):
     """Run scene ``cls``: settle (unless ``--init-from``/``--k0-start``),
-    then load; returns the loading application.  ``fname`` names the
-    scene in :data:`geosph.run.fidelity.PRESETS` (``--fidelity``).
+    then load; returns the loading application.
 
-    Every option is checked, as the loading stage will see it, before the
-    settling starts.  ``--resume DIR`` continues an interrupted run:
-    the settling if it had not finished, then the loading.
+    The command line is parsed once, by the loading's parser with the
+    scene's ``--fidelity`` preset as defaults; both stages get those
+    options.  Every option is checked, as the loading stage will see it,
+    before the settling starts.  ``--resume DIR`` continues an
+    interrupted run: the settling if it had not finished, then the
+    loading.
     """
     argv = list(argv)
     if "-h" in argv or "--help" in argv:
         cls("load", fname=fname).run(argv)
         return None
-    # --fidelity LEVEL: the preset's options where argv has none; what it
-    # chose is printed once every option has been checked (a refused run
-    # prints its one line and nothing else)
-    chosen = io.StringIO()
-    if fname in fidelity.PRESETS:
-        try:
-            argv = fidelity.expand_argv(fname, argv, out=chosen)
-        except UserError as e:
-            _refuse(e)
-    known = _known(argv)
-    out = os.path.abspath(known.output_dir or known.resume or default_dir)
+    check = cls("load", fname=fname)
+    try:
+        o = check.parse(argv)
+    except UserError as e:
+        _refuse(e)
+    out = os.path.abspath(o.output_dir if "output_dir" in check.given
+                          else o.resume or default_dir)
     made = not os.path.isdir(out)
     try:
-        return _run_stages(cls, argv, known, out, fname,
-                           chosen.getvalue() if _rank0() else "")
+        return _run_stages(cls, check, out, fname)
     except SystemExit as e:
         # refused (status 2): the stages removed what they wrote; the top
         # folder goes too if this command made it and it is empty
@@ -86,40 +70,50 @@ def run_two_stage(cls, argv, fname, default_dir):
         raise
 
 
-def _run_stages(cls, argv, known, out, fname, chosen=""):
-    base_argv = strip_options(argv, ("-d", "--directory", "--resume"))
-    load_argv = base_argv + ["-d", out]
+def _run_stages(cls, check, out, fname):
+    o, given = check.parsed, check.given
+    # what the run records as its command: the user's, the preset's words
+    command = check.args + check.preset_args
+    load, load_given = with_defaults(check.arg_parse, o, given - {"resume"},
+                                     output_dir=out, resume=None)
     settle_dir = os.path.join(out, "geostatic")
-    if known.resume:
-        _check_resume(known.resume, out, settle_dir, fname)
+    if o.resume:
+        _check_resume(o.resume, out, settle_dir, fname)
     state = None
-    if known.init_from:
-        state = state_file(known.init_from)
-    elif not known.k0_start:
+    if o.init_from:
+        state = state_file(o.init_from)
+    elif not o.k0_start:
         state = os.path.join(settle_dir, "settled_state.hdf5")
-    check = cls("load", state=state, fname=fname)
+    check.state = state
     # the loading continues only if it had written output
-    check.resuming = bool(known.resume and latest_output(out, fname))
-    check.check_options(load_argv)
+    check.resuming = bool(o.resume and latest_output(out, fname))
+    take_options(check, load, load_given, command)
+    check.check_options()
     check.folder.check_planned_outputs()
-    if known.init_from and not os.path.exists(state):
+    if o.init_from and not os.path.exists(state):
         _refuse("no geostatic state at %s" % state)
-    sys.stdout.write(chosen)
-    if not (known.init_from or known.k0_start):
-        if not (known.resume and saved_state_complete(state)):
-            settle_argv = strip_options(base_argv, _SETTLE_DROPS) + [
-                "-d", settle_dir]
-            if known.resume and latest_output(settle_dir, "geostatic"):
-                settle_argv += ["--resume", settle_dir]
+    if _rank0():
+        sys.stdout.write(check.preset_text)
+    if not (o.init_from or o.k0_start):
+        if not (o.resume and saved_state_complete(state)):
             settle = cls("settle", fname="geostatic")
+            resume = (settle_dir if o.resume and
+                      latest_output(settle_dir, "geostatic") else None)
+            extra = {"resume": resume} if resume else {}
+            s, s_given = with_defaults(settle.arg_parse, load, load_given,
+                                       _SETTLE_DROPS, output_dir=settle_dir,
+                                       **extra)
             # its params.json records the command the user gave
-            settle.command_argv = argv
-            settle.run(settle_argv)
-    if known.resume and latest_output(out, fname):
-        load_argv += ["--resume", out]
+            take_options(settle, s, s_given, command)
+            settle.command_argv = command
+            settle.run(command)
     app = cls("load", state=state, fname=fname)
-    app.command_argv = argv
-    app.run(load_argv)
+    if o.resume and latest_output(out, fname):
+        load, load_given = with_defaults(app.arg_parse, load, load_given,
+                                         resume=out)
+    take_options(app, load, load_given, command)
+    app.command_argv = command
+    app.run(command)
     return app
 
 
