@@ -31,6 +31,23 @@ def pytest_configure(config):
         "markers", "opencl: needs an OpenCL device (pyopencl and a driver)")
 
 
+#: the test now running (written as each starts): a run that dies by a
+#: signal leaves no report of its own, and ``.ci/run`` prints this file
+RUNNING = os.path.join(ROOT, ".pytest_running")
+
+
+def pytest_runtest_logstart(nodeid, location):
+    with open(RUNNING, "w") as f:
+        f.write(nodeid + "\n")
+
+
+def pytest_sessionfinish(session, exitstatus):
+    try:
+        os.remove(RUNNING)
+    except OSError:
+        pass
+
+
 def pytest_collection_modifyitems(config, items):
     no_mpi = shutil.which("mpirun") is None
     skip_mpi = pytest.mark.skip(
