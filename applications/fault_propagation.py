@@ -26,7 +26,7 @@ import sys
 
 from geosph.analysis import fault
 from geosph.core.errors import UserError
-from geosph.core.geometry import (at_rest_stress, fault_basement_for,
+from geosph.core.geometry import (fault_basement_for,
                                   fault_slip_limit, marker_layers, rectangle,
                                   soil_array, wall_array)
 from geosph.core.scheme import NO_PERIODIC_OUTPUT
@@ -117,7 +117,7 @@ class FaultPropagation(StagedApplication):
                 raise UserError("--slip %g m %s; use --slip <= %.1f"
                                 % (o.slip, why, limit))
         validate.wall_speed("--slip-velocity", o.slip_velocity,
-                            self.scheme.material)
+                            self.layers.slowest)
 
     def configure_loading(self):
         o, s = self.options, self.scheme
@@ -144,17 +144,18 @@ class FaultPropagation(StagedApplication):
         vel = {}
         if self.stage == "load":
             vel["hangingwall"] = self.hanging_velocity()
-        return wall_array("wall", parts, s.material.rho, o.dx, s.hdx,
-                          velocity=vel)
+        return wall_array("wall", parts, self.layers.materials[-1].rho, o.dx,
+                          s.hdx, velocity=vel)
 
     def soil(self):
         o, s = self.options, self.scheme
-        mat = s.material
         x, y = rectangle(0.0, o.length, 0.0, o.height, o.dx)
+        depth = o.height - y
         stress = None
         if o.k0_start:
-            stress = at_rest_stress(mat, o.height - y, o.k0)
-        pa = soil_array("soil", x, y, mat, o.dx, s.hdx, stress=stress)
+            stress = self.layers.at_rest_stress(depth, o.k0)
+        pa = soil_array("soil", x, y, self.layers, o.dx, s.hdx,
+                        stress=stress, depth=depth)
         pa.add_property("layer", data=marker_layers(y, o.height, o.markers))
         return pa
 

@@ -24,7 +24,8 @@ from geosph.run import validate
 from geosph.core.geometry import (box_walls, rectangle, soil_array,
                                   wall_array, wall_layers_needed)
 from geosph.core.scheme import GeoScheme
-from geosph.run.material_options import add_material_options, layers_from
+from geosph.run.material_options import (add_material_options, layers_from,
+                                         material_record, timestep_note)
 from geosph.run.settle import (KineticEnergySettling, add_settling_option,
                                save_state)
 from geosph.analysis import column as analysis
@@ -85,10 +86,9 @@ class GeostaticColumn(GeoApplication):
         # the slowest sound wave crosses the column twenty times
         tf = 20.0 * self.options.height / self.layers.slowest.sound_speed
         self.scheme.configure_solver(tf=max(tf, 0.5), pfreq=500)
-        if len(self.layers.materials) > 1 and not self._checking:
-            stiffest = list(self.layers)[self.scheme.timestep_material()]
-            self._message("time step set by layer %s (the stiffest)"
-                          % stiffest.name)
+        note = timestep_note(self.layers, self.scheme)
+        if note and not self._checking:
+            self._message(note)
 
     # Geometry: the column, and three wall layers below and beside it.
     def create_particles(self):
@@ -114,20 +114,13 @@ class GeostaticColumn(GeoApplication):
     # Results: checks against the analytic oedometer, and the saved state.
     needs_output = True
 
-    def material_record(self):
-        """The material as params.json and the saved state record it: one
-        material's constants, or the layers."""
-        if len(self.layers.materials) == 1:
-            return dict(material=self.layers.materials[0].as_dict())
-        return dict(layers=self.layers.as_dict())
-
     def run_params(self):
         o = self.options
         return dict(width=o.width, height=o.height, dx=o.dx,
                     hdx=self.scheme.hdx, cfl=self.scheme.cfl,
                     side_walls="rough" if o.rough_walls else "free-slip",
                     kernel_correction=self.scheme.kernel_correction,
-                    ke_ratio=o.ke_ratio, **self.material_record())
+                    ke_ratio=o.ke_ratio, **material_record(self.layers))
 
     def finish(self):
         stats = self.run_statistics()  # collective: every rank takes part
@@ -147,7 +140,7 @@ class GeostaticColumn(GeoApplication):
                            metadata=dict(scene="geostatic_column",
                                          width=o.width, height=o.height,
                                          dx=o.dx, hdx=self.scheme.hdx,
-                                         **self.material_record()))
+                                         **material_record(self.layers)))
         params = self.run_params()
         params.pop("ke_ratio")
         summary = dict(scene="geostatic_column", parameters=params,

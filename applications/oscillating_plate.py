@@ -1,29 +1,21 @@
 """Oscillating plate: an elastic cantilever clamped by a rough wall.
 
-The oscillating-plate benchmark of Gray et al. (2001), as PySPH's
-``examples/solid_mech/oscillating_plate.py`` sets it up: a plate ``--length``
-long and ``--thickness`` thick (default 0.2 m x 0.02 m, rho 1000 kg/m^3,
-E = 2 MPa, nu = 0.3975), no gravity, started with the first bending mode's
-velocity profile of amplitude ``--vf`` times the bulk sound speed.  The
-material's cohesion (1 GPa) keeps it elastic.  ``--support`` says how it is
-held:
+The oscillating-plate benchmark of Gray et al. (2001), set up as PySPH's
+``examples/solid_mech/oscillating_plate.py``: a plate ``--length`` by
+``--thickness`` (default 0.2 m x 0.02 m, rho 1000 kg/m^3, E = 2 MPa, nu =
+0.3975; a cohesion of 1 GPa keeps it elastic), no gravity, started with
+the first bending mode's velocity, ``--vf`` times the sound speed.
+``--support``: ``wall`` (its left end against a rigid rough wall block,
+the clamp), ``embedded`` (PySPH's clamp: the plate goes ``--length / 4``
+into the wall) or ``free`` (free-free first mode).  ``--material FILE``
+gives layers across the thickness, from the top down.
 
-``wall``
-    its left end touches the face of a rigid rough wall block (two layers
-    thick, a few rows taller than the plate): the rough wall is the clamp;
-``embedded``
-    PySPH's clamp: the plate goes on ``--length / 4`` into the wall, between
-    wall layers above and below and against a wall at its far end;
-``free``
-    no wall: the plate is free at both ends (free-free first mode).
-
-The period of the tip's vertical velocity is compared with Euler-Bernoulli
-beam theory, ``f = (beta L)^2 / (2 pi L^2) sqrt(E' I / (rho A))`` with the
-plane-strain modulus ``E' = E / (1 - nu^2)`` (a plate, not a beam: the strain
-along z is held), ``beta L = 1.875`` clamped-free, ``4.730`` free-free.
-Outputs ``tip.csv`` (time, tip velocity and displacement, root slip) and
-``summary.json`` (period, theory, relative error, the largest displacement
-of the root along the wall).  ``geosph run oscillating_plate``.
+The tip's period is compared with Euler-Bernoulli beam theory, ``f =
+(beta L)^2 / (2 pi L^2) sqrt(E' I / (rho A))``, ``E' = E / (1 - nu^2)`` in
+plane strain, ``beta L = 1.875`` clamped-free, ``4.730`` free-free (a
+layered plate: the composite section's ``E' I``).  Outputs ``tip.csv``
+(time, tip velocity and displacement, root slip) and ``summary.json``
+(period, theory, relative error, the root's largest slip along the wall).
 """
 import csv
 import math
@@ -32,14 +24,15 @@ import sys
 import numpy as np
 
 from geosph.analysis.plate import (SUPPORTS, beam_period, headline,
-                                   mode_shape, tip_summary)
-from geosph.core.geometry import (rectangle, soil_array, wall_array,
-                                  wall_layers_needed)
+                                   layered_beam_period, mode_shape,
+                                   tip_summary)
+from geosph.core.geometry import (rectangle, set_material, soil_array,
+                                  wall_array, wall_layers_needed)
 from geosph.core.scheme import NO_PERIODIC_OUTPUT, GeoScheme
 from geosph.io.summary import partial
 from geosph.run import validate
 from geosph.run.app import GeoApplication
-from geosph.run.material_options import add_material_options, material_from
+from geosph.run.material_options import add_material_options, layers_from
 
 DESCRIPTION = ("elastic plate clamped by a rough wall (oscillating-plate "
                "benchmark): bending period against beam theory")
@@ -54,19 +47,11 @@ class TipRecorder(object):
     displacement, and the root's displacement along the wall (largest
     ``|uy|`` of the plate's first column, at the wall face)."""
 
-    def __init__(self, soil, tip, root, every=1):
-        self.soil = soil
-        self.tip = tip
-        self.root = root
-        self.every = every
-        self.rows = []
+    def __init__(self, soil, tip, root):
+        self.soil, self.tip, self.root, self.rows = soil, tip, root, []
 
     def __call__(self, solver):
-        if solver.count % self.every:
-            return
-        s = self.soil
-        tip = self.tip
-        root = self.root
+        s, tip, root = self.soil, self.tip, self.root
         slip = float(np.abs(s.uy[root]).max()) if root.any() else 0.0
         self.rows.append((float(solver.t), float(s.v[tip].mean()),
                           float(s.uy[tip].mean()), slip))
@@ -112,7 +97,9 @@ class OscillatingPlate(GeoApplication):
                                              o.dx) * o.dx
         o.thickness = validate.particles_across("--thickness", o.thickness,
                                                 o.dx) * o.dx
-        self.scheme.material = material_from(o)
+        # one material, or layers across the thickness (--material)
+        self.layers = layers_from(o, o.thickness)
+        self.scheme.set_materials(self.layers.materials)
         self.scheme.dx = o.dx
         if o.wall_contact == "rough":
             self.scheme.bonded_walls = []
@@ -123,8 +110,15 @@ class OscillatingPlate(GeoApplication):
 
     def theory(self):
         o = self.options
-        return beam_period(o.length, o.thickness, o.E, o.nu, o.rho,
-                           o.support)
+        if len(self.layers) == 1:
+            m = self.layers.materials[0]
+            return beam_period(o.length, o.thickness, m.E, m.nu, m.rho,
+                               o.support)
+        bottoms = list(self.layers.interfaces) + [o.thickness]
+        tops = [0.0] + bottoms[:-1]
+        return layered_beam_period(o.length, [
+            (b - t, m.E, m.nu, m.rho) for t, b, m in zip(
+                tops, bottoms, self.layers.materials)], o.support)
 
     def configure_scheme(self):
         super().configure_scheme()
@@ -138,23 +132,28 @@ class OscillatingPlate(GeoApplication):
         t = layers * dx
         inside = L / 4.0 if o.support == "embedded" else 0.0
         x, y = rectangle(-inside, L, -0.5 * H, 0.5 * H, dx)
-        plate = soil_array("plate", x, y, mat, dx, s.hdx)
+        plate = soil_array("plate", x, y, self.layers, dx, s.hdx,
+                           depth=0.5 * H - y)
         cs = math.sqrt(mat.K / mat.rho)
         plate.v[:] = o.vf * cs * mode_shape(x, L, o.support)
-        arrays = [plate]
+        if o.support == "free":
+            return [plate]
         if o.support == "wall":
             parts = {"clamp": rectangle(-t, 0.0, -0.5 * H - t, 0.5 * H + t,
                                         dx)}
-            arrays.append(wall_array("wall", parts, mat.rho, dx, s.hdx,
-                                     normals={"clamp": (1.0, 0.0)}))
-        elif o.support == "embedded":
+            wall = wall_array("wall", parts, mat.rho, dx, s.hdx,
+                              normals={"clamp": (1.0, 0.0)})
+        else:
             parts = {"top": rectangle(-inside, 0.0, 0.5 * H, 0.5 * H + t, dx),
                      "base": rectangle(-inside, 0.0, -0.5 * H - t, -0.5 * H,
                                        dx),
                      "left": rectangle(-inside - t, -inside, -0.5 * H - t,
                                        0.5 * H + t, dx)}
-            arrays.append(wall_array("wall", parts, mat.rho, dx, s.hdx))
-        return arrays
+            wall = wall_array("wall", parts, mat.rho, dx, s.hdx)
+        # a bonded wall of a layered plate: the layer beside each particle
+        set_material(wall, self.layers.materials,
+                     self.layers.index_at(0.5 * H - wall.y))
+        return [plate, wall]
 
     def create_tools(self):
         o = self.options

@@ -19,7 +19,7 @@ import sys
 
 from geosph.analysis import retaining_wall as rw
 from geosph.core.errors import UserError
-from geosph.core.geometry import (PART_CODES, at_rest_stress, base_start,
+from geosph.core.geometry import (PART_CODES, base_start,
                                   base_travel, box_walls, rectangle,
                                   set_wall_part, soil_array, wall_array,
                                   wall_layers_needed)
@@ -86,7 +86,7 @@ class RetainingWall(StagedApplication):
             o.wall_displacement = 0.16 if o.mode == "active" else 0.8
         validate.positive("--wall-displacement", o.wall_displacement, "m")
         validate.wall_speed("--wall-velocity", o.wall_velocity,
-                            self.scheme.material)
+                            self.layers.slowest)
         validate.at_least("--outputs", o.outputs, 2)
         validate.non_negative("--fine-until", o.fine_until, "m")
         validate.contact("--wall-friction", o.wall_friction)
@@ -119,19 +119,21 @@ class RetainingWall(StagedApplication):
     def geometry(self):
         """Soil and walls: the base reaches under the wall's whole travel."""
         o, s = self.options, self.scheme
-        mat = s.material
         x, y = rectangle(0.0, o.length, 0.0, o.height, o.dx)
+        depth = o.height - y
         stress = None
         if o.k0_start:
-            stress = at_rest_stress(mat, o.height - y, o.k0)
-        soil = soil_array("soil", x, y, mat, o.dx, s.hdx, stress=stress)
+            stress = self.layers.at_rest_stress(depth, o.k0)
+        soil = soil_array("soil", x, y, self.layers, o.dx, s.hdx,
+                          stress=stress, depth=depth)
         layers = wall_layers_needed(s.hdx)
         parts = box_walls(o.length, o.height, o.dx, layers,
                           top_extra=0.3 * o.height)
         t = layers * o.dx
         parts["base"] = rectangle(self.base_x_min(), o.length + t, -t, 0.0,
                                   o.dx)
-        wall = wall_array("wall", parts, mat.rho, o.dx, s.hdx,
+        wall = wall_array("wall", parts, self.layers.materials[-1].rho,
+                          o.dx, s.hdx,
                           contact={"left": o.wall_friction})
         return soil, wall
 

@@ -23,13 +23,14 @@ import numpy as np
 
 from geosph.analysis import slope
 from geosph.analysis.slope import is_crest, slope_surface
-from geosph.core.geometry import (at_rest_stress, box_walls, rectangle,
-                                  soil_array, wall_array, wall_layers_needed)
+from geosph.core.geometry import (box_walls, rectangle, soil_array,
+                                  wall_array, wall_layers_needed)
 from geosph.core.scheme import GeoScheme
 from geosph.io.summary import partial
 from geosph.run import validate
 from geosph.run.app import GeoApplication
-from geosph.run.material_options import add_material_options, material_from
+from geosph.run.material_options import (add_material_options, layers_from,
+                                         material_record)
 from geosph.run.messages import say
 
 DESCRIPTION = ("cut slope under its own weight (example scene): a "
@@ -72,8 +73,11 @@ class SlopeSelfWeight(GeoApplication):
                                             minimum=5) * o.dx
         o.runout = validate.particles_across("--runout", o.runout, o.dx,
                                              minimum=3) * o.dx
-        self.scheme.material = material_from(o)
-        o.k0 = validate.at_rest_ratio(o.k0, self.scheme.material, o.height)
+        # one material, or horizontal layers of --material FILE, their
+        # depths from the crest down
+        self.layers = layers_from(o, o.height)
+        self.scheme.set_materials(self.layers.materials)
+        o.k0 = validate.at_rest_ratio(o.k0, self.layers, o.height)
         self.scheme.dx = o.dx
 
     def configure_scheme(self):
@@ -83,19 +87,22 @@ class SlopeSelfWeight(GeoApplication):
     # 2. Geometry: lattice cut by the surface, a base and a left wall.
     def create_particles(self):
         o, s = self.options, self.scheme
-        mat = s.material
         toe = o.crest + o.height / math.tan(math.radians(o.angle))
         x, y = rectangle(0.0, toe, 0.0, o.height, o.dx)
         surface = slope_surface(x, o.height, o.crest, o.angle)
         keep = y < surface
         x, y, surface = x[keep], y[keep], surface[keep]
         # at-rest stress under the local overburden
-        soil = soil_array("soil", x, y, mat, o.dx, s.hdx,
-                          stress=at_rest_stress(mat, surface - y, o.k0))
+        depth = o.height - y
+        stress = self.layers.at_rest_stress(depth, o.k0,
+                                            surface=o.height - surface)
+        soil = soil_array("soil", x, y, self.layers, o.dx, s.hdx,
+                          stress=stress, depth=depth)
         layers = wall_layers_needed(s.hdx)
         parts = box_walls(toe + o.runout, o.height, o.dx, layers,
                           right=False, top_extra=0.5 * o.height)
-        wall = wall_array("wall", parts, mat.rho, o.dx, s.hdx,
+        wall = wall_array("wall", parts, self.layers.materials[-1].rho,
+                          o.dx, s.hdx,
                           contact={"left": "free"})
         return [soil, wall]
 
@@ -123,7 +130,7 @@ class SlopeSelfWeight(GeoApplication):
         o = self.options
         return dict(height=o.height, crest=o.crest, angle=o.angle,
                     runout=o.runout, dx=o.dx, hdx=self.scheme.hdx, k0=o.k0,
-                    material=self.scheme.material.as_dict(),
+                    **material_record(self.layers),
                     cfl=self.scheme.cfl,
                     kernel_correction=self.scheme.kernel_correction)
 

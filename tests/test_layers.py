@@ -288,3 +288,192 @@ def test_two_materials_on_opencl_give_the_cython_result(tmp_path):
         assert np.abs(got[p] - ref[p]).max() < 1e-12, p
     for p in ("u", "v"):
         assert np.abs(got[p] - ref[p]).max() < 1e-10, p
+
+
+# -- the staged scenes: retaining wall and fault ---------------------------
+def _scene(name, out, extra):
+    cmd = [sys.executable, "-m", "geosph.cli", "run", name, "-d",
+           str(out)] + list(extra)
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env,
+                       timeout=900, cwd=ROOT)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:]
+    with open(os.path.join(str(out), "summary.json")) as f:
+        return json.load(f), r.stdout
+
+
+#: a short active wall from a K0 start (0.8 s of loading, 800 particles)
+WALL = ["--dx", "0.25", "--k0-start", "--wall-displacement", "0.04",
+        "--wall-velocity", "0.05", "--outputs", "2"]
+TABLE1 = DruckerPrager(E=26e6, nu=0.3, rho=2000.0, phi=23.1, psi=10.6,
+                       c=0.0)
+
+
+def test_a_wall_of_two_identical_layers_is_the_one_material_wall(tmp_path):
+    """The retaining wall with its backfill given as two layers of Table
+    1's material (--material) gives the one-material run's wall force
+    and band to the last bit: the layers reach every equation and the
+    analysis (the time step, the K0 start, the wall's viscosity and
+    contact) without changing a result."""
+    path = tmp_path / "two.toml"
+    path.write_text(layer_text("upper", TABLE1, 2.0) +
+                    layer_text("lower", TABLE1))
+    one, _ = _scene("retaining_wall", tmp_path / "one", WALL)
+    two, said = _scene("retaining_wall", tmp_path / "two",
+                       WALL + ["--material", str(path)])
+    assert "material" in one["parameters"] and \
+        "layers" not in one["parameters"]
+    assert [l["name"] for l in two["parameters"]["layers"]] == [
+        "upper", "lower"]
+    assert two["references"]["band_angles_of_layer"] == "upper"
+    for k in ("Pn_initial", "Pn_final", "Pv_final",
+              "band_angle_surface_deg"):
+        assert two["metrics"][k] == one["metrics"][k], k
+    # layered Rankine and at-rest forces of two equal layers are those of
+    # the one material
+    for k in ("rankine_Pn", "at_rest_jaky_Pn", "at_rest_elastic_Pn",
+              "at_rest_material_Pn", "arthur_angle"):
+        assert two["references"][k] == pytest.approx(
+            one["references"][k], rel=1e-4), k
+    assert one["metrics"]["Pn_final"] > 0.5 * one["references"][
+        "rankine_Pn"]
+
+
+def test_layered_backfill_takes_each_layers_material(tmp_path):
+    """The shipped two-layer backfill (loose sand over Table 1): every
+    particle holds the material of its depth, the run says which layer
+    sets the time step, the band is compared with the top layer's
+    angles, and Rankine's force is the layered sum (2 m of sand, K_a =
+    1/3, over 3 m of backfill, K_a = 0.4408), which differs from either
+    soil's alone by more than 9 %."""
+    path = os.path.join(ROOT, "materials", "layered_backfill.toml")
+    s, said = _scene("retaining_wall", tmp_path / "run",
+                     WALL + ["--material", path, "--openmp"])
+    assert "time step set by layer backfill (the stiffest)" in said
+    files = get_files(str(tmp_path / "run"), "retaining_wall")
+    soil = load(files[0])["arrays"]["soil"]
+    depth = 5.0 - soil.y0
+    assert np.array_equal(soil.material, (depth > 2.0).astype(int))
+    assert np.all(soil.rho[soil.material == 0] == 1800.0)
+    ref = s["references"]
+    assert ref["band_angles_of_layer"] == "loose sand"
+    assert ref["arthur_angle"] == pytest.approx(45 + (30 + 2) / 4)
+    g, h1, h2 = 9.81, 2.0, 3.0
+    ka1 = (1 - np.sin(np.radians(30.0))) / (1 + np.sin(np.radians(30.0)))
+    ka2 = (1 - np.sin(np.radians(23.1))) / (1 + np.sin(np.radians(23.1)))
+    by_hand = (ka1 * 1800 * g * h1 ** 2 / 2 +
+               ka2 * (1800 * g * h1 * h2 + 2000 * g * h2 ** 2 / 2))
+    assert ref["rankine_Pn"] == pytest.approx(by_hand, rel=1e-3)
+    for alone in (ka1 * 1800 * g * 25 / 2, ka2 * 2000 * g * 25 / 2):
+        assert abs(alone / by_hand - 1) > 0.09
+    assert "coulomb_Pn" not in ref      # a wedge of one soil
+    assert s["metrics"]["Pn_final"] > 0.0
+
+
+def test_fault_layer_of_sand_over_clay(tmp_path):
+    """The fault scene's shipped sand over clay settles and slips: each
+    particle holds its layer's material, the stiffer clay sets the time
+    step, and the surface band is compared with the sand's angles."""
+    path = os.path.join(ROOT, "materials", "sand_over_clay.toml")
+    s, said = _scene("fault_propagation", tmp_path / "run",
+                     ["--dx", "5", "--slip", "1", "--slip-velocity", "0.5",
+                      "--material", path])
+    assert "time step set by layer clay (the stiffest)" in said
+    assert [l["name"] for l in s["params"]["layers"]] == ["sand",
+                                                              "clay"]
+    files = get_files(str(tmp_path / "run"), "fault_propagation")
+    soil = load(files[-1])["arrays"]["soil"]
+    depth = s["params"]["height"] - soil.y0
+    assert np.array_equal(soil.material, (depth > 20.0).astype(int))
+    sign = 1.0 if s["params"]["regime"] == "extension" else -1.0
+    assert s["references"]["arthur_angle"] == pytest.approx(
+        45 + sign * 0.25 * (30.0 + 0.0))
+
+
+def test_a_slope_of_two_identical_layers_is_the_one_material_slope(
+        tmp_path):
+    """The slope with its soil as two horizontal layers of its default
+    material (depths from the crest) is the one-material slope, 300
+    steps into its collapse, to round-off: the K0 start under the sloped
+    surface weighs only the soil above each particle, the layered weight
+    summed layer by layer (measured: 1e-16 of the start's stress, 7e-15
+    of a field's largest value at the end; a particle under the wrong
+    overburden would be off by its share of the weight, over 1e-2)."""
+    m = DruckerPrager(E=26e6, nu=0.3, rho=2000.0, phi=20.0, psi=0.0, c=0.0)
+    path = tmp_path / "two.toml"
+    path.write_text(layer_text("upper", m, 1.0) + layer_text("lower", m))
+    steps = ["--dx", "0.25", "--max-steps", "300"]
+    _scene("slope_self_weight", tmp_path / "one", steps)
+    _scene("slope_self_weight", tmp_path / "two",
+           steps + ["--material", str(path)])
+    one, two = (load(get_files(str(tmp_path / d), "slope_self_weight")[-1])[
+        "arrays"]["soil"] for d in ("one", "two"))
+    assert set(two.material) == {0, 1} and set(one.material) == {0}
+    assert np.abs(one.ux).max() > 1e-5            # it moved
+    for p in FIELDS:
+        scale = np.abs(one.get(p)).max()
+        assert np.abs(one.get(p) - two.get(p)).max() <= 1e-12 * scale, p
+
+
+def test_layered_at_rest_stress_under_a_sloped_surface():
+    """Under a surface ``s`` below the top of the layers, a particle bears
+    only the layers between ``s`` and itself: by hand for a particle 1 m
+    into the lower layer under a surface 1.5 m into the upper one."""
+    from geosph.core.material_file import Layer, Layers
+    layers = Layers([Layer("upper", SOFT, 2.0), Layer("lower", STIFF)])
+    s00, s11, s22, s01 = layers.at_rest_stress(np.array([3.0]), k0="jaky",
+                                               surface=np.array([1.5]))
+    sv = -9.81 * (SOFT.rho * 0.5 + STIFF.rho * 1.0)
+    assert s11[0] == pytest.approx(sv)
+    assert s00[0] == pytest.approx(STIFF.k0_jaky * sv)
+    # one layer: the local overburden alone
+    one = Layers.single(SOFT).at_rest_stress(np.array([3.0]), k0="jaky",
+                                             surface=np.array([1.5]))
+    assert one[1][0] == pytest.approx(-9.81 * SOFT.rho * 1.5)
+
+
+def test_layered_beam_period():
+    """The composite beam: one layer, or two of one material, is the
+    plate's own period; a plate of a stiff top half on a soft bottom half
+    (E 4:1, same density) takes E'I about the transformed section's
+    neutral axis (by hand: 1.825 times the soft plate's), and its period
+    lies between the two plates' own."""
+    from geosph.analysis.plate import beam_period, layered_beam_period
+    L, t = 0.2, 0.02
+    one = beam_period(L, t, 2e6, 0.3, 1000.0)
+    assert layered_beam_period(L, [(t, 2e6, 0.3, 1000.0)]) == \
+        pytest.approx(one, rel=1e-12)
+    assert layered_beam_period(L, [(0.5 * t, 2e6, 0.3, 1000.0)] * 2) == \
+        pytest.approx(one, rel=1e-12)
+    # stiff top (E = 8 MPa) on a soft bottom (2 MPa): the neutral axis at
+    # (4 t/4 + 1 3t/4) / 5 = 0.35 t from the top; E'I = E'_soft t^3 (4/96
+    # + 4 0.1^2/2 + 1/96 + 0.4^2/2) = 0.1521 E'_soft t^3
+    ep = 2e6 / (1 - 0.09)
+    ei = ep * t ** 3 * (4.0 / 96 + 4 * 0.5 * 0.1 ** 2 + 1.0 / 96 +
+                        0.5 * 0.4 ** 2)
+    assert ei / (ep * t ** 3 / 12) == pytest.approx(1.825)
+    by_hand = 1.0 / (1.875 ** 2 / (2 * np.pi * L ** 2) *
+                     np.sqrt(ei / (1000.0 * t)))
+    two = layered_beam_period(L, [(0.5 * t, 8e6, 0.3, 1000.0),
+                                  (0.5 * t, 2e6, 0.3, 1000.0)])
+    assert two == pytest.approx(by_hand, rel=1e-12)
+    assert beam_period(L, t, 8e6, 0.3, 1000.0) < two < one
+
+
+def test_a_plate_of_two_identical_layers_is_the_one_material_plate(
+        tmp_path):
+    """The clamped plate as two layers of its material across the
+    thickness: the same tip history and period as the one-material plate
+    (round-off: the layered weight is not involved, so to the last bit)."""
+    m = DruckerPrager(E=2e6, nu=0.3975, rho=1000.0, phi=0.0, psi=0.0,
+                      c=1e9)
+    path = tmp_path / "two.toml"
+    path.write_text(layer_text("top", m, 0.01) + layer_text("bottom", m))
+    run = ["--length", "0.1", "--dx", "0.004", "--periods", "0.3"]
+    one, _ = _scene("oscillating_plate", tmp_path / "one", run)
+    two, _ = _scene("oscillating_plate", tmp_path / "two",
+                    run + ["--material", str(path)])
+    assert one["theory_period_s"] == two["theory_period_s"]
+    assert (tmp_path / "one" / "tip.csv").read_text() == \
+        (tmp_path / "two" / "tip.csv").read_text()
+    assert abs(one["tip_amplitude_m"]) > 0.0

@@ -5,7 +5,8 @@ import math
 
 import numpy as np
 
-__all__ = ["BETA_L", "SUPPORTS", "beam_period", "mode_shape",
+__all__ = ["BETA_L", "SUPPORTS", "beam_period", "layered_beam_period",
+           "mode_shape",
            "zero_crossings", "period_from_displacement", "tip_summary",
            "headline"]
 
@@ -27,6 +28,25 @@ def beam_period(length, thickness, E, nu, rho, support="wall",
     bl = BETA_L[support]
     f = bl * bl / (2.0 * math.pi * length ** 2) * math.sqrt(
         Ep * thickness ** 2 / (12.0 * rho))
+    return 1.0 / f
+
+
+def layered_beam_period(length, layers, support="wall"):
+    """The first-mode period [s] of a plate of layers across its
+    thickness (``layers``: ``(thickness, E, nu, rho)`` from the top
+    down), a composite Euler-Bernoulli beam: ``E'I`` of the transformed
+    section about its neutral axis (each layer's ``E / (1 - nu^2)``, its
+    own second moment plus the parallel-axis term), over ``rho A``, the
+    layers' mass per length.  One layer gives :func:`beam_period`."""
+    tops = np.cumsum([0.0] + [t for t, _, _, _ in layers[:-1]])
+    mid = np.array([top + 0.5 * l[0] for top, l in zip(tops, layers)])
+    h = np.array([l[0] for l in layers])
+    ep = np.array([E / (1.0 - nu * nu) for _, E, nu, _ in layers])
+    axis = float(np.sum(ep * h * mid) / np.sum(ep * h))
+    ei = float(np.sum(ep * (h ** 3 / 12.0 + h * (mid - axis) ** 2)))
+    rho_a = float(sum(rho * t for t, _, _, rho in layers))
+    bl = BETA_L[support]
+    f = bl * bl / (2.0 * math.pi * length ** 2) * math.sqrt(ei / rho_a)
     return 1.0 / f
 
 

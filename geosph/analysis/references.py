@@ -9,7 +9,26 @@ is the extending case (major principal stress vertical).  The kinematic (upper/l
 import math
 
 __all__ = ["rankine_ka", "rankine_kp", "coulomb_angle", "roscoe_angle",
-           "arthur_angle", "band_angles"]
+           "arthur_angle", "band_angles", "surface_material", "run_layers"]
+
+
+def run_layers(params):
+    """The layers a run's ``params.json`` records, top first, as dicts
+    with ``name``, ``thickness`` and the constants ``E, nu, rho, phi, psi,
+    c`` (a run of one material: one layer, ``name`` None)."""
+    if params.get("layers"):
+        return [dict(name=l["name"], thickness=l["thickness"], E=l["E"],
+                     nu=l["nu"], rho=l["rho"], phi=l["phi"], psi=l["psi"],
+                     c=l["cohesion"]) for l in params["layers"]]
+    return [dict(params["material"], name=None, thickness=None)]
+
+
+def surface_material(params):
+    """The constants (``E, nu, rho, phi, psi, c``) a run's surface band is
+    compared with: its one material, or its top layer's, through which a
+    band reaches the surface."""
+    top = run_layers(params)[0]
+    return {k: top[k] for k in ("E", "nu", "rho", "phi", "psi", "c")}
 
 
 def rankine_ka(phi_deg):

@@ -10,6 +10,7 @@ import numpy as np
 from pysph.solver.utils import get_files, load
 
 from geosph.io.files import one_per_step
+from geosph.analysis.references import surface_material
 
 __all__ = ["analyse", "headline", "slope_surface", "is_crest",
            "crest_history", "CREST_WIDTH"]
@@ -60,7 +61,7 @@ def analyse(directory):
         w.writerow(["time", "crest_displacement"])
         w.writerows(hist)
     last = load(files[-1])["arrays"]["soil"]
-    mat = params["material"]
+    mat = surface_material(params)   # the top layer's, where layered
     toe = params["crest"] + params["height"] / math.tan(
         math.radians(params["angle"]))
     summary = dict(
@@ -101,7 +102,7 @@ def _plot(soil, params, path, hist):
     ax.set_ylabel("y [m]")
     ax.legend(loc="upper right", fontsize=8)
     fig.colorbar(sc, ax=ax, label="displacement [m]", shrink=0.8)
-    m = params["material"]
+    m = surface_material(params)
     ax.set_title("slope %g deg, phi %g deg, c %g kPa, t = %.2f s"
                  % (params["angle"], m["phi"], m["c"] / 1e3, hist[-1][0]),
                  fontsize=9)

@@ -237,17 +237,21 @@ class Layers:
             load = load + l.material.rho * np.clip(depth - t, 0.0, b - t)
         return -g * load
 
-    def at_rest_stress(self, depth, k0="material", g=GRAVITY):
+    def at_rest_stress(self, depth, k0="material", g=GRAVITY, surface=0.0):
         """A K0 start of the layered soil, ``(s00, s11, s22, s01)`` as
         :func:`geosph.core.geometry.at_rest_stress` (its ``k0`` choices)
         with each particle's ratio that of its own layer, under the
         vertical stress of all the layers above it
-        (:meth:`vertical_stress`)."""
+        (:meth:`vertical_stress`).  ``surface``: the depth [m] below the
+        top of the soil of the ground surface above each particle (a
+        slope's surface falls below its crest, the layers' top): only the
+        layers between it and the particle weigh on it."""
         from geosph.core.geometry import at_rest_stress
-        if len(self.layers) == 1:
-            return at_rest_stress(self.layers[0].material, depth, k0, g)
         depth = np.asarray(depth, dtype=float)
-        sv = self.vertical_stress(depth, g)
+        if len(self.layers) == 1:
+            return at_rest_stress(self.layers[0].material, depth - surface,
+                                  k0, g)
+        sv = self.vertical_stress(depth, g) - self.vertical_stress(surface, g)
         k = np.zeros_like(sv)
         index = self.index_at(depth)
         for i, l in enumerate(self.layers):

@@ -20,7 +20,7 @@ from geosph.core.material_file import Layers, read_material_file
 from geosph.core.materials import DruckerPrager
 
 __all__ = ["add_material_options", "material_from", "layers_from",
-           "retire_option"]
+           "material_record", "timestep_note", "retire_option"]
 
 #: option, DruckerPrager field, what it is, unit
 OPTIONS = (("--E", "E", "Young's modulus", "Pa"),
@@ -100,6 +100,24 @@ def layers_from(options, soil_height):
                             " softening is not implemented yet; remove the "
                             "table" % (path, i + 1, layer.name))
     return layers
+
+
+def material_record(layers):
+    """The material as ``params.json`` and a saved state record it: one
+    material's constants (``material``), or the layers (``layers``, top
+    first, each with its name, thickness and constants)."""
+    if len(layers) == 1:
+        return dict(material=layers.materials[0].as_dict())
+    return dict(layers=layers.as_dict())
+
+
+def timestep_note(layers, scheme):
+    """The line saying which layer sets the time step (the stiffest), or
+    ``None`` for one material."""
+    if len(layers) < 2:
+        return None
+    return ("time step set by layer %s (the stiffest)"
+            % layers[scheme.timestep_material()].name)
 
 
 def material_from(options):

@@ -25,7 +25,8 @@ from geosph.run.folder import write_json
 from geosph.core.errors import UserError
 from geosph.io.summary import merge_summary, partial
 from geosph.run import validate
-from geosph.run.material_options import add_material_options, material_from
+from geosph.run.material_options import (add_material_options, layers_from,
+                                         material_record, timestep_note)
 from geosph.run.messages import say
 from geosph.run.settle import (KineticEnergySettling, add_settling_option,
                                check_state, load_state,
@@ -65,8 +66,11 @@ def settle_time(height, material):
 
 def k0_choice(options, material, depth, g=GRAVITY):
     """Checks ``--k0`` against ``--k0-start`` and the material down to
-    ``depth``; sets ``options.k0`` to ``"material"`` (the default),
-    ``"jaky"`` or the number (``None`` without ``--k0-start``).
+    ``depth`` (``material``: one material, or the soil's
+    :class:`~geosph.core.material_file.Layers`, each checked down to its
+    own base under the weight of those above); sets ``options.k0`` to
+    ``"material"`` (the default), ``"jaky"`` or the number (``None``
+    without ``--k0-start``).
 
     The default is the material's own at-rest ratio because it is the
     state the settling leaves (``benchmarks/k0_start.py``) and the one
@@ -132,7 +136,7 @@ class StagedApplication(GeoApplication):
         loading that reuses it must share); :meth:`state_extra` adds a
         scene's own."""
         o, s = self.options, self.scheme
-        return dict(scene=self.scene, material=s.material.as_dict(),
+        return dict(scene=self.scene, **material_record(self.layers),
                     length=o.length, height=o.height, dx=o.dx, hdx=s.hdx,
                     **self.state_extra())
 
@@ -172,14 +176,19 @@ class StagedApplication(GeoApplication):
         own (:meth:`consume_scene_options`), then the start (K0 or
         settled) and the spacing; all before any particle is made."""
         o = self.options
-        self.scheme.material = material_from(o)
+        # one material, or the layers of --material FILE (top down),
+        # fitted to the height once the scene has rounded it
+        self.layers = layers_from(o, None)
+        self.scheme.set_materials(self.layers.materials)
         if o.final_time is not None:
             raise UserError("--tf conflicts with %s, which set the duration; "
                             "give those instead"
                             % " and ".join(self.duration_options))
         validate.open_fraction("--ke-ratio", o.ke_ratio)
         self.consume_scene_options(o)
-        k0_choice(o, self.scheme.material, o.height)
+        if o.material is not None:
+            self.layers.check_height(o.height, o.material)
+        k0_choice(o, self.layers, o.height)
         self.scheme.dx = o.dx
 
     def consume_scene_options(self, o):
@@ -192,9 +201,14 @@ class StagedApplication(GeoApplication):
         (:meth:`configure_loading`)."""
         super().configure_scheme()
         s = self.scheme
+        note = timestep_note(self.layers, s)
+        if note and not self._checking and (self.stage == "settle" or
+                                            self.options.k0_start or
+                                            self.options.init_from):
+            self._message(note)
         if self.stage == "settle":
             s.configure_solver(tf=settle_time(self.options.height,
-                                              s.material),
+                                              self.layers.slowest),
                                pfreq=NO_PERIODIC_OUTPUT)
         else:
             self.configure_loading()
@@ -220,7 +234,7 @@ class StagedApplication(GeoApplication):
         if own is None:
             return None
         o, s = self.options, self.scheme
-        return dict(own, dx=o.dx, hdx=s.hdx, material=s.material.as_dict(),
+        return dict(own, dx=o.dx, hdx=s.hdx, **material_record(self.layers),
                     cfl=s.cfl, alpha=s.alpha, beta=s.beta,
                     contact_distance=s.contact_distance,
                     kernel_correction=s.kernel_correction,

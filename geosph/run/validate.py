@@ -256,8 +256,19 @@ def at_rest_ratio(value, material, depth, g=GRAVITY, name="--k0"):
     loading, :meth:`~geosph.core.materials.DruckerPrager.k0_oedometric`: what a
     settling stage gives) or a number.  A state outside the yield cone
     anywhere down to ``depth`` is refused: its first step would be a
-    plastic collapse onto the cone, not a start at rest.  Returns
-    ``"jaky"``, ``"material"`` or the number."""
+    plastic collapse onto the cone, not a start at rest.  ``material``
+    may be the soil's :class:`~geosph.core.material_file.Layers`: each
+    layer is checked down to its own base, under the weight of all the
+    layers above.  Returns ``"jaky"``, ``"material"`` or the number."""
+    if hasattr(material, "index_at"):
+        inside = material.interfaces[material.interfaces < depth]
+        for layer, base in zip(material, list(inside) + [depth]):
+            m = layer.material
+            # the depth at which this layer alone bears that stress
+            alone = -float(material.vertical_stress(base, g)) / (m.rho * g)
+            choice = at_rest_ratio(value, m, alone, g, name if len(
+                material) == 1 else "%s (layer '%s')" % (name, layer.name))
+        return choice
     text = str(value).strip().lower()
     if text == "material":
         return text

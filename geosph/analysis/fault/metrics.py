@@ -9,7 +9,7 @@ import os
 import numpy as np
 from pysph.solver.utils import get_files, load
 
-from geosph.analysis.references import band_angles
+from geosph.analysis.references import band_angles, surface_material
 from geosph.analysis.fault.band import (BAND_FRACTION, CONTOUR_LEVELS,
                                         WINDOW, accumulated_band, band_climb,
                                         band_increment, band_mask,
@@ -57,7 +57,7 @@ def surface_profile(soil, params):
 
 def references(params):
     active = params["regime"] == "extension"
-    m = params["material"]
+    m = surface_material(params)
     return dict(band_angles(m["phi"], m["psi"], active),
                 p=params["height"] / math.tan(math.radians(params["dip"])))
 

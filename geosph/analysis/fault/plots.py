@@ -7,7 +7,7 @@ import numpy as np
 
 from geosph.io.fields import mean_stress, von_mises_q
 from geosph.analysis.fields import reference_angle_lines
-from geosph.analysis.references import band_angles
+from geosph.analysis.references import band_angles, surface_material
 
 __all__ = ["all_figures", "fields_figure", "stress_figure",
            "profiles_figure", "band_angle_figure", "band_growth_figure"]
@@ -94,8 +94,8 @@ def fields_figure(path, params, series, slips, notes=None):
                     labelsize=7)
     fig.suptitle("%s, dip %g deg, c = %g kPa, psi = %g deg, dx = %g m, V = "
                  "%g m/s" % (params["regime"], params["dip"],
-                             params["material"]["c"] / 1e3,
-                             params["material"]["psi"], dx,
+                             surface_material(params)["c"] / 1e3,
+                             surface_material(params)["psi"], dx,
                              params["slip_velocity"]), fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
@@ -176,8 +176,8 @@ def band_angle_figure(path, params, rows):
     plastic strain shows it, with the Coulomb, Arthur and Roscoe
     angles."""
     plt = _plt()
-    ref = band_angles(params["material"]["phi"], params["material"]["psi"],
-                      params["regime"] == "extension")
+    top = surface_material(params)
+    ref = band_angles(top["phi"], top["psi"], params["regime"] == "extension")
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for key, style, label in (
             ("theta_deg", "o-", "from the horizontal"),

@@ -74,6 +74,47 @@ def limit_values(material, height, mode, delta):
     return out
 
 
+def layered_limit_values(layers, height, mode, delta, n=400):
+    """The references of a layered backfill (``layers``: dicts of
+    :func:`geosph.analysis.references.run_layers`, top first): the band
+    angles of the top layer, through which a band reaches the surface;
+    Rankine's force and the at-rest forces integrated down the wall, each
+    layer's coefficient on the vertical stress of all the layers above
+    (Rankine with each layer's cohesion: ``K sigma_v -+ 2 c sqrt(K)``,
+    the active pressure not below zero).  Coulomb's wedge and the
+    kinematic bounds are of one soil and are left out.  Midpoint rule,
+    ``n`` slices."""
+    import numpy as np
+    from geosph.core.materials import DruckerPrager
+    active = mode == "active"
+    mats = [DruckerPrager(**{k: l[k] for k in ("E", "nu", "rho", "phi",
+                                               "psi", "c")})
+            for l in layers]
+    bases = np.cumsum([l["thickness"] or np.inf for l in layers[:-1]])
+    dz = height / n
+    z = (np.arange(n) + 0.5) * dz
+    index = np.searchsorted(bases, z, side="right")
+    rho = np.array([m.rho for m in mats])[index]
+    sv = np.cumsum(rho * G * dz) - 0.5 * rho * G * dz   # at the midpoints
+    rankine = jaky = elastic = own = 0.0
+    for i, m in enumerate(mats):
+        here = index == i
+        k = rankine_ka(m.phi) if active else rankine_kp(m.phi)
+        c_term = 2.0 * m.c * math.sqrt(k)
+        sh = k * sv[here] - c_term if active else k * sv[here] + c_term
+        rankine += float(np.sum(np.maximum(sh, 0.0)) * dz)
+        jaky += float(np.sum(m.k0_jaky * sv[here]) * dz)
+        elastic += float(np.sum(m.k0_elastic * sv[here]) * dz)
+        own += float(np.sum(m.k0_oedometric(-sv[here]) * sv[here]) * dz)
+    top = mats[0]
+    # half the base's vertical stress times H: gamma H^2 / 2 of one soil
+    half = 0.5 * float(np.sum(rho * G * dz)) * height
+    return dict(delta_deg=delta, half_gamma_H2=half, rankine_Pn=rankine,
+                at_rest_jaky_Pn=jaky, at_rest_elastic_Pn=elastic,
+                at_rest_material_Pn=own, band_angles_of_layer=layers[0][
+                    "name"], **band_angles(top.phi, top.psi, active))
+
+
 def reference_delta(material, wall_friction):
     """Wall friction angle for the limit-equilibrium lines: the paper
     compares its rough wall with ``delta = 0.79 phi``."""

@@ -73,10 +73,14 @@ def plot_forces(rows, ref, mode, png, heights=None, height=None,
                       / 1e3, color="orange", ls=":",
                       label=r"curved mechanism, mobilised $\delta$=%.1f$^\circ$"
                       % ref["kinematic_delta_deg"])
-    ax[0].axhline(ref["coulomb_Pn"] / 1e3, color="k", ls="--",
-                  label=r"Coulomb, $\delta$=%.1f$^\circ$" % ref["delta_deg"])
+    # (a layered backfill has no Coulomb wedge of one soil)
+    if "coulomb_Pn" in ref:
+        ax[0].axhline(ref["coulomb_Pn"] / 1e3, color="k", ls="--",
+                      label=r"Coulomb, $\delta$=%.1f$^\circ$"
+                      % ref["delta_deg"])
     ax[0].axhline(ref["rankine_Pn"] / 1e3, color="gray", ls=":",
-                  label="Rankine")
+                  label="Rankine" + (", layered" if "band_angles_of_layer"
+                                     in ref else ""))
     bounds = "lower_bound_Pn" in ref
     if bounds:
         ax[0].axhspan(ref["lower_bound_Pn"] / 1e3, ref["upper_bound_Pn"] / 1e3,
@@ -100,8 +104,10 @@ def plot_forces(rows, ref, mode, png, heights=None, height=None,
                       label="at rest (material)")
     ax[0].set_ylabel(r"$P_n$ [kN/m]")
     ax[1].plot(d, pv, "o-", ms=3, label="SPH")
-    ax[1].axhline(ref["coulomb_Pv"] / 1e3 * (1 if mode == "active" else -1),
-                  color="k", ls="--", label="Coulomb")
+    if "coulomb_Pv" in ref:
+        ax[1].axhline(ref["coulomb_Pv"] / 1e3 *
+                      (1 if mode == "active" else -1),
+                      color="k", ls="--", label="Coulomb")
     if "kinematic_Pv" in ref:
         ax[1].axhline(ref["kinematic_Pv"] / 1e3, color="orange", ls="-",
                       label=r"curved mechanism, $\delta$=%.1f$^\circ$"

@@ -19,7 +19,9 @@ from geosph.analysis.retaining_wall.band import (STRAIN_LEVELS, TRACED,
 from geosph.analysis.retaining_wall.forces import (WallForce, deformed_bound,
                                                    force_row, mobilised_delta,
                                                    retained_height)
+from geosph.analysis.references import run_layers, surface_material
 from geosph.analysis.retaining_wall.limits import (curved_active_kn,
+                                                   layered_limit_values,
                                                    limit_values,
                                                    reference_delta)
 from geosph.analysis.retaining_wall.plots import (plot_band, plot_band_angle,
@@ -41,7 +43,10 @@ def analyse(directory, params=None, figures=True, levels=STRAIN_LEVELS):
     if params is None:
         with open(os.path.join(directory, "params.json")) as f:
             params = json.load(f)
-    mat = DruckerPrager(**params["material"])
+    # one material, or the layers: the band is compared with the top
+    # layer's references (where it reaches the surface)
+    layers = run_layers(params)
+    mat = DruckerPrager(**surface_material(params))
     mode, V = params["mode"], params["wall_velocity"]
     H, L, dx = params["height"], params["length"], params["dx"]
     h = params["hdx"] * dx
@@ -50,7 +55,7 @@ def analyse(directory, params=None, figures=True, levels=STRAIN_LEVELS):
         raise ValueError("no retaining_wall output files in %s" % directory)
     # one pass over the files, each read once (reading is most of the
     # analysis): the wall force, then the band's progress
-    force = WallForce.of_run(params, mat)
+    force = WallForce.of_run(params, _stiffest(layers))
     sign = -1.0 if mode == "active" else 1.0
     rows = []
     onset = full = None
@@ -60,7 +65,7 @@ def analyse(directory, params=None, figures=True, levels=STRAIN_LEVELS):
     # the bound of the deformed backfill at quarters of the movement, each
     # search starting from the mechanism of the one before
     bound_at = (list(np.arange(1, 5) / 4.0 * params["wall_displacement"])
-                if mat.c == 0.0 else [])
+                if mat.c == 0.0 and len(layers) == 1 else [])
     deformed = []
     mechanism = None
     # the band's progress skips a file written a few steps before the next
@@ -138,7 +143,8 @@ def analyse(directory, params=None, figures=True, levels=STRAIN_LEVELS):
     angle, line, pts, thr, final_traced = surface_angle(soil, wall_x, L, H,
                                                         dx, h)
     delta = reference_delta(mat, params.get("wall_friction"))
-    ref = limit_values(mat, H, mode, delta)
+    ref = (limit_values(mat, H, mode, delta) if len(layers) == 1 else
+           layered_limit_values(layers, H, mode, delta))
     # the force on the soil against the wall now: the active backfill
     # subsides, so P_n falls with the retained height even at the limit
     # state (the paper: the wedge's height decreases); its coefficient on
@@ -201,6 +207,16 @@ def analyse(directory, params=None, figures=True, levels=STRAIN_LEVELS):
         plot_band_angle(history, angle, rows[-1][1], ref, mode,
                         os.path.join(directory, "band_angle.png"))
     return summary
+
+
+def _stiffest(layers):
+    """The layer material of the largest sound speed: the wall-force
+    evaluation's artificial viscosity and contact take one material, and
+    the run's time step was that of this one."""
+    mats = [DruckerPrager(**{k: l[k] for k in ("E", "nu", "rho", "phi",
+                                               "psi", "c")})
+            for l in layers]
+    return max(mats, key=lambda m: m.sound_speed)
 
 
 def _just_before_next(files, share=0.01):
