@@ -78,7 +78,8 @@ class GeostaticColumn(GeoApplication):
         validate.open_fraction("--ke-ratio", o.ke_ratio)
         # one material, or the layers of --material FILE (top down)
         self.layers = layers_from(o, o.height)
-        self.scheme.set_materials(self.layers.materials)
+        self.scheme.set_materials(self.layers.materials,
+                                 self.layers.softening)
         self.scheme.dx = o.dx
 
     def configure_scheme(self):

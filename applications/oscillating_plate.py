@@ -99,7 +99,8 @@ class OscillatingPlate(GeoApplication):
                                                 o.dx) * o.dx
         # one material, or layers across the thickness (--material)
         self.layers = layers_from(o, o.thickness)
-        self.scheme.set_materials(self.layers.materials)
+        self.scheme.set_materials(self.layers.materials,
+                                 self.layers.softening)
         self.scheme.dx = o.dx
         if o.wall_contact == "rough":
             self.scheme.bonded_walls = []

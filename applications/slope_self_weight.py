@@ -76,7 +76,8 @@ class SlopeSelfWeight(GeoApplication):
         # one material, or horizontal layers of --material FILE, their
         # depths from the crest down
         self.layers = layers_from(o, o.height)
-        self.scheme.set_materials(self.layers.materials)
+        self.scheme.set_materials(self.layers.materials,
+                                 self.layers.softening)
         o.k0 = validate.at_rest_ratio(o.k0, self.layers, o.height)
         self.scheme.dx = o.dx
 

@@ -294,10 +294,11 @@ def test_material_file_option(tmp_path):
         material_from(parse(["--material", path]))
 
 
-def test_softening_is_refused_by_a_run(tmp_path):
+def test_a_run_takes_the_layers_softening(tmp_path):
+    """A file's softening reaches the run's layers, layer by layer (the
+    scheme takes them: tests/test_softening.py)."""
     path = write(tmp_path, SAND + SOFTENING + CLAY)
-    with pytest.raises(UserError) as e:
-        layers_from(parse(["--material", path]), 5.0)
-    assert str(e.value) == ("--material %s: layer 1 'sand': "
-                            "[layer.softening]: softening is not implemented "
-                            "yet; remove the table" % path)
+    layers = layers_from(parse(["--material", path]), 5.0)
+    sand, clay = layers.softening
+    assert clay is None and sand is not None
+    assert sand.phi_residual < layers.materials[0].phi

@@ -29,13 +29,17 @@ References
    SPH", J. Comput. Phys. 110 (1994) 399-406 (boundary force, section 4).
 .. [Paper] "Fault propagation and surface rupture in geologic materials with
    a meshfree continuum method", eqs. 6-17, 22, 30-46.
+.. [Anastasopoulos2007] I. Anastasopoulos, G. Gazetas, M. F. Bransby, M. C.
+   R. Davies, A. El Nahas, "Fault rupture propagation through sand:
+   finite-element analysis and validation through centrifuge experiments",
+   J. Geotech. Geoenviron. Eng. 133(8) (2007) 943-958 (strain softening).
 
 Why one long module: every physics term of the solver is here, one
 ``Equation`` class each with its helpers, so that a reader finds any term
 by its name in one place; the length is the number of terms, not the
 length of any one of them.
 """
-from math import sqrt, fabs
+from math import sqrt, fabs, tan
 from compyle.api import declare
 
 from geosph.core.constants import GRAVITY
@@ -274,6 +278,66 @@ class Continuity(Equation):
 # ---------------------------------------------------------------------------
 # Constitutive update
 # ---------------------------------------------------------------------------
+def softening_weight(eps=0.0, e_peak=0.0, e_res=1.0):
+    """How far a particle has softened, from 0 (peak strength, up to
+    ``e_peak`` of accumulated plastic strain) to 1 (residual, from
+    ``e_res`` on), linear between (theory page, "Strain softening")."""
+    w = 0.0
+    if eps > e_peak:
+        w = (eps - e_peak) / (e_res - e_peak)
+        if w > 1.0:
+            w = 1.0
+    return w
+
+
+def plane_strain_cone(angle_deg=0.0):
+    """``sqrt(2) tan(a) / sqrt(9 + 12 tan^2 a)`` of an angle ``a`` [deg]:
+    the plane-strain cone's ``alpha_phi`` (of the friction angle) or
+    ``alpha_psi`` (of the dilation angle), eq. (10)."""
+    t = tan(angle_deg * 0.017453292519943295)
+    return sqrt(2.0) * t / sqrt(9.0 + 12.0 * t * t)
+
+
+class StrainSoftening(Equation):
+    r"""Strain softening of the Drucker-Prager soil (Anastasopoulos et
+    al. 2007): the friction angle, the dilation angle and the cohesion
+    fall linearly from their peak to their residual values as the
+    accumulated plastic strain ``eps_acc_p`` goes from ``sp_e0`` to
+    ``sp_e1`` (:func:`softening_weight`), and the particle's cone
+    constants ``alpha_phi``, ``k_c``, ``alpha_psi`` follow (eq. 10, the
+    plane-strain match to Mohr-Coulomb).  Writes the current ``phi`` and
+    ``psi`` [deg] for the output files.
+
+    It runs in ``post_loop`` of the kinematics pass before
+    :class:`DruckerPragerStress`, so the return of a step uses the
+    strength of the plastic strain at its start (a run resumed from a
+    file, which stores ``eps_acc_p``, takes the same strength).  A
+    particle whose ``sp_e1 <= sp_e0`` does not soften (a layer without
+    softening) and keeps its constants.
+
+    Theory page (``docs/theory.rst``): "Strain softening".
+    """
+
+    def _get_helpers_(self):
+        return [softening_weight, plane_strain_cone]
+
+    def post_loop(self, d_idx, d_eps_acc_p, d_sp_e0, d_sp_e1, d_sp_phi0,
+                  d_sp_phi1, d_sp_psi0, d_sp_psi1, d_sp_c0, d_sp_c1, d_phi,
+                  d_psi, d_alpha_phi, d_k_c, d_alpha_psi):
+        if d_sp_e1[d_idx] > d_sp_e0[d_idx]:
+            w = softening_weight(d_eps_acc_p[d_idx], d_sp_e0[d_idx],
+                                 d_sp_e1[d_idx])
+            phi = d_sp_phi0[d_idx] + w * (d_sp_phi1[d_idx] - d_sp_phi0[d_idx])
+            psi = d_sp_psi0[d_idx] + w * (d_sp_psi1[d_idx] - d_sp_psi0[d_idx])
+            c = d_sp_c0[d_idx] + w * (d_sp_c1[d_idx] - d_sp_c0[d_idx])
+            t = tan(phi * 0.017453292519943295)
+            d_alpha_phi[d_idx] = plane_strain_cone(phi)
+            d_k_c[d_idx] = 3.0 * sqrt(2.0) * c / sqrt(9.0 + 12.0 * t * t)
+            d_alpha_psi[d_idx] = plane_strain_cone(psi)
+            d_phi[d_idx] = phi
+            d_psi[d_idx] = psi
+
+
 class DruckerPragerStress(Equation):
     r"""Jaumann-rate elastic-perfectly-plastic Drucker-Prager update.
 

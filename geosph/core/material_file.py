@@ -27,9 +27,8 @@ A layer may add a ``[layer.softening]`` table with ``phi_residual``,
 and at which the residual values are reached) and, optionally,
 ``reference_spacing`` [m] (the particle spacing the two strains were
 calibrated at).  Those keys are read and checked here (residual values
-at most the peak ones, ``strain_residual > strain_peak``), but the
-softening law itself is not implemented yet: a run refuses a file that
-asks for it (:func:`geosph.run.material_options.layers_from`).
+at most the peak ones, ``strain_residual > strain_peak``); the solver
+applies them (:class:`geosph.core.equations.StrainSoftening`).
 
 A bad file is refused before any step, in one line naming the file, the
 layer and the key (:class:`MaterialFileError`): an unknown key, a missing
@@ -80,8 +79,12 @@ class MaterialFileError(UserError):
 
 @dataclass(frozen=True)
 class Softening:
-    """The softening a layer asks for (read and checked; not yet
-    applied by the solver)."""
+    """The strain softening of a layer: its residual friction, dilation
+    [deg] and cohesion [Pa], reached linearly between the accumulated
+    plastic strains ``strain_peak`` and ``strain_residual``, the latter
+    holding at the particle spacing ``reference_spacing`` [m] (``None``:
+    at every spacing); applied by
+    :class:`geosph.core.equations.StrainSoftening`."""
     phi_residual: float
     psi_residual: float
     cohesion_residual: float
@@ -158,6 +161,13 @@ class Layers:
     def materials(self):
         """The layers' materials, top first."""
         return tuple(l.material for l in self.layers)
+
+    @property
+    def softening(self):
+        """The layers' :class:`Softening` (``None`` where a layer has
+        none), top first: what
+        :meth:`geosph.core.scheme.GeoScheme.set_materials` takes."""
+        return tuple(l.softening for l in self.layers)
 
     @property
     def names(self):

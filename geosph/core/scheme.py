@@ -62,6 +62,7 @@ from geosph.core.particle_materials import (MATERIAL_INDEX, MATERIAL_PROPS,
 
 __all__ = ["GeoScheme", "SoilStep", "WallStep", "SymplecticEuler",
            "SOIL_PROPS", "WALL_PROPS", "OUTPUT_PROPS", "MATERIAL_PROPS",
+           "SOFTENING_PROPS",
            "MATERIAL_INDEX", "NEIGHBOUR_SKIN", "CONTACT_DISTANCE"]
 
 #: ``pfreq`` of a run without periodic outputs (it writes at the times it
@@ -93,6 +94,13 @@ CONTACT_DISTANCE = 0.6
 SOIL_PROPS = ["s00", "s01", "s11", "s22", "v00", "v01", "v10", "v11",
               "bl00", "bl01", "bl10", "bl11", "eps_acc_p", "eps_vol",
               "ux", "uy", "arho"] + MATERIAL_PROPS
+#: what a softening soil carries besides (:meth:`GeoScheme.set_materials`
+#: with ``softening``): each particle's strain range of the softening
+#: (``sp_e0`` to ``sp_e1``, regularised by the spacing), its peak and
+#: residual friction, dilation [deg] and cohesion [Pa], and its current
+#: friction and dilation angles (``phi``, ``psi``, in the output files)
+SOFTENING_PROPS = ["sp_e0", "sp_e1", "sp_phi0", "sp_phi1", "sp_psi0",
+                   "sp_psi1", "sp_c0", "sp_c1", "phi", "psi"]
 #: properties a wall array carries
 WALL_PROPS = ["s00", "s01", "s11", "s22", "wsum", "wsumv", "uw", "vw",
               "mu", "nx", "ny", "part", "slid"]
@@ -374,6 +382,7 @@ class GeoScheme(Scheme):
         self.walls = list(walls)
         self.material = material
         self._materials = ()
+        self._softening = ()
         if materials:
             self.set_materials(materials)
         self.dx = dx
@@ -461,16 +470,29 @@ class GeoScheme(Scheme):
             return self._materials
         return () if self.material is None else (self.material,)
 
-    def set_materials(self, materials):
+    def set_materials(self, materials, softening=None):
         """Give the scheme the run's materials (a sequence of
         :class:`~geosph.core.materials.DruckerPrager`, index = the
         particles' ``material``); :attr:`material` becomes the stiffest
-        (:meth:`timestep_material`)."""
+        (:meth:`timestep_material`).  ``softening``: for each material its
+        :class:`~geosph.core.material_file.Softening` or ``None`` (no
+        softening); where any has one the soils soften
+        (:class:`~geosph.core.equations.StrainSoftening`)."""
         materials = tuple(materials)
         if not materials:
             raise ValueError("set_materials: no material given")
+        softening = tuple(softening or (None,) * len(materials))
+        if len(softening) != len(materials):
+            raise ValueError("set_materials: %d materials, %d softening "
+                             "entries" % (len(materials), len(softening)))
         self._materials = materials
+        self._softening = softening if any(softening) else ()
         self.material = materials[self.timestep_material()]
+
+    @property
+    def softens(self):
+        """Whether some material of the run softens."""
+        return bool(self._softening)
 
     def timestep_material(self):
         """Index of the material that sets the time step: the one with the
@@ -535,6 +557,8 @@ class GeoScheme(Scheme):
             kin.append(eq.VelocityGradient(
                 dest=s, sources=all_, correct=self.kernel_correction))
             kin.append(eq.Continuity(dest=s, sources=None))
+            if self.softens:
+                kin.append(eq.StrainSoftening(dest=s, sources=None))
             kin.append(eq.DruckerPragerStress(dest=s, sources=None))
         groups.append(Group(equations=kin, real=mpi))
         # bonded walls: their stress from their own velocity gradient (the
@@ -681,6 +705,52 @@ class GeoScheme(Scheme):
                         pa.name, index[i], p, have[i], index[i], v[i]))
             have[unset] = v[unset]
 
+    def softening_columns(self, index, eps):
+        """``{property: array}`` of :data:`SOFTENING_PROPS` for particles
+        of material ``index`` with accumulated plastic strain ``eps``: the
+        softening's range and values, the residual strain scaled by
+        ``reference_spacing / dx`` where the softening gives a reference
+        spacing (the band's strain grows as the spacing shrinks: the
+        energy it dissipates per unit area stays that of the reference),
+        and the current angles.  A material without softening gets an
+        empty range (it keeps its strength)."""
+        index = np.asarray(index, dtype=np.int64)
+        rows = []
+        for m, sp in zip(self.materials, self._softening):
+            if sp is None:
+                rows.append((0.0, 0.0, m.phi, m.phi, m.psi, m.psi, m.c, m.c))
+                continue
+            e1 = sp.strain_residual
+            if sp.reference_spacing is not None:
+                e1 = sp.strain_peak + (e1 - sp.strain_peak) * \
+                    sp.reference_spacing / self.dx
+            rows.append((sp.strain_peak, e1, m.phi, sp.phi_residual, m.psi,
+                         sp.psi_residual, m.c, sp.cohesion_residual))
+        table = np.array(rows, dtype=float)[index]
+        out = dict(zip(SOFTENING_PROPS[:8], table.T))
+        e0, e1 = out["sp_e0"], out["sp_e1"]
+        soft = e1 > e0
+        w = np.zeros(len(index))
+        w[soft] = np.clip((np.asarray(eps)[soft] - e0[soft]) /
+                          (e1[soft] - e0[soft]), 0.0, 1.0)
+        out["phi"] = out["sp_phi0"] + w * (out["sp_phi1"] - out["sp_phi0"])
+        out["psi"] = out["sp_psi0"] + w * (out["sp_psi1"] - out["sp_psi0"])
+        return out
+
+    def _setup_softening(self, pa):
+        """The softening properties of a soil's particles (constant in a
+        run; the current angles from the particles' plastic strain)."""
+        for p in SOFTENING_PROPS:
+            if p not in pa.properties:
+                pa.add_property(p)
+        if not pa.get_number_of_particles():
+            return
+        cols = self.softening_columns(
+            pa.get(MATERIAL_INDEX, only_real_particles=False),
+            pa.get("eps_acc_p", only_real_particles=False))
+        for p, v in cols.items():
+            pa.get(p, only_real_particles=False)[:] = v
+
     def _start_bonded_walls(self, particles):
         """A bonded wall that starts with no stress while the soil has some
         (a K0 start) takes the soil's stress extrapolated to it: its stress
@@ -758,8 +828,11 @@ class GeoScheme(Scheme):
                         "(mu >= 0); leave it out of rough_walls"
                         % (pa.name, sliding))
                 pa.slid[:] = 0.0
-            pa.set_output_arrays([p for p in OUTPUT_PROPS[kind]
-                                  if p in pa.properties])
+            out = list(OUTPUT_PROPS[kind])
+            if pa.name in self.soils and self.softens:
+                self._setup_softening(pa)
+                out += ["phi", "psi"]
+            pa.set_output_arrays([p for p in out if p in pa.properties])
         self._start_bonded_walls(particles)
         # on a GPU backend the device copies are made before the scene sets
         # its initial values on the host: send them (geosph.core.gpu)

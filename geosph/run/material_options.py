@@ -83,8 +83,7 @@ def layers_from(options, soil_height):
     """The soil's :class:`~geosph.core.material_file.Layers`: those of
     ``--material FILE`` (checked against the soil's height
     ``soil_height`` [m]), or one layer of the six options' material.
-    ``--material`` with any of the six options is refused, and so is a
-    file that asks for softening (not implemented yet)."""
+    ``--material`` with any of the six options is refused."""
     path = getattr(options, "material", None)
     if path is None:
         return Layers.single(material_from(options))
@@ -93,13 +92,7 @@ def layers_from(options, soil_height):
         raise UserError("--material %s and %s: the file gives every "
                         "layer's material; leave out %s, or --material"
                         % (path, " ".join(given), " ".join(given)))
-    layers = read_material_file(path, soil_height)
-    for i, layer in enumerate(layers):
-        if layer.softening is not None:
-            raise UserError("--material %s: layer %d '%s': [layer.softening]:"
-                            " softening is not implemented yet; remove the "
-                            "table" % (path, i + 1, layer.name))
-    return layers
+    return read_material_file(path, soil_height)
 
 
 def material_record(layers):

@@ -179,7 +179,8 @@ class StagedApplication(GeoApplication):
         # one material, or the layers of --material FILE (top down),
         # fitted to the height once the scene has rounded it
         self.layers = layers_from(o, None)
-        self.scheme.set_materials(self.layers.materials)
+        self.scheme.set_materials(self.layers.materials,
+                                 self.layers.softening)
         if o.final_time is not None:
             raise UserError("--tf conflicts with %s, which set the duration; "
                             "give those instead"
