@@ -154,6 +154,10 @@ def _bench_options(group, steps=1000, warmup=10):
                        dest="artificial_stress", default=False,
                        help="geosph: assemble the artificial stress too "
                        "(a c = 0 soil does not need it)")
+    group.add_argument("--softening", action="store_true", default=False,
+                       help="geosph: the soil softens (friction 23.1 to "
+                       "20 deg between plastic strains 0.01 and 0.1: the "
+                       "strain-softening law's cost)")
 
 
 class _BenchMixin:
@@ -304,6 +308,11 @@ def _geosph_app():
         def consume_user_options(self):
             if self.options.artificial_stress:
                 self.scheme.artificial_stress = True
+            if self.options.softening:
+                from geosph.core.material_file import Softening
+                mat = self.scheme.material
+                self.scheme.set_materials([mat], [Softening(
+                    20.0, min(mat.psi, 20.0), 0.0, 0.01, 0.1)])
 
         def configure_scheme(self):
             super().configure_scheme()
@@ -334,6 +343,7 @@ def _geosph_app():
                 kernel="WendlandQuintic", hdx=self.scheme.hdx, dx=DX,
                 kernel_correction=self.scheme.kernel_correction,
                 artificial_stress=self.scheme.uses_artificial_stress(),
+                softening=self.scheme.softens,
                 neighbour_skin=self.scheme.neighbour_skin,
                 material=mat.as_dict(), k0=mat.k0_jaky))
 
@@ -467,6 +477,10 @@ def _configs(ranks):
              extra=["--artificial-stress"], group="variants"),
         _cfg("as_omp2", "geosph 2 thr, artificial stress",
              extra=["--artificial-stress"], group="variants", **omp),
+        _cfg("softening_serial", "geosph serial, strain softening",
+             extra=["--softening"], group="variants"),
+        _cfg("softening_omp2", "geosph 2 thr, strain softening",
+             extra=["--softening"], group="variants", **omp),
         # the ranks waiting the way MPI does (polling all the time) instead
         # of geosph's poll-then-sleep (geosph.core.parallel)
         _cfg("geosph_mpi%d_poll" % ranks, "geosph mpirun -np %d, MPI's "
@@ -889,6 +903,9 @@ def run_driver(argv):
                                                    "geosph_serial"),
         artificial_stress_over_without_serial=ratio("as_serial",
                                                     "geosph_serial"),
+        softening_over_without_serial=ratio("softening_serial",
+                                            "geosph_serial"),
+        softening_over_without_omp2=ratio("softening_omp2", "geosph_omp2"),
         elastic_openmp2_speedup=ratio("elastic_omp2", "elastic_serial"),
         # the same from the median step of each run (the VM's stalls left
         # out: what the code reaches between them)

@@ -388,6 +388,21 @@ def test_fault_layer_of_sand_over_clay(tmp_path):
     sign = 1.0 if s["params"]["regime"] == "extension" else -1.0
     assert s["references"]["arthur_angle"] == pytest.approx(
         45 + sign * 0.25 * (30.0 + 0.0))
+    # the figures draw the interface where its particles now are: the
+    # clay's top row, 20 m below the surface (half a spacing under it)
+    from geosph.analysis.fault.plots import _interfaces
+
+    class Axes:
+        lines = []
+
+        def plot(self, x, y, *a, **k):
+            self.lines.append((np.asarray(x), np.asarray(y)))
+    ax = Axes()
+    _interfaces(ax, soil, s["params"])
+    (x, y), = ax.lines
+    assert len(x) == int(round(s["params"]["length"] / 5.0))
+    assert np.all(np.diff(x) > 0)
+    assert np.all(np.abs(y - (40.0 - 20.0 - 2.5)) < 1.0)
 
 
 def test_a_slope_of_two_identical_layers_is_the_one_material_slope(

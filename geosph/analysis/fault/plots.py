@@ -7,7 +7,8 @@ import numpy as np
 
 from geosph.io.fields import mean_stress, von_mises_q
 from geosph.analysis.fields import reference_angle_lines
-from geosph.analysis.references import band_angles, surface_material
+from geosph.analysis.references import (band_angles, run_layers,
+                                        surface_material)
 
 __all__ = ["all_figures", "fields_figure", "stress_figure",
            "profiles_figure", "band_angle_figure", "band_growth_figure"]
@@ -57,6 +58,23 @@ def _field(ax, soil, wall, values, dx, cmap, title, vmin=None, vmax=None,
     return sc
 
 
+def _interfaces(ax, soil, params):
+    """The interfaces of a layered soil where the particles now are: the
+    top row of each layer below the first (by the particles' depth at
+    the start, ``height - y0``)."""
+    layers = run_layers(params)
+    if len(layers) < 2:
+        return
+    depth = params["height"] - soil.y0
+    dx = params["dx"]
+    z = 0.0
+    for l in layers[:-1]:
+        z += l["thickness"]
+        row = (depth > z) & (depth < z + dx)
+        order = np.argsort(soil.x[row])
+        ax.plot(soil.x[row][order], soil.y[row][order], "k-", lw=0.8)
+
+
 def fields_figure(path, params, series, slips, notes=None):
     """Marker layers, ``eps_acc_p``, ``eps_vol`` and vertical velocity at
     the outputs nearest ``slips`` (one row each); ``notes`` maps an
@@ -89,14 +107,21 @@ def fields_figure(path, params, series, slips, notes=None):
                 vmin, vmax = -0.5, params["markers"] - 0.5
             sc = _field(ax, soil, wall, vals, dx, cmap, title, vmin, vmax,
                         discrete=kind is None)
+            _interfaces(ax, soil, params)
             if kind is not None:
                 fig.colorbar(sc, ax=ax, shrink=0.8).ax.tick_params(
                     labelsize=7)
-    fig.suptitle("%s, dip %g deg, c = %g kPa, psi = %g deg, dx = %g m, V = "
-                 "%g m/s" % (params["regime"], params["dip"],
-                             surface_material(params)["c"] / 1e3,
-                             surface_material(params)["psi"], dx,
-                             params["slip_velocity"]), fontsize=10)
+    layers = run_layers(params)
+    if len(layers) > 1:
+        soil_text = "layers %s (black: their interfaces)" % " over ".join(
+            "%s %s" % (l["name"], "%g m" % l["thickness"] if l["thickness"]
+                       else "to the base") for l in layers)
+    else:
+        soil_text = "c = %g kPa, psi = %g deg" % (layers[0]["c"] / 1e3,
+                                                  layers[0]["psi"])
+    fig.suptitle("%s, dip %g deg, %s, dx = %g m, V = %g m/s" % (
+        params["regime"], params["dip"], soil_text, dx,
+        params["slip_velocity"]), fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
