@@ -49,7 +49,8 @@ def rate(tree, threads, extra, steps, out):
     env = dict(os.environ, PYTHONPATH=tree, OMP_NUM_THREADS=threads)
     cmd = [sys.executable, os.path.join(tree, "benchmarks", "throughput.py"),
            "--scheme", "geosph", "--steps", str(steps), "--result", out,
-           "-q"] + extra
+           "--disable-output", "-q", "-d", out + "_run", "--overwrite"] + \
+        extra
     r = subprocess.run(cmd, cwd=tree, env=env, capture_output=True,
                        text=True, timeout=1800)
     if r.returncode != 0:

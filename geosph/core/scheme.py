@@ -590,14 +590,23 @@ class GeoScheme(Scheme):
         mom = []
         with_material = self.soils + self.bonded_walls
         without = [w for w in self.walls if w not in self.bonded_walls]
+        one = len(self.materials) == 1
         for s in self.soils:
             mom.append(eq.MomentumEquation(dest=s, sources=all_, gx=gx,
                                            gy=gy,
                                            correct=self.correct_momentum))
-            mom.append(eq.PairArtificialViscosity(
-                dest=s, sources=with_material, alpha=self.alpha,
-                beta=self.beta))
-            if without:
+            if one:
+                # one material: its sound speed is a constant of the term
+                # (the same numbers as the pairs' mean, without reading
+                # it from every neighbour)
+                mom.append(eq.MonaghanArtificialViscosity(
+                    dest=s, sources=all_, c0=self.material.sound_speed,
+                    alpha=self.alpha, beta=self.beta))
+            else:
+                mom.append(eq.PairArtificialViscosity(
+                    dest=s, sources=with_material, alpha=self.alpha,
+                    beta=self.beta))
+            if without and not one:
                 mom.append(eq.WallArtificialViscosity(
                     dest=s, sources=without, alpha=self.alpha,
                     beta=self.beta))
