@@ -28,8 +28,11 @@ from runs with different thread counts and machine loads):
 
 Each entry states its errors against the reference and against the paper
 setting (the study's ``*_paper`` errors).
-Explicit options always win: ``--fidelity fast --dx 0.1`` runs at dx = 0.1
-with the other options of ``fast``.
+A preset's options are the defaults of the options the command line does
+not give (:func:`apply`, called once the command line is parsed,
+:mod:`geosph.run.command_line`): explicit options always win, so
+``--fidelity fast --dx 0.1`` runs at dx = 0.1 with the other options of
+``fast``.
 """
 import os
 import sys
