@@ -9,7 +9,18 @@ is the extending case (major principal stress vertical).  The kinematic (upper/l
 import math
 
 __all__ = ["rankine_ka", "rankine_kp", "coulomb_angle", "roscoe_angle",
-           "arthur_angle", "band_angles", "surface_material", "run_layers"]
+           "arthur_angle", "band_angles", "surface_material", "run_layers",
+           "layer_materials"]
+
+#: the constants of a layer as :func:`run_layers` gives them
+CONSTANTS = ("E", "nu", "rho", "phi", "psi", "c")
+
+
+def layer_materials(layers):
+    """The :class:`~geosph.core.materials.DruckerPrager` of each layer of
+    :func:`run_layers`, top first."""
+    from geosph.core.materials import DruckerPrager
+    return [DruckerPrager(**{k: l[k] for k in CONSTANTS}) for l in layers]
 
 
 def run_layers(params):
@@ -28,7 +39,7 @@ def surface_material(params):
     compared with: its one material, or its top layer's, through which a
     band reaches the surface."""
     top = run_layers(params)[0]
-    return {k: top[k] for k in ("E", "nu", "rho", "phi", "psi", "c")}
+    return {k: top[k] for k in CONSTANTS}
 
 
 def rankine_ka(phi_deg):

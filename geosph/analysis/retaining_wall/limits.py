@@ -7,7 +7,8 @@ import math
 
 from geosph.analysis.earth_pressure import (active_lower_bound, coulomb_k,
                                             passive_lower_bound, passive_upper_bound)
-from geosph.analysis.references import band_angles, rankine_ka, rankine_kp
+from geosph.analysis.references import (band_angles, layer_materials,
+                                        rankine_ka, rankine_kp)
 from geosph.analysis.retaining_wall.forces import G
 
 
@@ -85,11 +86,8 @@ def layered_limit_values(layers, height, mode, delta, n=400):
     kinematic bounds are of one soil and are left out.  Midpoint rule,
     ``n`` slices."""
     import numpy as np
-    from geosph.core.materials import DruckerPrager
     active = mode == "active"
-    mats = [DruckerPrager(**{k: l[k] for k in ("E", "nu", "rho", "phi",
-                                               "psi", "c")})
-            for l in layers]
+    mats = layer_materials(layers)
     bases = np.cumsum([l["thickness"] or np.inf for l in layers[:-1]])
     dz = height / n
     z = (np.arange(n) + 0.5) * dz

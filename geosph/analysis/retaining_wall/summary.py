@@ -19,7 +19,8 @@ from geosph.analysis.retaining_wall.band import (STRAIN_LEVELS, TRACED,
 from geosph.analysis.retaining_wall.forces import (WallForce, deformed_bound,
                                                    force_row, mobilised_delta,
                                                    retained_height)
-from geosph.analysis.references import run_layers, surface_material
+from geosph.analysis.references import (layer_materials, run_layers,
+                                        surface_material)
 from geosph.analysis.retaining_wall.limits import (curved_active_kn,
                                                    layered_limit_values,
                                                    limit_values,
@@ -213,10 +214,7 @@ def _stiffest(layers):
     """The layer material of the largest sound speed: the wall-force
     evaluation's artificial viscosity and contact take one material, and
     the run's time step was that of this one."""
-    mats = [DruckerPrager(**{k: l[k] for k in ("E", "nu", "rho", "phi",
-                                               "psi", "c")})
-            for l in layers]
-    return max(mats, key=lambda m: m.sound_speed)
+    return max(layer_materials(layers), key=lambda m: m.sound_speed)
 
 
 def _just_before_next(files, share=0.01):
