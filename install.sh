@@ -51,9 +51,9 @@ pipq() {
 }
 
 if ! "$PY" -c "import setuptools, sys; sys.exit(int(setuptools.__version__.split('.')[0]) < 77)" 2>/dev/null ||
-   ! "$PY" -c "import Cython, mako, mpi4py, h5py, matplotlib, scipy, pytest, cyarray, compyle, pytools, beaker, automan" 2>/dev/null; then
+   ! "$PY" -c "import Cython, mako, mpi4py, h5py, matplotlib, scipy, pytest, xdist, cyarray, compyle, pytools, beaker, automan" 2>/dev/null; then
     say "installing build tools and Python dependencies"
-    pipq "cython>=3" mako "setuptools>=77" wheel numpy scipy mpi4py h5py matplotlib pytest cyarray compyle pytools Beaker automan
+    pipq "cython>=3" mako "setuptools>=77" wheel numpy scipy mpi4py h5py matplotlib pytest pytest-xdist cyarray compyle pytools Beaker automan
 fi
 # the optional extras the tests exercise: the viewer (geosph[viewer]) and
 # readers for the exported files (geosph[export]); wheels, no build

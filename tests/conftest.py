@@ -1,11 +1,18 @@
-"""Test configuration: markers, and the CI-size scene runs shared by the
-tests that read them.
+"""Test configuration: markers, the test run spread over the machine's
+cores, and the CI-size scene runs shared by the tests that read them.
 
 Each scene run below is made once per pytest run, on first use, and its
 output folder and summary are shared by every test module that asks for
 it (the scene tests, the regression suite of ``test_regression.py``).
 A test that changes a shared folder must leave what the others read as
 it was.
+
+Most tests run a simulation on one core, so the suite runs on every core
+the machine gives it, through pytest-xdist (one worker per core; ``-n 0``
+runs it in one process, and without pytest-xdist it runs in one process
+anyway).  The tests that read one shared run, a session or module
+fixture of this folder, go to the same worker, so each such run is still
+made once.
 """
 import json
 import os
@@ -22,13 +29,36 @@ sys.path.insert(0, os.path.join(ROOT, "applications"))
 from regression import scene_command  # noqa: E402
 
 
+def _cores():
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
 def pytest_configure(config):
+    # a run on several cores unless the command line chose (-n N, -p
+    # no:xdist) or this is a worker; pytest-xdist's own configure runs
+    # after this one (trylast) and starts the workers asked for here
+    if (config.pluginmanager.hasplugin("xdist")
+            and not hasattr(config, "workerinput")
+            and config.getoption("numprocesses", None) is None
+            and config.getoption("dist", "no") == "no"
+            and not config.getoption("collectonly")
+            and not config.getoption("usepdb")
+            and _cores() > 1):
+        config.option.numprocesses = _cores()
+        config.option.dist = "loadgroup"
+        config.option.tx = ["popen"] * _cores()
     config.addinivalue_line(
         "markers", "slow: validation runs CI skips (run with -m slow)")
     config.addinivalue_line(
         "markers", "mpi: starts mpirun (skipped when it is not installed)")
     config.addinivalue_line(
         "markers", "opencl: needs an OpenCL device (pyopencl and a driver)")
+    config.addinivalue_line(
+        "markers", "shares(fixture, ...): reads these shared runs, asked "
+        "for by name at run time (one worker makes each run)")
 
 
 #: the test now running (written as each starts): a run that dies by a
@@ -48,7 +78,48 @@ def pytest_sessionfinish(session, exitstatus):
         pass
 
 
+def _shared_runs(item):
+    """The shared runs ``item`` reads: the session and module fixtures of
+    this folder it asks for, and those a test names with the ``shares``
+    marker (a test that asks for its fixture by name at run time).  A
+    module fixture is made once per module, a session fixture once."""
+    module = item.nodeid.split("::")[0]
+    scopes = {}
+    defs = getattr(getattr(item, "_fixtureinfo", None), "name2fixturedefs",
+                   {})
+    for name in getattr(item, "fixturenames", ()):
+        for d in defs.get(name, ()):
+            if d.baseid and d.scope in ("session", "module"):
+                scopes[name] = d.scope
+    for mark in item.iter_markers("shares"):
+        for name in mark.args:
+            scopes[name] = "module"
+    return {name if name in SESSION_RUNS else "%s::%s" % (module, name)
+            for name in scopes}
+
+
+def _group_shared_runs(items):
+    """Mark the tests that share a run, directly or through another test,
+    with one ``xdist_group``, so that one worker makes the run once."""
+    parent = {}
+
+    def root(x):
+        while parent.setdefault(x, x) != x:
+            x = parent[x]
+        return x
+
+    uses = [(item, sorted(_shared_runs(item))) for item in items]
+    for _, runs in uses:
+        for a, b in zip(runs, runs[1:]):
+            parent[root(a)] = root(b)
+    for item, runs in uses:
+        if runs:
+            item.add_marker(pytest.mark.xdist_group(root(runs[0])))
+
+
 def pytest_collection_modifyitems(config, items):
+    if config.pluginmanager.hasplugin("xdist"):
+        _group_shared_runs(items)
     no_mpi = shutil.which("mpirun") is None
     skip_mpi = pytest.mark.skip(
         reason="mpirun not found: install the system MPI (Debian: "
@@ -74,6 +145,11 @@ def _run_case(name, out, *extra):
 
 
 # -- the CI-size runs ------------------------------------------------------
+#: the session fixtures below, each a scene run made once per test run
+SESSION_RUNS = ("settled", "active", "passive", "state", "extension",
+                "contraction", "steep", "cohesive")
+
+
 @pytest.fixture(scope="session")
 def settled(tmp_path_factory):
     """The geostatic column, settled: ``(folder, summary)``."""

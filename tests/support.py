@@ -4,6 +4,13 @@ import shutil
 import pytest
 
 
+def shared(*fixtures):
+    """Parameters that name shared-run fixtures a test asks for at run
+    time (``request.getfixturevalue``), each marked so that the worker that
+    makes the run also runs the test (``conftest.py``)."""
+    return [pytest.param(f, marks=pytest.mark.shares(f)) for f in fixtures]
+
+
 def mpirun(ranks):
     """The ``mpirun`` prefix of a command on ``ranks`` ranks; the calling
     test is skipped, with the reason, where ``mpirun`` is not installed (a

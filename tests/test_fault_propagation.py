@@ -21,6 +21,8 @@ import numpy as np
 import pytest
 from scipy.stats import spearmanr
 
+from support import shared
+
 GEOSPH = [sys.executable, "-m", "geosph.cli"]
 DX = 2.5
 ENV = dict(os.environ, OMP_NUM_THREADS="1")
@@ -86,7 +88,7 @@ def test_contraction_hanging_wall_goes_up(contraction):
     assert abs(m["dy_foot_far_over_H"]) < 0.1 * u
 
 
-@pytest.mark.parametrize("which", ["extension", "contraction"])
+@pytest.mark.parametrize("which", shared("extension", "contraction"))
 def test_band_starts_at_fault_tip(which, request):
     s, _ = request.getfixturevalue(which)
     start = s["metrics"]["band_start"]
@@ -134,7 +136,7 @@ def test_reverse_fault_needs_more_slip_to_rupture(extension, contraction):
             2 * extension[0]["metrics"]["d_cr_resolution"], (level, ce, cc)
 
 
-@pytest.mark.parametrize("which", ["extension", "contraction"])
+@pytest.mark.parametrize("which", shared("extension", "contraction"))
 def test_marker_layers_continuous_away_from_band(which, request):
     s, _ = request.getfixturevalue(which)
     # neighbouring columns' layer interfaces differ by less than dx

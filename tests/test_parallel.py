@@ -216,9 +216,11 @@ def test_a_waiting_rank_sleeps_unless_told_to_poll():
     MPI's own waiting it polls all that time (measured 0.999 s of CPU);
     with geosph's default it polls 3 ms and then sleeps between polls
     (measured 0.24 s of CPU: every 50 us sleep costs this VM about 40 us
-    of CPU to wake from).  0.5 s lies between the two, and polling must
-    cost at least twice what sleeping does (a margin for a busy machine,
-    where the polling rank may get less than a whole CPU); the wall time
+    of CPU to wake from).  Sleeping must cost under 0.5 s, and polling at
+    least twice what sleeping does; polling's own CPU time is not bounded
+    from below, because on a busy machine (the suite's other worker, other
+    jobs) the polling rank gets only part of a CPU (0.33 s measured with
+    four processes on two cores, against 0.08 s sleeping).  The wall time
     shows both waited for rank 1."""
     cpu = {}
     for mode in ("sleep", "poll"):
@@ -227,7 +229,7 @@ def test_a_waiting_rank_sleeps_unless_told_to_poll():
         wall, cpu[mode] = float(words[1]), float(words[2])
         assert 0.99 < wall < 5.0, (mode, wall)
     assert cpu["sleep"] < 0.5, cpu
-    assert cpu["poll"] > max(0.5, 2.0 * cpu["sleep"]), cpu
+    assert cpu["poll"] > 2.0 * cpu["sleep"], cpu
 
 
 def test_announced_output_size_counts_real_particles_only(tmp_path):

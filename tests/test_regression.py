@@ -28,7 +28,9 @@ def summary_of(case, request):
     return value[1] if isinstance(value[1], dict) else value[0]
 
 
-@pytest.mark.parametrize("case", sorted(FIXTURES))
+@pytest.mark.parametrize("case", [
+    pytest.param(c, marks=pytest.mark.shares(FIXTURES[c]))
+    for c in sorted(FIXTURES)])
 def test_headline_numbers_hold(case, request):
     reference = load_reference()
     values = headline(case, summary_of(case, request))

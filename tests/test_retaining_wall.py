@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from geosph.core.materials import DruckerPrager
+from support import shared
 
 GEOSPH = [sys.executable, "-m", "geosph.cli"]
 COARSE = ["--dx", "0.25", "--wall-velocity", "0.05", "-q"]
@@ -201,7 +202,7 @@ def from_principal_axis(summary):
             if b.get("principal_tilt_deg") is not None]
 
 
-@pytest.mark.parametrize("mode", ["active", "passive"])
+@pytest.mark.parametrize("mode", shared("active", "passive"))
 def test_band_keeps_roscoe_angle_to_principal_axes(mode, request):
     """The Coulomb, Arthur and Roscoe expressions give a band's angle from
     the principal stress axes.  Measured from the axis nearest the
@@ -584,7 +585,7 @@ def _sph_line(ax):
     return np.asarray(lines[0].get_xdata()), np.asarray(lines[0].get_ydata())
 
 
-@pytest.mark.parametrize("mode", ["active", "passive"])
+@pytest.mark.parametrize("mode", shared("active", "passive"))
 def test_force_figure_plots_the_force_file(mode, request, tmp_path,
                                            monkeypatch):
     """wall_force.png shows what wall_force.csv holds: the SPH curves of
@@ -610,7 +611,7 @@ def test_force_figure_plots_the_force_file(mode, request, tmp_path,
                                    s["references"]["coulomb_Pn"] / 1e3)
 
 
-@pytest.mark.parametrize("mode", ["active", "passive"])
+@pytest.mark.parametrize("mode", shared("active", "passive"))
 def test_force_file_against_the_output_files(mode, request):
     """wall_force.csv against an independent reading of the output files:
     its time column is each file's time, its wall displacement the mobile

@@ -188,7 +188,8 @@ def test_wall_contact_pushes_soil_out_of_the_wall(depth):
     assert 8.0 * D / r0 ** 2 == pytest.approx(MAT.sound_speed ** 2 / dx ** 2)
     eqs = [Group(equations=[
         WallContact(dest="soil", sources=["wall"], r0=r0, D=D),
-        WallContact(dest="wall", sources=["soil"], r0=r0, D=D)])]
+        WallContact(dest="wall", sources=["soil"], r0=r0, D=D)],
+        name="contact")]
     ev = SPHEvaluator([soil, wall], eqs, dim=2, kernel=s.kernel())
     ev.evaluate(t=0.0, dt=0.0)
     r = depth * dx
@@ -292,6 +293,33 @@ def test_scheme_assembles_only_what_is_needed():
     groups = GeoScheme(["soil"], ["wall"], MAT, dx=0.1).get_equations()
     assert [g.real for g in groups] == [False, False, True]
     assert {e.dest for e in groups[1].equations} == {"wall"}
+
+
+def test_generated_code_does_not_depend_on_earlier_groups():
+    """The scheme names its groups, so the code PySPH generates for it is
+    the same whatever the process built before (PySPH numbers an unnamed
+    group from a counter of the process, and the number is in the code):
+    one compiled module serves every order in which the tests run."""
+    from pysph.sph.acceleration_eval import AccelerationEval
+    from pysph.sph.acceleration_eval_cython_helper import \
+        AccelerationEvalCythonHelper
+    from pysph.sph.equation import Group
+
+    def code():
+        soil = free_block()
+        wall = wall_array("wall", {"base": rectangle(0, 1.0, -0.3, 0.0,
+                                                     0.1)}, MAT.rho, 0.1)
+        s = GeoScheme(["soil"], ["wall"], MAT, dx=0.1)
+        s.setup_properties([soil, wall])
+        groups = s.get_equations()
+        ae = AccelerationEval([soil, wall], groups, s.kernel())
+        return [g.name for g in groups], \
+            AccelerationEvalCythonHelper(ae).get_code()
+
+    names, first = code()
+    assert names == ["kinematics", "wall_stress", "momentum"]
+    Group(equations=[])                 # what an unnamed group would use up
+    assert code()[1] == first
 
 
 def test_damping_term():

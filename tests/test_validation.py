@@ -281,9 +281,10 @@ def test_fault_60_surface_change_paper(fault_60):
 
 
 @pytest.mark.parametrize("case,fixture", [
-    ("paper_wall_active", "active_wall"),
-    ("paper_wall_passive", "passive_wall"),
-    ("paper_fault_contraction", "contraction_30")])
+    pytest.param(c, f, marks=pytest.mark.shares(f)) for c, f in (
+        ("paper_wall_active", "active_wall"),
+        ("paper_wall_passive", "passive_wall"),
+        ("paper_fault_contraction", "contraction_30"))])
 def test_paper_setting_numbers_hold(case, fixture, request):
     """The paper-setting runs' numbers against tests/regression_paper.json,
     as the CI-size runs' against tests/regression.json."""

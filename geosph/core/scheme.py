@@ -524,7 +524,14 @@ class GeoScheme(Scheme):
         Under MPI (more than one rank) the soil's groups run on real
         particles and the ghosts get what they wrote by message
         (:mod:`geosph.core.parallel`); the walls' velocity then has a group of
-        its own, and the walls' groups run on the ghost walls too."""
+        its own, and the walls' groups run on the ghost walls too.
+
+        Every group is named (``wall_velocity``, ``kinematics``,
+        ``bonded_walls``, ``wall_stress``, ``momentum``): the names label
+        the ``--profile`` table, and the generated code, which holds them,
+        is then the same however many groups the process built before
+        (PySPH numbers unnamed groups from a counter), so one compiled
+        module serves every run of the same terms."""
         gx, gy = self.gravity
         all_ = self.soils + self.walls
         mpi = _mpi_size() > 1
@@ -552,7 +559,8 @@ class GeoScheme(Scheme):
         kin = [] if mpi else list(wall_velocity)
         if mpi and wall_velocity:
             # on the ghost walls too (see below)
-            groups.append(Group(equations=wall_velocity, real=False))
+            groups.append(Group(equations=wall_velocity, real=False,
+                                name="wall_velocity"))
         for s in self.soils:
             kin.append(eq.VelocityGradient(
                 dest=s, sources=all_, correct=self.kernel_correction))
@@ -560,7 +568,7 @@ class GeoScheme(Scheme):
             if self.softens:
                 kin.append(eq.StrainSoftening(dest=s, sources=None))
             kin.append(eq.DruckerPragerStress(dest=s, sources=None))
-        groups.append(Group(equations=kin, real=mpi))
+        groups.append(Group(equations=kin, real=mpi, name="kinematics"))
         # bonded walls: their stress from their own velocity gradient (the
         # soil's motion past them), as the soil's; a group of their own,
         # after the velocity they show is complete
@@ -570,7 +578,8 @@ class GeoScheme(Scheme):
                 dest=w, sources=all_, correct=self.kernel_correction))
             bonded.append(eq.DruckerPragerStress(dest=w, sources=None))
         if bonded:
-            groups.append(Group(equations=bonded, real=False))
+            groups.append(Group(equations=bonded, real=False,
+                                name="bonded_walls"))
         # pass 2a: the other walls' stress from the new soil stress, and
         # their friction (walls only)
         wall = []
@@ -582,7 +591,8 @@ class GeoScheme(Scheme):
             if w not in self.rough_walls:
                 wall.append(eq.WallFriction(dest=w, sources=None))
         if wall:
-            groups.append(Group(equations=wall, real=False))
+            groups.append(Group(equations=wall, real=False,
+                                name="wall_stress"))
         # pass 2b: momentum with the new stress; the viscosity of a pair
         # with the mean of the two sound speeds, against a wall of no
         # material with the soil particle's own (one equation after the
@@ -621,7 +631,7 @@ class GeoScheme(Scheme):
             if self.damping > 0.0:
                 mom.append(eq.VelocityDamping(
                     dest=s, sources=None, xi=self.damping, h=self.h))
-        groups.append(Group(equations=mom))
+        groups.append(Group(equations=mom, name="momentum"))
         # under MPI: after the soil kinematics, send the ghosts what it wrote
         # and a later loop reads from a neighbour (the stress); at the start
         # of a step, what the integrator advanced and a loop reads.  The
