@@ -22,6 +22,19 @@ own layer first:
   0.5 m, with the residual strain scaled by ``reference_spacing / dx``
   (the scene's regularisation) and without (the file's strain at every
   spacing): ``d_cr`` and ``s`` against dx.
+* ``diagnose``: why the softening sand does not reach the surface
+  sooner, read from the run folders at ``--dx`` with
+  :func:`geosph.analysis.fault.softening.diagnose`: per output, how much
+  of the band joined to the tip has passed the peak strain and reached
+  the (scaled) residual strain; its friction angle per fifth of the
+  height at ``d_cr`` and one output before; the particles that complete
+  the rupture at ``d_cr``, read one output before; the band's angle near
+  the tip and near the surface.  It reruns the normal fault's three
+  cases with outputs every 0.02 m of slip up to 1 m (the table's 0.1 m
+  cannot tell their ``d_cr`` apart; 2 m of slip), and runs a diagnostic
+  sand, not a calibration: the same sand softening from its first yield
+  (``strain_peak`` 0, ``strain_residual`` 0.005 at the reference
+  spacing), for both faults.
 
 Every case loads at 0.5 m/s of slip (the fault presets' fast rate: its
 ``d_cr`` equalled the paper rate's at dx 2 m, ``benchmarks/results/
@@ -29,10 +42,12 @@ fault_study_settings.json``) to ``--slip`` (default 6 m).  Writes
 ``benchmarks/results/fault_softening.json`` (and a history line) and
 ``benchmarks/results/fault_softening.png``.
 
-    python benchmarks/fault_softening.py [--sets table,ladder]
+    python benchmarks/fault_softening.py [--sets table,ladder,diagnose]
         [--ladder 2,1,0.5] [--dx 1] [--out DIR] [--threads 2]
 
 Runs are resumable: a case whose summary is complete is not run again.
+The current results file is written by a run of at least the sets
+``table`` and ``ladder``; any other run adds a history line only.
 """
 import argparse
 import json
@@ -54,26 +69,41 @@ REFERENCE_SPACING = 1.0
 VELOCITY = 0.5
 #: regime -> dip of the table's fault
 FAULTS = {"contraction": 30.0, "extension": 60.0}
+#: the diagnostic sand: softening from its first yield, over a short range
+FIRST_YIELD = dict(SOFTENING, strain_peak=0.0, strain_residual=0.005)
+#: the normal fault's rerun: outputs every 0.02 m up to 1 m, 2 m of slip
+FINE = dict(slip=2.0, output_every=0.1, fine_until=1.0)
+
+
+def softening_of(kind):
+    """The ``[layer.softening]`` table of ``kind`` (softening, unscaled,
+    first_yield; ``None`` for peak and residual)."""
+    if kind in ("peak", "residual"):
+        return None
+    table = dict(FIRST_YIELD if kind == "first_yield" else SOFTENING)
+    if kind != "unscaled":
+        table["reference_spacing"] = REFERENCE_SPACING
+    return table
 
 
 def material_file(path, kind):
-    """Write the layer of ``kind`` (softening, unscaled, peak, residual)
-    as a material file."""
+    """Write the layer of ``kind`` (softening, unscaled, first_yield,
+    peak, residual) as a material file."""
     values = RESIDUAL if kind == "residual" else PEAK
     lines = ["[[layer]]", 'name = "dense sand"']
     lines += ["%s = %r" % kv for kv in values.items()]
-    if kind in ("softening", "unscaled"):
+    table = softening_of(kind)
+    if table is not None:
         lines.append("[layer.softening]")
-        lines += ["%s = %r" % kv for kv in SOFTENING.items()]
-        if kind == "softening":
-            lines.append("reference_spacing = %r" % REFERENCE_SPACING)
+        lines += ["%s = %r" % kv for kv in table.items()]
     with open(path, "w") as f:
         f.write("\n".join(lines) + "\n")
     return path
 
 
-def run_case(out, kind, regime, dip, dx, slip, threads):
-    """One fault run (resumable); its summary's metrics."""
+def run_case(out, kind, regime, dip, dx, slip, threads, outputs=None):
+    """One fault run (resumable); its summary's metrics.  ``outputs``:
+    ``(output_every, fine_until)`` [m] where not the scene's defaults."""
     summary = os.path.join(out, "summary.json")
     if os.path.exists(summary):
         with open(summary) as f:
@@ -86,6 +116,9 @@ def run_case(out, kind, regime, dip, dx, slip, threads):
            "-d", out, "--overwrite", "--material", mat, "--regime", regime,
            "--dip", str(dip), "--dx", str(dx), "--slip", str(slip),
            "--slip-velocity", str(VELOCITY)]
+    if outputs is not None:
+        cmd += ["--output-every", str(outputs[0]), "--fine-until",
+                str(outputs[1])]
     if threads > 1:
         cmd.append("--openmp")
     env = dict(os.environ, OMP_NUM_THREADS=str(threads))
@@ -141,6 +174,112 @@ def figure(out, path):
     plt.close(fig)
 
 
+#: the diagnose set's cases: (regime, dip, kind, fine outputs)
+DIAGNOSED = [(regime, dip, kind, regime == "extension")
+             for regime, dip in FAULTS.items()
+             for kind in ("softening", "peak", "residual", "first_yield")]
+
+
+def case_dir(root, regime, dip, kind, dx, fine=False):
+    return os.path.join(root, "cases", "%s_%g_%s_dx%g%s" % (
+        regime, dip, kind, dx, "_fine" if fine else ""))
+
+
+def diagnose_case(d, kind, params):
+    """The softening diagnosis of one run folder (read with the
+    softening sand's strains where the run's sand has none) and the band
+    at its ``d_cr`` for the figure."""
+    from geosph.analysis.fault.metrics import WINDOW_SLIP, load_series
+    from geosph.analysis.fault.softening import band_at, diagnose
+    table = softening_of(kind) or dict(SOFTENING,
+                                       reference_spacing=REFERENCE_SPACING)
+    series = load_series(d, params)
+    window = WINDOW_SLIP * params["height"]
+    res = diagnose(series, params, table, window)
+    band = None
+    if res["d_cr"] is not None:
+        k = [s for s, _, _ in series].index(res["d_cr"])
+        band = (series[k][1],) + band_at(series, k, params, window) + (
+            params,)
+    return res, band
+
+
+def diagnose_set(a):
+    """The ``diagnose`` set: its runs (resumable) and their diagnosis."""
+    from geosph.analysis.fault.metrics import read_params
+    rows, bands = [], {}
+    for regime, dip, kind, fine in DIAGNOSED:
+        d = case_dir(a.out, regime, dip, kind, a.dx, fine)
+        slip = FINE["slip"] if fine else a.slip
+        m = run_case(d, kind, regime, dip, a.dx, slip, a.threads,
+                     (FINE["output_every"], FINE["fine_until"]) if fine
+                     else None)
+        params = read_params(d)
+        res, bands[(regime, kind)] = diagnose_case(d, kind, params)
+        r = row(m, regime=regime, dip=dip, kind=kind, dx=a.dx, slip=slip)
+        r.update(d_cr_resolution=m.get("d_cr_resolution"),
+                 d_cr_contour=m.get("d_cr_contour"), diagnosis=res)
+        rows.append(r)
+        print({k: r[k] for k in ("regime", "kind", "d_cr",
+                                 "d_cr_resolution")},
+              "first band past peak", res["first_band_past_peak"],
+              flush=True)
+    return rows, bands
+
+
+def band_figure(rows, bands, path):
+    """Each diagnosed case at its ``d_cr``: the soil in grey, the band
+    joined to the tip coloured by its friction angle, and the band's
+    centres and lines in the windows near the tip and near the surface."""
+    import numpy as np
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from geosph.analysis.fault.band import surface_band
+    from geosph.analysis.fault.softening import DEPTH_WINDOWS, _friction
+    kinds = ("softening", "peak", "residual", "first_yield")
+    fig, axes = plt.subplots(len(FAULTS), len(kinds), figsize=(16, 5.2))
+    sc = None
+    for i, (regime, dip) in enumerate(FAULTS.items()):
+        for j, kind in enumerate(kinds):
+            ax = axes[i][j]
+            r = next(x for x in rows if x["regime"] == regime
+                     and x["kind"] == kind)
+            ax.set_title("%s %g, %s: d_cr %s m" % (
+                "reverse" if regime == "contraction" else "normal", dip,
+                kind.replace("_", " "), "%.2f" % r["d_cr"]
+                if r["d_cr"] is not None else "none"), fontsize=8)
+            ax.set_aspect("equal")
+            ax.tick_params(labelsize=6)
+            band = bands.get((regime, kind))
+            if band is None:
+                continue
+            soil, inc, joined, params = band
+            ax.scatter(soil.x, soil.y, s=1, c="0.85", lw=0)
+            sc = ax.scatter(soil.x[joined], soil.y[joined], s=4,
+                            c=_friction(soil, params)[joined], cmap="viridis",
+                            vmin=30, vmax=40, lw=0)
+            for name, w in DEPTH_WINDOWS.items():
+                sb = surface_band(soil, inc, joined, params, window=w)
+                c = np.array(sb["centres"])
+                if len(c) < 3:
+                    continue
+                b, a0 = np.polyfit(c[:, 1], c[:, 0], 1)
+                y = np.array([c[:, 1].min(), c[:, 1].max()])
+                ax.plot(a0 + b * y, y, "r-", lw=1.2)
+                ax.plot(c[:, 0], c[:, 1], "r.", ms=3)
+                ax.annotate("%.0f deg" % sb["theta"], (a0 + b * y[1],
+                            y[1]), fontsize=7, color="r", ha="right",
+                            xytext=(-4, 0), textcoords="offset points")
+    if sc is not None:
+        fig.colorbar(sc, ax=axes, shrink=0.6, label="friction angle [deg]")
+    fig.suptitle("The band joined to the tip at d_cr (dx %g m), its angle "
+                 "near the tip (depth 0.6-0.9 H) and near the surface "
+                 "(0.05-0.35 H)" % rows[0]["dx"], fontsize=9)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                 allow_abbrev=False)
@@ -158,6 +297,10 @@ def main(argv=None):
         peak=PEAK, residual=RESIDUAL, softening=SOFTENING,
         reference_spacing=REFERENCE_SPACING), slip_velocity=VELOCITY,
         slip=a.slip, table=[], ladder=[])
+    unknown = set(sets) - {"table", "ladder", "diagnose"}
+    if unknown:
+        p.error("--sets: unknown %s; use table, ladder and/or diagnose"
+                % ", ".join(sorted(unknown)))
     if "table" in sets:
         for regime, dip in FAULTS.items():
             for kind in ("softening", "peak", "residual"):
@@ -177,6 +320,13 @@ def main(argv=None):
                              a.threads)
                 out["ladder"].append(row(m, kind=kind, dx=dx))
                 print(out["ladder"][-1], flush=True)
+    if "diagnose" in sets:
+        rows, bands = diagnose_set(a)
+        out["diagnose"] = dict(
+            first_yield=FIRST_YIELD, fine_outputs=FINE, cases=rows)
+        png = os.path.join(HERE, "results", "fault_softening_band.png")
+        if not a.json:
+            band_figure(rows, bands, png)
     if a.json:
         with open(a.json, "w") as f:
             json.dump(out, f, indent=1)
@@ -185,7 +335,7 @@ def main(argv=None):
     if out["ladder"]:
         figure(out, png)
     results_file.record("fault_softening", out,
-                        current=set(sets) == {"table", "ladder"})
+                        current={"table", "ladder"} <= set(sets))
     return out
 
 

@@ -153,3 +153,88 @@ def test_a_softening_backfill_softens_in_its_band(tmp_path):
     s = math.sin(math.radians(sp["phi_residual"]))
     residual_rankine = (1 - s) / (1 + s) * 0.5 * layer["rho"] * 9.81 * 25.0
     assert 1.2 * peak < soft < residual_rankine
+
+
+def _layer(n_x=40, n_y=20, dx=1.0):
+    """A synthetic fault layer (no run): a lattice ``n_x`` by ``n_y`` at
+    spacing ``dx``, at rest (start positions = positions), at peak
+    strength and unstrained."""
+    from pysph.base.utils import get_particle_array
+    xs, ys = np.meshgrid((np.arange(n_x) + 0.5) * dx,
+                         (np.arange(n_y) + 0.5) * dx)
+    x, y = xs.ravel(), ys.ravel()
+    zeros = np.zeros_like(x)
+    soil = get_particle_array(name="soil", x=x, y=y, x0=x.copy(),
+                              y0=y.copy(), eps_acc_p=zeros.copy(),
+                              phi=zeros + 40.0, s00=zeros - 1e5,
+                              s11=zeros - 2e5, s01=zeros.copy())
+    params = dict(dx=dx, height=n_y * dx, length=n_x * dx, hdx=1.5,
+                  regime="extension", dip=60.0, x_tip=0.75 * n_x * dx,
+                  material=dict(phi=40.0))
+    return soil, params
+
+
+def _kinked_band(soil, params, lower_deg, upper_deg, kink):
+    """A band one particle wide from the tip, at ``lower_deg`` from the
+    horizontal below the height ``kink`` and at ``upper_deg`` above it
+    (leaning back over the foot wall, as a normal fault's does)."""
+    dx = params["dx"]
+    y = soil.y
+    xk = params["x_tip"] - kink / math.tan(math.radians(lower_deg))
+    centre = np.where(y < kink,
+                      params["x_tip"] - y / math.tan(math.radians(
+                          lower_deg)),
+                      xk - (y - kink) / math.tan(math.radians(upper_deg)))
+    return np.abs(soil.x - centre) < 0.5 * dx + 1e-9
+
+
+def test_softening_diagnosis_reads_strength_and_link_along_the_band():
+    """On a synthetic band whose lower half has softened to the residual
+    and whose upper half has not reached the peak strain, the strength
+    per slice says so; the particles that joined the band since the
+    previous output (its upper half) are read at that output, whatever
+    order the files hold them in."""
+    from geosph.analysis.fault.softening import (band_strength,
+                                                 linking_segment,
+                                                 residual_strain)
+    assert residual_strain(dict(strain_peak=0.005, strain_residual=0.05,
+                                reference_spacing=1.0), 2.5) == \
+        pytest.approx(0.023)
+    assert residual_strain(dict(strain_peak=0.005, strain_residual=0.05),
+                           2.5) == 0.05
+    soil, params = _layer()
+    band = _kinked_band(soil, params, 60.0, 60.0, kink=10.0)
+    low = band & (soil.y0 < 10.0)
+    soil.eps_acc_p[low] = 0.03
+    soil.phi[low] = 30.0
+    soil.eps_acc_p[band & ~low] = 0.002
+    rows = band_strength(soil, band, params, 0.005, 0.023, parts=2)
+    assert [r["n"] for r in rows] == [low.sum(), (band & ~low).sum()]
+    assert rows[0]["phi_median"] == 30.0 and rows[1]["phi_median"] == 40.0
+    assert rows[0]["at_residual"] == 1.0 and rows[0]["past_peak"] == 1.0
+    assert rows[1]["past_peak"] == 0.0
+    # the next output: the band reaches the top, its upper half strained
+    # on; the file holds the particles in reverse order
+    later = soil.extract_particles(np.arange(len(soil.x))[::-1])
+    band_later = band[::-1]
+    later.eps_acc_p[band_later] += 0.01
+    link = linking_segment(soil, low, later, band_later, params, 0.005,
+                           0.023, parts=2)
+    assert link[0]["n"] == 0
+    assert link[1]["n"] == (band & ~low).sum()
+    # read one output earlier: below the peak strain, at peak strength
+    assert link[1]["eps_median"] == pytest.approx(0.002)
+    assert link[1]["past_peak"] == 0.0 and link[1]["phi_median"] == 40.0
+
+
+def test_band_angle_by_depth_sees_a_band_steepen_upwards():
+    """A synthetic band at 50 deg near the tip and 75 deg near the
+    surface: the two windows' angles are those, within a few degrees,
+    and not the other way round."""
+    from geosph.analysis.fault.softening import band_angles_by_depth
+    soil, params = _layer(n_x=80, n_y=40)
+    band = _kinked_band(soil, params, 50.0, 75.0, kink=20.0)
+    inc = np.where(band, 1.0, 0.0)
+    theta = band_angles_by_depth(soil, inc, band, params)
+    assert theta["tip"] == pytest.approx(50.0, abs=3.0)
+    assert theta["surface"] == pytest.approx(75.0, abs=3.0)

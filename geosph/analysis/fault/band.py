@@ -143,8 +143,10 @@ def surface_height(soil, params):
     return lambda x: np.interp(x, xs, ys)
 
 
-def surface_band(soil, inc, band, params):
-    """Centre line of the synthetic band near the surface.
+def surface_band(soil, inc, band, params, window=None):
+    """Centre line of the synthetic band near the surface (between the
+    depths of ``window``, fractions of H below the surface; default
+    :data:`WINDOW`).
 
     Returns ``dict(theta, x_surface, centres, tilt)`` (``theta`` in degrees
     from the horizontal on the foot-wall side, ``None`` if fewer than 3
@@ -154,7 +156,8 @@ def surface_band(soil, inc, band, params):
     dx, H = params["dx"], params["height"]
     surf = surface_height(soil, params)
     depth = surf(soil.x) - soil.y
-    lo, hi = WINDOW[0] * H, WINDOW[1] * H
+    window = WINDOW if window is None else window
+    lo, hi = window[0] * H, window[1] * H
     centres = []
     for z in np.arange(lo, hi, dx):
         sel = np.flatnonzero(band & (depth >= z) & (depth < z + dx))
