@@ -35,6 +35,8 @@ own layer first:
   sand, not a calibration: the same sand softening from its first yield
   (``strain_peak`` 0, ``strain_residual`` 0.005 at the reference
   spacing), for both faults.
+* ``paper_dx``: the table's reverse fault at the paper's spacing,
+  ``--paper-dx`` (default 1 m), the three sands.
 
 Every case loads at 0.5 m/s of slip (the fault presets' fast rate: its
 ``d_cr`` equalled the paper rate's at dx 2 m, ``benchmarks/results/
@@ -42,8 +44,9 @@ fault_study_settings.json``) to ``--slip`` (default 6 m).  Writes
 ``benchmarks/results/fault_softening.json`` (and a history line) and
 ``benchmarks/results/fault_softening.png``.
 
-    python benchmarks/fault_softening.py [--sets table,ladder,diagnose]
-        [--ladder 2,1,0.5] [--dx 1] [--out DIR] [--threads 2]
+    python benchmarks/fault_softening.py [--sets table,ladder,diagnose,
+        paper_dx] [--ladder 2,1,0.5] [--dx 1] [--paper-dx 1] [--out DIR]
+        [--threads 2]
 
 Runs are resumable: a case whose summary is complete is not run again.
 The current results file is written by a run of at least the sets
@@ -238,18 +241,23 @@ def band_figure(rows, bands, path):
     from geosph.analysis.fault.band import surface_band
     from geosph.analysis.fault.softening import DEPTH_WINDOWS, _friction
     kinds = ("softening", "peak", "residual", "first_yield")
-    fig, axes = plt.subplots(len(FAULTS), len(kinds), figsize=(16, 5.2))
+    fig, axes = plt.subplots(len(FAULTS), len(kinds), figsize=(14, 4.4),
+                             layout="constrained")
     sc = None
     for i, (regime, dip) in enumerate(FAULTS.items()):
         for j, kind in enumerate(kinds):
             ax = axes[i][j]
-            r = next(x for x in rows if x["regime"] == regime
-                     and x["kind"] == kind)
+            r = next((x for x in rows if x["regime"] == regime
+                      and x["kind"] == kind), None)
+            if r is None:
+                ax.axis("off")
+                continue
             ax.set_title("%s %g, %s: d_cr %s m" % (
                 "reverse" if regime == "contraction" else "normal", dip,
                 kind.replace("_", " "), "%.2f" % r["d_cr"]
                 if r["d_cr"] is not None else "none"), fontsize=8)
             ax.set_aspect("equal")
+            ax.set_xlim(10.0, 100.0)
             ax.tick_params(labelsize=6)
             band = bands.get((regime, kind))
             if band is None:
@@ -272,7 +280,7 @@ def band_figure(rows, bands, path):
                             y[1]), fontsize=7, color="r", ha="right",
                             xytext=(-4, 0), textcoords="offset points")
     if sc is not None:
-        fig.colorbar(sc, ax=axes, shrink=0.6, label="friction angle [deg]")
+        fig.colorbar(sc, ax=axes, shrink=0.8, label="band friction [deg]")
     fig.suptitle("The band joined to the tip at d_cr (dx %g m), its angle "
                  "near the tip (depth 0.6-0.9 H) and near the surface "
                  "(0.05-0.35 H)" % rows[0]["dx"], fontsize=9)
@@ -286,6 +294,7 @@ def main(argv=None):
     p.add_argument("--sets", default="table,ladder")
     p.add_argument("--dx", type=float, default=1.0)
     p.add_argument("--ladder", default="2,1,0.5")
+    p.add_argument("--paper-dx", type=float, default=1.0, dest="paper_dx")
     p.add_argument("--slip", type=float, default=6.0)
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--out", default=os.path.join(HERE, "runs",
@@ -297,15 +306,14 @@ def main(argv=None):
         peak=PEAK, residual=RESIDUAL, softening=SOFTENING,
         reference_spacing=REFERENCE_SPACING), slip_velocity=VELOCITY,
         slip=a.slip, table=[], ladder=[])
-    unknown = set(sets) - {"table", "ladder", "diagnose"}
+    unknown = set(sets) - {"table", "ladder", "diagnose", "paper_dx"}
     if unknown:
-        p.error("--sets: unknown %s; use table, ladder and/or diagnose"
-                % ", ".join(sorted(unknown)))
+        p.error("--sets: unknown %s; use table, ladder, diagnose and/or "
+                "paper_dx" % ", ".join(sorted(unknown)))
     if "table" in sets:
         for regime, dip in FAULTS.items():
             for kind in ("softening", "peak", "residual"):
-                d = os.path.join(a.out, "cases", "%s_%g_%s_dx%g" % (
-                    regime, dip, kind, a.dx))
+                d = case_dir(a.out, regime, dip, kind, a.dx)
                 m = run_case(d, kind, regime, dip, a.dx, a.slip, a.threads)
                 out["table"].append(row(m, regime=regime, dip=dip,
                                         kind=kind, dx=a.dx))
@@ -314,12 +322,20 @@ def main(argv=None):
         for dx in [float(v) for v in a.ladder.split(",")]:
             for kind in ("softening", "unscaled"):
                 # the table's reverse fault is the ladder's at its dx
-                d = os.path.join(a.out, "cases", "contraction_30_%s_dx%g"
-                                 % (kind, dx))
+                d = case_dir(a.out, "contraction", 30.0, kind, dx)
                 m = run_case(d, kind, "contraction", 30.0, dx, a.slip,
                              a.threads)
                 out["ladder"].append(row(m, kind=kind, dx=dx))
                 print(out["ladder"][-1], flush=True)
+    if "paper_dx" in sets:
+        out["paper_dx"] = []
+        for kind in ("softening", "peak", "residual"):
+            d = case_dir(a.out, "contraction", 30.0, kind, a.paper_dx)
+            m = run_case(d, kind, "contraction", 30.0, a.paper_dx, a.slip,
+                         a.threads)
+            out["paper_dx"].append(row(m, regime="contraction", dip=30.0,
+                                       kind=kind, dx=a.paper_dx))
+            print(out["paper_dx"][-1], flush=True)
     if "diagnose" in sets:
         rows, bands = diagnose_set(a)
         out["diagnose"] = dict(
