@@ -61,6 +61,8 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
+# the diagnosis reads the runs with this checkout's package, as they ran
+sys.path.insert(1, ROOT)
 import results_file  # noqa: E402
 
 PEAK = dict(E=50e6, nu=0.3, rho=2000.0, phi=40.0, psi=12.0, cohesion=0.0)
@@ -328,13 +330,16 @@ def main(argv=None):
                 out["ladder"].append(row(m, kind=kind, dx=dx))
                 print(out["ladder"][-1], flush=True)
     if "paper_dx" in sets:
+        from geosph.analysis.fault.metrics import read_params
         out["paper_dx"] = []
         for kind in ("softening", "peak", "residual"):
             d = case_dir(a.out, "contraction", 30.0, kind, a.paper_dx)
             m = run_case(d, kind, "contraction", 30.0, a.paper_dx, a.slip,
                          a.threads)
-            out["paper_dx"].append(row(m, regime="contraction", dip=30.0,
-                                       kind=kind, dx=a.paper_dx))
+            r = row(m, regime="contraction", dip=30.0, kind=kind,
+                    dx=a.paper_dx)
+            r["diagnosis"] = diagnose_case(d, kind, read_params(d))[0]
+            out["paper_dx"].append(r)
             print(out["paper_dx"][-1], flush=True)
     if "diagnose" in sets:
         rows, bands = diagnose_set(a)

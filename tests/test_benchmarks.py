@@ -128,6 +128,8 @@ def test_lockstep_refuses_bad_arguments(exe):
      "--only 0.2,0.01,k0: not a case of the study"),
     ("fault_study", ["tradeoff", "--jobs", "0"], "--jobs and --threads must "
      "be at least 1"),
+    ("fault_softening", ["--sets", "table,diagnosis"],
+     "--sets: unknown diagnosis; use table, ladder, diagnose and/or"),
 ])
 def test_benchmark_scripts_refuse_bad_calls(capsys, script, argv, needle):
     """A call that names no valid case or option stops before running
