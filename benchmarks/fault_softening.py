@@ -36,7 +36,8 @@ own layer first:
   (``strain_peak`` 0, ``strain_residual`` 0.005 at the reference
   spacing), for both faults.
 * ``paper_dx``: the table's reverse fault at the paper's spacing,
-  ``--paper-dx`` (default 1 m), the three sands.
+  ``--paper-dx`` (default 1 m), the three sands and the diagnostic one,
+  each with its diagnosis.
 
 Every case loads at 0.5 m/s of slip (the fault presets' fast rate: its
 ``d_cr`` equalled the paper rate's at dx 2 m, ``benchmarks/results/
@@ -332,7 +333,7 @@ def main(argv=None):
     if "paper_dx" in sets:
         from geosph.analysis.fault.metrics import read_params
         out["paper_dx"] = []
-        for kind in ("softening", "peak", "residual"):
+        for kind in ("softening", "peak", "residual", "first_yield"):
             d = case_dir(a.out, "contraction", 30.0, kind, a.paper_dx)
             m = run_case(d, kind, "contraction", 30.0, a.paper_dx, a.slip,
                          a.threads)

@@ -238,3 +238,14 @@ def test_band_angle_by_depth_sees_a_band_steepen_upwards():
     theta = band_angles_by_depth(soil, inc, band, params)
     assert theta["tip"] == pytest.approx(50.0, abs=3.0)
     assert theta["surface"] == pytest.approx(75.0, abs=3.0)
+
+
+def test_held_slip_skips_a_band_that_touches_the_surface_and_leaves():
+    """A band that reaches the top at 1.4 m, leaves at 1.6 m and holds
+    from 1.7 m on is held from 1.7 m; one that leaves at the last output
+    is not held at all."""
+    from geosph.analysis.fault.softening import held_from
+    slips = [1.2, 1.3, 1.4, 1.5, 1.6, 1.7, 1.8]
+    assert held_from(slips, [0, 0, 1, 1, 0, 1, 1]) == 1.7
+    assert held_from(slips, [0, 1, 1, 1, 1, 1, 1]) == 1.3
+    assert held_from(slips, [0, 1, 1, 1, 1, 1, 0]) is None

@@ -134,6 +134,21 @@ def band_at(series, k, params, window_slip):
                               slip)
 
 
+def held_from(slips, reached):
+    """The first of ``slips`` from which the band reaches the surface at
+    every later output (``reached``, one flag per output; ``None`` if it
+    does not at the last): ``d_cr`` read as the slip at which the band
+    holds at the surface, not one that touches it and leaves again, as a
+    diffuse burst of plastic flow across the layer can."""
+    held = None
+    for slip, r in zip(slips, reached):
+        if not r:
+            held = None
+        elif held is None:
+            held = slip
+    return held
+
+
 def diagnose(series, params, softening, window_slip, until=None):
     """The band's softening over a run's outputs ``series`` (``[(slip,
     soil, wall)]``, :func:`~geosph.analysis.fault.metrics.load_series`),
@@ -142,8 +157,9 @@ def diagnose(series, params, softening, window_slip, until=None):
     comparison).  ``window_slip``: the increment's slip window [m].
 
     Returns ``dict(strain_peak, strain_residual (scaled), d_cr,
-    first_band_past_peak, first_band_at_residual, rows, at_d_cr,
-    before_d_cr, linking, angles)``: per output up to ``until`` (default:
+    d_cr_held (:func:`held_from`), first_band_past_peak,
+    first_band_at_residual, rows, at_d_cr, before_d_cr, linking,
+    angles)``: per output up to ``until`` (default:
     0.5 m of slip past ``d_cr``) the band's size, climb and fractions past
     the peak and at the residual strain; the strength per slice at
     ``d_cr`` and one output before; the linking segment; and the band's
@@ -152,16 +168,20 @@ def diagnose(series, params, softening, window_slip, until=None):
     e0 = float(softening["strain_peak"])
     e1 = residual_strain(softening, params["dx"])
     out = dict(strain_peak=e0, strain_residual=e1, d_cr=None,
-               first_band_past_peak=None, first_band_at_residual=None,
+               d_cr_held=None, first_band_past_peak=None,
+               first_band_at_residual=None,
                rows=[], at_d_cr=None, before_d_cr=None, linking=None,
                angles={})
     previous = None        # (soil, joined) of the previous output
     last = None
+    slips, reached_at = [], []
     for k, (slip, soil, _wall) in enumerate(series):
         if slip <= 0:
             continue
         inc, joined = band_at(series, k, params, window_slip)
         reached = reaches_top(soil, joined, params)
+        slips.append(slip)
+        reached_at.append(reached)
         eps = np.asarray(soil.eps_acc_p, dtype=float)[joined]
         n = int(joined.sum())
         if n and out["first_band_past_peak"] is None and np.any(eps > e0):
@@ -191,7 +211,8 @@ def diagnose(series, params, softening, window_slip, until=None):
                                                          params)
         previous = (soil, joined)
         last = (slip, soil, inc, joined)
-    if last is not None and reaches_top(last[1], last[3], params):
+    out["d_cr_held"] = held_from(slips, reached_at)
+    if last is not None and reached_at[-1]:
         out["angles"]["final"] = dict(
             band_angles_by_depth(last[1], last[2], last[3], params),
             slip=last[0])
