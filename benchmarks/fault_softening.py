@@ -210,6 +210,20 @@ def diagnose_case(d, kind, params):
     return res, band
 
 
+def diagnosed_row(d, m, res, **case):
+    """A diagnosed case's row: its metrics, the critical slip's
+    resolution and contour readings, the outcrop's distance ``s`` at
+    ``d_cr`` (from the summary's outputs) and the diagnosis ``res``."""
+    with open(os.path.join(d, "summary.json")) as f:
+        outputs = json.load(f)["per_output"]
+    at = [o for o in outputs if o["slip"] == m.get("d_cr")]
+    r = row(m, **case)
+    r.update(d_cr_resolution=m.get("d_cr_resolution"),
+             d_cr_contour=m.get("d_cr_contour"),
+             s_at_d_cr=at[0]["s"] if at else None, diagnosis=res)
+    return r
+
+
 def diagnose_set(a):
     """The ``diagnose`` set: its runs (resumable) and their diagnosis."""
     from geosph.analysis.fault.metrics import read_params
@@ -222,9 +236,8 @@ def diagnose_set(a):
                      else None)
         params = read_params(d)
         res, bands[(regime, kind)] = diagnose_case(d, kind, params)
-        r = row(m, regime=regime, dip=dip, kind=kind, dx=a.dx, slip=slip)
-        r.update(d_cr_resolution=m.get("d_cr_resolution"),
-                 d_cr_contour=m.get("d_cr_contour"), diagnosis=res)
+        r = diagnosed_row(d, m, res, regime=regime, dip=dip, kind=kind,
+                          dx=a.dx, slip=slip)
         rows.append(r)
         print({k: r[k] for k in ("regime", "kind", "d_cr",
                                  "d_cr_resolution")},
@@ -337,11 +350,12 @@ def main(argv=None):
             d = case_dir(a.out, "contraction", 30.0, kind, a.paper_dx)
             m = run_case(d, kind, "contraction", 30.0, a.paper_dx, a.slip,
                          a.threads)
-            r = row(m, regime="contraction", dip=30.0, kind=kind,
-                    dx=a.paper_dx)
-            r["diagnosis"] = diagnose_case(d, kind, read_params(d))[0]
-            out["paper_dx"].append(r)
-            print(out["paper_dx"][-1], flush=True)
+            res = diagnose_case(d, kind, read_params(d))[0]
+            out["paper_dx"].append(diagnosed_row(
+                d, m, res, regime="contraction", dip=30.0, kind=kind,
+                dx=a.paper_dx))
+            print({k: out["paper_dx"][-1][k] for k in ("kind", "d_cr")},
+                  "held from", res["d_cr_held"], flush=True)
     if "diagnose" in sets:
         rows, bands = diagnose_set(a)
         out["diagnose"] = dict(
