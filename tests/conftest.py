@@ -50,6 +50,11 @@ def pytest_configure(config):
         config.option.numprocesses = _cores()
         config.option.dist = "loadgroup"
         config.option.tx = ["popen"] * _cores()
+    # a worker parses the command line again, without the distribution
+    # chosen here: it sends the tests' groups only when told to
+    workerinput = getattr(config, "workerinput", None)
+    if workerinput is not None and workerinput.get("geosph_loadgroup"):
+        config.option.loadgroup = True
     config.addinivalue_line(
         "markers", "slow: validation runs CI skips (run with -m slow)")
     config.addinivalue_line(
@@ -76,6 +81,14 @@ def pytest_sessionfinish(session, exitstatus):
         os.remove(RUNNING)
     except OSError:
         pass
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_configure_node(node):
+    """(pytest-xdist) Tell each worker whether the run is distributed by
+    groups."""
+    node.workerinput["geosph_loadgroup"] = \
+        node.config.getoption("dist") == "loadgroup"
 
 
 def _shared_runs(item):
