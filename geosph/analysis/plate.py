@@ -8,7 +8,7 @@ import numpy as np
 __all__ = ["BETA_L", "SUPPORTS", "beam_period", "layered_beam_period",
            "mode_shape",
            "zero_crossings", "period_from_displacement", "tip_summary",
-           "headline"]
+           "headline", "column_rotations", "odd_even_index"]
 
 
 
@@ -113,3 +113,28 @@ def headline(summary):
     return ("period %s s (beam theory %.4g s), root slip %.3g m"
             % ("%.4g" % period if period else "-",
                summary["theory_period_s"], summary["root_slip_m"]))
+
+
+def column_rotations(plate, dx):
+    """The rotation of each column of a plate's particles (``x0`` spaced
+    ``dx``, from the root): minus the slope of the displacement ``ux``
+    across the thickness (``y0``), a least-squares line per column."""
+    col = np.round((plate.x0 - plate.x0.min()) / dx).astype(int)
+    out = np.empty(col.max() + 1)
+    for k in range(len(out)):
+        s = col == k
+        y = plate.y0[s] - plate.y0[s].mean()
+        out[k] = -np.sum(y * (plate.ux[s] - plate.ux[s].mean())) / \
+            np.sum(y * y)
+    return out
+
+
+def odd_even_index(theta):
+    """How much a sequence of column rotations alternates from column to
+    column: the rms of ``theta_k - (theta_{k-1} + theta_{k+1}) / 2`` over
+    the rms of ``theta`` (0 for a smooth bending line; the odd-even
+    mode, every second column rotating against the others, raises it)."""
+    theta = np.asarray(theta, dtype=float)
+    zz = theta[1:-1] - 0.5 * (theta[:-2] + theta[2:])
+    rms = float(np.sqrt(np.mean(theta ** 2)))
+    return float(np.sqrt(np.mean(zz ** 2))) / rms if rms > 0.0 else 0.0

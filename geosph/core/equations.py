@@ -535,6 +535,58 @@ class WallArtificialViscosity(MonaghanArtificialViscosity):
             d_av[d_idx] += f * DWIJ[1]
 
 
+class HourglassViscosity(Equation):
+    r"""Viscosity of the part of a pair's relative velocity that the two
+    particles' velocity gradients do not explain:
+
+    .. math::
+        \dot v_i \mathrel{+}= \sum_j \frac{m_j}{\rho_j}\,
+        \xi\,\frac{c_i + c_j}{2 h}\, W_{ij}\,
+        \Big[v_j - v_i - \tfrac12 (l_i + l_j)(x_j - x_i)\Big].
+
+    The collocated velocity gradient of a particle does not see the motion
+    of its neighbours at ``+-dx`` against it (the odd-even, or hourglass,
+    mode: every second column rotating against the others), so neither
+    does the stress, and nothing resists that motion.  The bracket is
+    exactly zero for every linear velocity field and of order ``h^2``
+    for a smooth one, so the term leaves the resolved motion alone and
+    damps the odd-even mode at a rate of about ``xi c / h``.  The pair
+    terms are equal and opposite (momentum is conserved).  ``c`` is each
+    particle's sound speed (property ``cs``); sources: the soils, whose
+    velocity gradient of this step :class:`VelocityGradient` wrote.
+
+    A clamp excites the mode: an elastic plate held by a bonded wall
+    grew it from its root (the column rotations alternating by 14 % of
+    their mean a quarter period in at dx = 1 mm, against 0.1 % in the
+    same plate free at both ends), and with it the plate bent more than
+    its stress said it should (:doc:`oscillating_plate`).
+
+    Theory page (``docs/theory.rst``): eq. (H1).
+    """
+
+    def __init__(self, dest, sources, xi, h):
+        self.xi = xi
+        self.h = h
+        super().__init__(dest, sources)
+
+    def loop(self, d_idx, s_idx, d_u, d_v, s_u, s_v, d_v00, d_v01, d_v10,
+             d_v11, s_v00, s_v01, s_v10, s_v11, s_m, s_rho, d_cs, s_cs,
+             d_au, d_av, XIJ, WIJ):
+        # x_j - x_i = -XIJ, with the pair's mean velocity gradient
+        rx = -XIJ[0]
+        ry = -XIJ[1]
+        du = s_u[s_idx] - d_u[d_idx] - 0.5 * (
+            (d_v00[d_idx] + s_v00[s_idx]) * rx +
+            (d_v01[d_idx] + s_v01[s_idx]) * ry)
+        dv = s_v[s_idx] - d_v[d_idx] - 0.5 * (
+            (d_v10[d_idx] + s_v10[s_idx]) * rx +
+            (d_v11[d_idx] + s_v11[s_idx]) * ry)
+        k = self.xi * 0.5 * (d_cs[d_idx] + s_cs[s_idx]) / self.h * \
+            s_m[s_idx] / s_rho[s_idx] * WIJ
+        d_au[d_idx] += k * du
+        d_av[d_idx] += k * dv
+
+
 class PengArtificialStress(Equation):
     r"""Artificial stress after Peng (eqs. 39-41): a short-range repulsion
     where the mean stress is tensile,

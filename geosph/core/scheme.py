@@ -15,6 +15,7 @@ one over the walls (``benchmarks/README.md`` says where the time goes):
    walls declared rough).
 3. momentum -- stress divergence and gravity with artificial viscosity
    (plus artificial stress only when the material has cohesion, plus
+   the hourglass viscosity only where there are bonded walls, plus
    damping only in the settling stage), and where there are walls the
    soil's contact with them (:class:`~geosph.core.equations.WallContact`: a
    repulsion that acts only on a soil particle closer to a wall particle
@@ -63,7 +64,8 @@ from geosph.core.particle_materials import (MATERIAL_INDEX, MATERIAL_PROPS,
 __all__ = ["GeoScheme", "SoilStep", "WallStep", "SymplecticEuler",
            "SOIL_PROPS", "WALL_PROPS", "OUTPUT_PROPS", "MATERIAL_PROPS",
            "SOFTENING_PROPS",
-           "MATERIAL_INDEX", "NEIGHBOUR_SKIN", "CONTACT_DISTANCE"]
+           "MATERIAL_INDEX", "NEIGHBOUR_SKIN", "CONTACT_DISTANCE",
+           "HOURGLASS"]
 
 #: ``pfreq`` of a run without periodic outputs (it writes at the times it
 #: is given and at its end)
@@ -88,6 +90,14 @@ NEIGHBOUR_SKIN = 0.1
 #: with its centre at the face, and the contact then stops it (collapse,
 #: dx = 4 mm: tests/test_walls.py)
 CONTACT_DISTANCE = 0.6
+
+#: ``xi`` of the hourglass viscosity
+#: (:class:`~geosph.core.equations.HourglassViscosity`) where a scheme has
+#: bonded walls (a clamp, which excites the odd-even mode): at dx = 1 mm
+#: the elastic plate's column rotations alternated by 2.4 % of their mean
+#: with 0.5, 8.6 % with 0.2 and 14 % without (a quarter period in,
+#: ``docs/oscillating_plate.rst``)
+HOURGLASS = 0.5
 
 #: properties a soil array carries (beyond PySPH's defaults and
 #: :data:`MATERIAL_INDEX`)
@@ -355,6 +365,11 @@ class GeoScheme(Scheme):
         velocity (:class:`~geosph.core.equations.RoughWallVelocity`, no
         neighbour loop) and need no friction check; checked against the
         particles in :meth:`setup_properties`
+    hourglass : ``xi`` of the soils' hourglass viscosity
+        (:class:`~geosph.core.equations.HourglassViscosity`); ``None``:
+        :data:`HOURGLASS` where the scheme has bonded walls (a clamp
+        excites the odd-even mode the term damps), else 0 (not assembled:
+        the paper's scenes run without it)
     bonded_walls : names of rough walls (also in ``rough_walls``) bonded to
         the soil: their particles' stress follows their own velocity
         gradient with the soil's constitutive law (the soil moving past a
@@ -377,7 +392,7 @@ class GeoScheme(Scheme):
                  beta=BETA, eps_as=0.2, n_as=4, cfl=0.1, damping=0.0,
                  neighbour_skin=NEIGHBOUR_SKIN, rough_walls=(),
                  contact_distance=CONTACT_DISTANCE, bonded_walls=(),
-                 materials=None):
+                 materials=None, hourglass=None):
         self.soils = list(soils)
         self.walls = list(walls)
         self.material = material
@@ -401,6 +416,7 @@ class GeoScheme(Scheme):
         self.rough_walls = list(rough_walls)
         self.contact_distance = contact_distance
         self.bonded_walls = list(bonded_walls)
+        self.hourglass = hourglass
         #: the ``post`` callables of the groups under MPI, and what the
         #: ghosts receive at the start of a step (geosph.core.parallel)
         self.ghost_syncs = []
@@ -499,6 +515,14 @@ class GeoScheme(Scheme):
         largest sound speed (the first of equals)."""
         speeds = [m.sound_speed for m in self.materials]
         return speeds.index(max(speeds))
+
+    def hourglass_xi(self):
+        """``xi`` of the hourglass viscosity this scheme assembles (0:
+        none): :attr:`hourglass`, or where that is ``None``
+        :data:`HOURGLASS` with bonded walls and 0 without."""
+        if self.hourglass is None:
+            return HOURGLASS if self.bonded_walls else 0.0
+        return float(self.hourglass)
 
     def uses_artificial_stress(self):
         """Whether the artificial stress term is assembled (by default only
@@ -610,6 +634,10 @@ class GeoScheme(Scheme):
                 mom.append(eq.WallArtificialViscosity(
                     dest=s, sources=without, alpha=self.alpha,
                     beta=self.beta))
+            if self.hourglass_xi() > 0.0:
+                mom.append(eq.HourglassViscosity(
+                    dest=s, sources=self.soils, xi=self.hourglass_xi(),
+                    h=self.h))
             if self.uses_artificial_stress():
                 mom.append(eq.PengArtificialStress(
                     dest=s, sources=all_, wdeltap=self.kernel_at_dx(),
