@@ -35,6 +35,8 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
+# this checkout's package, whichever is installed
+sys.path.insert(0, ROOT)
 import results_file  # noqa: E402
 
 

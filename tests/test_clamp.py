@@ -11,9 +11,14 @@ takes 10-70 s on the 2-core test machine.  The spacings are coarse (5 and
 plate free at both ends is 26 % slow at 5 particles across, 9 % at 10),
 so the bounds here are those of these spacings.  Each test quotes what
 the wall gave with its stress extrapolated from the soil (a rough wall
-not bonded, ``--wall-contact rough``), against which it fails.  The two
-tests on the dx = 2 mm plate (90 s) are marked slow, so the default
-suite keeps its time.
+not bonded, ``--wall-contact rough``), against which it fails.  A bonded
+wall's scheme damps the odd-even mode of the plate's columns, which the
+clamp excites at the root (the hourglass viscosity,
+``geosph.core.equations.HourglassViscosity``); without it the clamped
+plate's period did not converge.  The tests on the dx = 2 mm and 1 mm
+plates are marked slow, so the default suite keeps its time.  The
+figures quoted are those of ``benchmarks/results/
+clamp_convergence.json`` (``python benchmarks/clamp_convergence.py``).
 """
 import json
 import os
@@ -45,13 +50,14 @@ def plate(tmp_path_factory, **kw):
             s = json.load(f)
         s["returncode"] = r.returncode
         s["stderr"] = r.stderr[-2000:]
+        s["folder"] = str(out)
         _RUNS[key] = s
     return _RUNS[key]
 
 
 def test_root_does_not_slide_along_the_wall(tmp_path_factory):
     """No slip: the plate's first column, against the wall face, moves
-    along the wall by under 5 % of dx (0.022 dx measured at dx = 4 mm;
+    along the wall by under 5 % of dx (0.020 dx measured at dx = 4 mm;
     the root of a cantilever moves by ~1e-3 dx there).  With the wall's
     stress extrapolated from the soil the root columns slid 0.20 dx in an
     alternating pattern (0.28 dx at dx = 2 mm)."""
@@ -59,14 +65,14 @@ def test_root_does_not_slide_along_the_wall(tmp_path_factory):
     assert s["status"] == "completed", s["stderr"]
     assert s["root_slip_m"] < 0.05 * 0.004
     # the plate did bend: the slip is small against a real deflection
-    # (the tip swings 7.3 mm: 83 times the slip; 9 times unbonded)
+    # (the tip swings 7.3 mm: 89 times the slip; 9 times unbonded)
     assert s["tip_amplitude_m"] > 50 * s["root_slip_m"]
 
 
 @pytest.mark.slow
 def test_clamped_period_against_beam_theory(tmp_path_factory):
     """The half-length plate (0.1 m, slenderness 5) at dx = 2 mm (10
-    particles across): period 16.3 % above Euler-Bernoulli's 0.0635 s
+    particles across): period 16.2 % above Euler-Bernoulli's 0.0635 s
     (Timoshenko's shear and rotary inertia add about 3 % at this
     slenderness, the bulk's coarse thickness most of the rest); with the
     extrapolated wall stress it was 17.9 %, with the root sliding 0.28
@@ -84,20 +90,25 @@ def test_clamped_period_against_beam_theory(tmp_path_factory):
 
 @pytest.mark.slow
 def test_clamp_converges(tmp_path_factory):
-    """Halving dx (4 mm -> 2 mm, 5 -> 10 particles across) the period's
-    error falls (33.9 % -> 16.3 % measured) and so does the root's slip
-    in units of dx (0.022 -> 0.019 dx): the clamp's effect converges.
-    With the extrapolated wall stress the slip grew from 0.20 to 0.28 dx:
-    the wall's grip did not converge.  Not yet checked here, since a run
-    takes 8 min: at dx = 1 mm the period's error rises again to 22 %
-    (slip 0.031 dx; extrapolated: 41 %, 0.48 dx), with an alternating
-    pattern left in the plate's lower half near the root."""
+    """Halving dx (4 mm -> 2 mm -> 1 mm, 5 -> 10 -> 20 particles across)
+    the period's error falls (33.9 % -> 16.2 % -> 10.7 % measured), and
+    from 4 to 2 mm so does the root's slip in units of dx (0.020 -> 0.019
+    dx; 0.031 dx at 1 mm): the clamp's effect converges.  Without the
+    hourglass viscosity the error rose again at 1 mm, to 22.0 %, the
+    clamp growing the odd-even mode from the root; with the extrapolated
+    wall stress the slip grew from 0.20 to 0.28 dx (41 % and 0.48 dx at
+    1 mm): the wall's grip did not converge.  The 1 mm run takes about
+    4 minutes."""
     coarse = plate(tmp_path_factory, length=0.1, dx=0.004, periods=1.3)
     fine = plate(tmp_path_factory, length=0.1, dx=0.002, periods=1.3)
+    finest = plate(tmp_path_factory, length=0.1, dx=0.001, periods=1.3)
     # the coarse run's 1.3 beam periods hold one zero crossing
     assert coarse["period_s"] is not None and fine["period_s"] is not None
     assert fine["relative_error"] < coarse["relative_error"] - 0.05
     assert fine["root_slip_m"] / 0.002 < coarse["root_slip_m"] / 0.004
+    assert finest["status"] == "completed", finest["stderr"]
+    assert 0.0 < finest["relative_error"] < fine["relative_error"] - 0.03
+    assert finest["root_slip_m"] < 0.05 * 0.001
 
 
 def test_large_amplitude_runs_to_the_end(tmp_path_factory):
@@ -115,3 +126,20 @@ def test_large_amplitude_runs_to_the_end(tmp_path_factory):
     assert s["t_end"] == pytest.approx(1.3 * s["theory_period_s"])
     assert s["period_s"] is not None
     assert s["tip_amplitude_m"] > 0.05
+
+
+@pytest.mark.slow
+def test_clamp_leaves_no_odd_even_mode(tmp_path_factory):
+    """A quarter period in (0.29 beam periods), at dx = 1 mm, the columns
+    of the half-length plate rotate along a smooth bending line: their
+    odd-even index (``geosph.analysis.plate.odd_even_index``) is
+    0.024 with the hourglass viscosity; without it the clamp grew
+    the mode from the root to 0.14 (the plate free at both ends,
+    for the same time: 0.001)."""
+    from pysph.solver.utils import get_files, load
+    from geosph.analysis.plate import column_rotations, odd_even_index
+    s = plate(tmp_path_factory, length=0.1, dx=0.001, periods=0.29)
+    assert s["status"] == "completed", s["stderr"]
+    last = get_files(s["folder"], "oscillating_plate")[-1]
+    p = load(last)["arrays"]["plate"]
+    assert odd_even_index(column_rotations(p, 0.001)) < 0.05

@@ -702,3 +702,52 @@ def test_plastic_strain_of_a_pass_is_the_stress_point_return():
     for k, p in enumerate(("s00", "s11", "s22", "s01")):
         np.testing.assert_allclose(soil.get(p), sig[k], rtol=1e-8,
                                    atol=1e-8 * abs(sig).max())
+
+
+def hourglass_acceleration(u, v, xi=0.5):
+    """The hourglass viscosity's share of the acceleration of a free block
+    (elastic, cohesionless: no artificial stress) moving with velocity
+    ``(u, v)`` (functions of ``x, y``): the step with the term minus the
+    step without."""
+    out = []
+    for x_i in (xi, 0.0):
+        soil = free_block()
+        soil.u[:], soil.v[:] = u(soil.x, soil.y), v(soil.x, soil.y)
+        evaluate(GeoScheme(["soil"], [], MAT, dx=0.1, gravity=(0.0, 0.0),
+                           alpha=0.0, beta=0.0, hourglass=x_i), [soil])
+        out.append(np.c_[soil.au, soil.av])
+    return soil, out[0] - out[1]
+
+
+def test_hourglass_viscosity_leaves_linear_motion_and_damps_odd_even():
+    """The hourglass viscosity (eq. H1) is zero for a linear velocity field
+    (the corrected gradient is exact for it, at the block's edges too),
+    opposes the odd-even mode (every second column moving against the
+    others, which the particles' own velocity gradients do not see) at a
+    rate of the order of ``xi c / h``, and its pair terms cancel (no net
+    force).  It is assembled where a scheme has bonded walls unless told
+    otherwise."""
+    c = MAT.sound_speed
+    soil, a = hourglass_acceleration(lambda x, y: 0.1 + 0.3 * x - 0.2 * y,
+                                     lambda x, y: -0.05 + 0.1 * x + 0.4 * y)
+    assert np.abs(a).max() < 1e-9 * c / 0.15
+    V = 0.01
+    soil, a = hourglass_acceleration(
+        lambda x, y: 0.0 * x,
+        lambda x, y: V * np.where(np.round(x / 0.1 - 0.5) % 2, 1.0, -1.0))
+    inner = (soil.x > 0.3) & (soil.x < 0.7) & (soil.y > 0.3) & \
+        (soil.y < 0.7)
+    rate = -a[inner, 1] / soil.v[inner]
+    assert np.all(rate > 0.2 * 0.5 * c / 0.15)
+    assert np.all(rate < 4.0 * 0.5 * c / 0.15)
+    assert np.abs(a[:, 0]).max() < 1e-9 * rate.max() * V
+    assert abs(np.sum(soil.m * a[:, 1])) < 1e-9 * np.sum(
+        soil.m * np.abs(a[:, 1]))
+    assert "HourglassViscosity" not in names(
+        GeoScheme(["soil"], ["wall"], MAT, dx=0.1, rough_walls=["wall"]))
+    assert "HourglassViscosity" in names(
+        GeoScheme(["soil"], ["wall"], MAT, dx=0.1, rough_walls=["wall"],
+                  bonded_walls=["wall"]))
+    assert "HourglassViscosity" not in names(
+        GeoScheme(["soil"], ["wall"], MAT, dx=0.1, rough_walls=["wall"],
+                  bonded_walls=["wall"], hourglass=0.0))

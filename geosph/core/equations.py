@@ -556,10 +556,11 @@ class HourglassViscosity(Equation):
     velocity gradient of this step :class:`VelocityGradient` wrote.
 
     A clamp excites the mode: an elastic plate held by a bonded wall
-    grew it from its root (the column rotations alternating by 14 % of
-    their mean a quarter period in at dx = 1 mm, against 0.1 % in the
-    same plate free at both ends), and with it the plate bent more than
-    its stress said it should (:doc:`oscillating_plate`).
+    grew it from its root (an odd-even index of its columns' rotations,
+    :func:`geosph.analysis.plate.odd_even_index`, of 0.14 a quarter
+    period in at dx = 1 mm, against 0.001 in the same plate free at both
+    ends), and its period did not converge with dx
+    (``docs/oscillating_plate.rst``).
 
     Theory page (``docs/theory.rst``): eq. (H1).
     """

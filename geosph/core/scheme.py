@@ -94,9 +94,10 @@ CONTACT_DISTANCE = 0.6
 #: ``xi`` of the hourglass viscosity
 #: (:class:`~geosph.core.equations.HourglassViscosity`) where a scheme has
 #: bonded walls (a clamp, which excites the odd-even mode): at dx = 1 mm
-#: the elastic plate's column rotations alternated by 2.4 % of their mean
-#: with 0.5, 8.6 % with 0.2 and 14 % without (a quarter period in,
-#: ``docs/oscillating_plate.rst``)
+#: the elastic plate's odd-even index
+#: (:func:`geosph.analysis.plate.odd_even_index`) a quarter period in
+#: was 0.024 with 0.5, 0.086 with 0.2 and 0.14 without
+#: (``benchmarks/results/clamp_convergence.json``)
 HOURGLASS = 0.5
 
 #: properties a soil array carries (beyond PySPH's defaults and
