@@ -99,15 +99,19 @@ def run_case(out, length, dx, vf, periods, threads, xi=None,
     from pysph.solver.utils import get_files, load
     from geosph.analysis.plate import column_rotations, odd_even_index
     plate = load(get_files(d, "oscillating_plate")[-1])["arrays"]["plate"]
+    # a run the guard stopped has its record and where it stopped, not
+    # the scene's results
+    slip = s.get("root_slip_m")
     return dict(length=length, dx=dx, vf=vf, periods=periods,
                 support=support, xi=xi,
                 odd_even_index=odd_even_index(column_rotations(plate, dx)),
-                particles_across=int(round(s["thickness"] / dx)),
                 status=s["status"], t_end=s.get("t_end"),
-                period_s=s["period_s"], theory_period_s=s["theory_period_s"],
-                relative_error=s["relative_error"],
-                root_slip_dx=s["root_slip_m"] / dx,
-                tip_amplitude_m=s["tip_amplitude_m"], folder=d)
+                unstable=s.get("unstable"),
+                period_s=s.get("period_s"),
+                theory_period_s=s.get("theory_period_s"),
+                relative_error=s.get("relative_error"),
+                root_slip_dx=None if slip is None else slip / dx,
+                tip_amplitude_m=s.get("tip_amplitude_m"), folder=d)
 
 
 def main(argv=None):
@@ -162,17 +166,16 @@ def main(argv=None):
         rows.append(run_case(a.out, 0.2, a.large_dx, 0.05, a.periods,
                              a.threads))
     for r in rows:
-        err = r["relative_error"]
-        print("L %.1f m  dx %g mm  vf %g  %-9s period %s s (theory %.4f)"
-              "  error %s  root slip %.3f dx"
+        err, slip = r["relative_error"], r["root_slip_dx"]
+        print("L %.1f m  dx %g mm  vf %g  %-9s t %.4f s  period %s s  "
+              "error %s  root slip %s dx"
               % (r["length"], 1e3 * r["dx"], r["vf"], r["status"],
-                 "%.4f" % r["period_s"] if r["period_s"] else "-",
-                 r["theory_period_s"],
-                 "%+.1f %%" % (100 * err) if err is not None else "-",
-                 r["root_slip_dx"]))
+                 r["t_end"], "%.4f" % r["period_s"] if r["period_s"]
+                 else "-", "%+.1f %%" % (100 * err) if err is not None
+                 else "-", "%.3f" % slip if slip is not None else "-"))
     figures = {case_name(r["length"], r["dx"], r["vf"]): dict(
         relative_error=r["relative_error"], root_slip_dx=r["root_slip_dx"],
-        status=r["status"]) for r in rows}
+        status=r["status"], t_end=r["t_end"]) for r in rows}
     figures["odd_even"] = [dict(support=r["support"], xi=r["xi"],
                                 periods=r["periods"],
                                 index=r["odd_even_index"],
