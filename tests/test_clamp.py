@@ -117,8 +117,8 @@ def test_large_amplitude_runs_to_the_end(tmp_path_factory):
     with the extrapolated wall stress the plate's tip corner particle was
     ejected at t = 0.13 s and the run guard stopped the run (exit 3).  At
     dx = 2 mm the tip corner is still ejected with the bonded wall, at
-    t = 0.172 s (0.159 s was reported with the extrapolated stress): not
-    checked here."""
+    t = 0.181 s (0.172 s without the hourglass viscosity, 0.159 s was
+    reported with the extrapolated stress): not checked here."""
     s = plate(tmp_path_factory, length=0.2, dx=0.004, vf=0.05,
               periods=1.3)
     assert s["returncode"] == 0, s["stderr"]
