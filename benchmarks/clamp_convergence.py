@@ -100,13 +100,26 @@ def run_case(out, length, dx, vf, periods, threads, xi=None,
     from geosph.analysis.plate import column_rotations, odd_even_index
     plate = load(get_files(d, "oscillating_plate")[-1])["arrays"]["plate"]
     # a run the guard stopped has its record and where it stopped, not
-    # the scene's results
+    # the scene's results; where the tip was then, and whether it held
+    # together (its particles' nearest spacing)
     slip = s.get("root_slip_m")
+    stop = s.get("unstable")
+    if stop is not None:
+        import numpy as np
+        tip = plate.x0 > length - dx
+        xy = np.c_[plate.x[tip], plate.y[tip]]
+        gap = min(float(np.hypot(*(xy[k] - xy[k + 1]))) for k in
+                  range(len(xy) - 1))
+        stop = dict(stop, tip_x_range_m=[float(xy[:, 0].min()),
+                                         float(xy[:, 0].max())],
+                    tip_y_range_m=[float(xy[:, 1].min()),
+                                   float(xy[:, 1].max())],
+                    tip_spacing_min_dx=gap / dx)
     return dict(length=length, dx=dx, vf=vf, periods=periods,
                 support=support, xi=xi,
                 odd_even_index=odd_even_index(column_rotations(plate, dx)),
                 status=s["status"], t_end=s.get("t_end"),
-                unstable=s.get("unstable"),
+                unstable=stop,
                 period_s=s.get("period_s"),
                 theory_period_s=s.get("theory_period_s"),
                 relative_error=s.get("relative_error"),
