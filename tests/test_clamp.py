@@ -116,12 +116,10 @@ def test_large_amplitude_runs_to_the_end(tmp_path_factory):
     the plate's length) at dx = 4 mm runs to its end, 1.3 beam periods;
     with the extrapolated wall stress the plate's tip corner particle was
     ejected at t = 0.13 s and the run guard stopped the run (exit 3).  At
-    dx = 2 mm the guard stops the run at t = 0.181 s (0.172 s without
-    the hourglass viscosity, 0.159 s was reported with the extrapolated
-    stress), where the tip's corner passes the top of the domain box with
-    the whole tip beside it, dx apart: the swing is larger than the box
-    (the particles' box widened by the plate's length), not a particle
-    leaving the plate; not checked here."""
+    dx = 2 mm the plate breaks about 2 cm from the wall (its tenth and
+    eleventh columns pull apart) and the guard stops the run at t =
+    0.181 s, when the part beyond flies out of the domain box; not
+    checked here (docs/oscillating_plate.rst)."""
     s = plate(tmp_path_factory, length=0.2, dx=0.004, vf=0.05,
               periods=1.3)
     assert s["returncode"] == 0, s["stderr"]
