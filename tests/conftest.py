@@ -10,7 +10,7 @@ it was.
 Most tests run a simulation on one core, so the suite runs on every core
 the machine gives it, through pytest-xdist (one worker per core; ``-n 0``
 runs it in one process, and without pytest-xdist it runs in one process
-anyway).  The tests that read one shared run, a session or module
+anyway).  The tests that read one shared run, a session- or module-scoped
 fixture of this folder, go to the same worker, so each such run is still
 made once.
 """
@@ -92,7 +92,7 @@ def pytest_configure_node(node):
 
 
 def _shared_runs(item):
-    """The shared runs ``item`` reads: the session and module fixtures of
+    """The shared runs ``item`` reads: the session- and module-scoped fixtures of
     this folder it asks for, and those a test names with the ``shares``
     marker (a test that asks for its fixture by name at run time).  A
     module fixture is made once per module, a session fixture once."""
@@ -158,7 +158,7 @@ def _run_case(name, out, *extra):
 
 
 # -- the CI-size runs ------------------------------------------------------
-#: the session fixtures below, each a scene run made once per test run
+#: the session-scoped fixtures below, each a scene run made once per test run
 SESSION_RUNS = ("settled", "active", "passive", "state", "extension",
                 "contraction", "steep", "cohesive")
 

@@ -96,6 +96,19 @@ class Softening:
         return {k: getattr(self, k) for k in SOFTENING_KEYS
                 if getattr(self, k) is not None}
 
+    def residual_strain_at(self, dx):
+        """The accumulated plastic strain at which a run at spacing ``dx``
+        reaches the residual strength (theory eq. S2):
+        ``strain_residual``, or with a ``reference_spacing`` the range
+        above ``strain_peak`` scaled by ``reference_spacing / dx`` (the
+        band's strain grows as the spacing shrinks; the energy it
+        dissipates per unit area stays that of the reference)."""
+        if self.reference_spacing is None:
+            return float(self.strain_residual)
+        return float(self.strain_peak + (self.strain_residual -
+                                         self.strain_peak) *
+                     self.reference_spacing / dx)
+
 
 @dataclass(frozen=True)
 class Layer:

@@ -756,10 +756,8 @@ class GeoScheme(Scheme):
     def softening_columns(self, index, eps):
         """``{property: array}`` of :data:`SOFTENING_PROPS` for particles
         of material ``index`` with accumulated plastic strain ``eps``: the
-        softening's range and values, the residual strain scaled by
-        ``reference_spacing / dx`` where the softening gives a reference
-        spacing (the band's strain grows as the spacing shrinks: the
-        energy it dissipates per unit area stays that of the reference),
+        softening's range and values, the residual strain at this spacing
+        (:meth:`~geosph.core.material_file.Softening.residual_strain_at`),
         and the current angles.  A material without softening gets an
         empty range (it keeps its strength)."""
         index = np.asarray(index, dtype=np.int64)
@@ -768,11 +766,7 @@ class GeoScheme(Scheme):
             if sp is None:
                 rows.append((0.0, 0.0, m.phi, m.phi, m.psi, m.psi, m.c, m.c))
                 continue
-            e1 = sp.strain_residual
-            if sp.reference_spacing is not None:
-                e1 = sp.strain_peak + (e1 - sp.strain_peak) * \
-                    sp.reference_spacing / self.dx
-            rows.append((sp.strain_peak, e1, m.phi, sp.phi_residual, m.psi,
+            rows.append((sp.strain_peak, sp.residual_strain_at(self.dx), m.phi, sp.phi_residual, m.psi,
                          sp.psi_residual, m.c, sp.cohesion_residual))
         table = np.array(rows, dtype=float)[index]
         out = dict(zip(SOFTENING_PROPS[:8], table.T))

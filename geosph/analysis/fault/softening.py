@@ -28,6 +28,7 @@ from geosph.analysis.fault.band import (_by_start, band_increment,
                                         band_mask, joined_to_tip,
                                         reaches_top, surface_band)
 from geosph.analysis.fault.metrics import _window_start
+from geosph.core.material_file import SOFTENING_KEYS, Softening
 
 #: windows of depth below the surface, as fractions of H, for the band's
 #: angle near the surface and near the tip (the surface one is the scene's
@@ -40,13 +41,11 @@ PARTS = 5
 
 def residual_strain(softening, dx):
     """The accumulated plastic strain at which a run at spacing ``dx``
-    reaches the residual strength (eq. S2): ``strain_residual`` as given,
-    or scaled by ``reference_spacing / dx`` from ``strain_peak`` on."""
-    e0, e1 = softening["strain_peak"], softening["strain_residual"]
-    ref = softening.get("reference_spacing")
-    if ref is None:
-        return float(e1)
-    return float(e0 + (e1 - e0) * ref / dx)
+    reaches the residual strength, for ``softening`` as a dict of the
+    ``[layer.softening]`` keys
+    (:meth:`~geosph.core.material_file.Softening.residual_strain_at`)."""
+    table = {k: softening.get(k) for k in SOFTENING_KEYS}
+    return Softening(**table).residual_strain_at(dx)
 
 
 def _friction(soil, params):
