@@ -186,6 +186,41 @@ def test_convergence_errors_and_richardson_follow_from_the_table(column):
         str(n in inside) for n in rows]
 
 
+def test_exclude_leaves_out_the_combinations_it_names(tmp_path):
+    """An ``exclude`` entry drops every case of the product that has all
+    its values (an axis label or an option); the others stay, in order."""
+    f = write(tmp_path / "x.toml", COLUMN.replace(
+        'tolerance = {', 'exclude = [{dx = 0.1, soil = "dense"}]\n'
+        'tolerance = {') + "[vary.soil.loose]\n[vary.soil.dense]\n"
+        "phi = 35.0\n")
+    s = spec.load(str(f))
+    assert [c.name for c in s.cases] == [
+        "dx-0.4_soil-loose", "dx-0.4_soil-dense", "dx-0.2_soil-loose",
+        "dx-0.2_soil-dense", "dx-0.1_soil-loose"]
+    assert s.cases[1].argv[-2:] == ["--phi", "35.0"]
+    assert "--phi" not in s.cases[0].argv
+
+
+def test_each_preset_is_the_cheapest_case_inside_its_fraction():
+    """``presets = {fast = 1.0, balanced = 0.5}``: the cheapest case inside
+    the tolerances, and inside half of them; a case outside either
+    quantity's share is not chosen, however cheap."""
+    tol = {"a": 0.1, "b": 0.02}
+    rows = [dict(case="cheap_bad_b", cost=1, a_rel_error=0.0,
+                 b_rel_error=0.03),
+            dict(case="fast", cost=2, a_rel_error=0.09, b_rel_error=0.019),
+            dict(case="balanced", cost=5, a_rel_error=0.04,
+                 b_rel_error=0.01),
+            dict(case="dear", cost=9, a_rel_error=0.0, b_rel_error=0.0),
+            dict(case="no_value", cost=0, a_rel_error=None,
+                 b_rel_error=0.0)]
+    assert convergence.cheapest(rows, tol, "cost")["case"] == "fast"
+    assert convergence.cheapest(rows, tol, "cost", 0.5)["case"] == \
+        "balanced"
+    assert convergence.cheapest(rows, tol, "cost", 0.01)["case"] == "dear"
+    assert convergence.cheapest(rows[:1], tol, "cost") is None
+
+
 def test_richardson_recovers_a_known_order():
     # q = 1 + 3 h^2: order 2, limit 1, from any three halvings
     pts = [(h, 1 + 3 * h * h) for h in (0.8, 0.4, 0.2, 0.1)]
@@ -282,6 +317,17 @@ def _refused(r):
      "[fixed] dx = 'fine': --dx takes a float"),
     ('scene = "geostatic_column"\n[fixed]\nresume = "x"\n',
      "the study sets --resume for every case itself"),
+    ('scene = "geostatic_column"\nexclude = [{dxx = 0.2}]\n[vary]\n'
+     'dx = [0.4, 0.2]\n',
+     "exclude {dxx = 0.2}: dxx is not a varied option or axis (varied: dx)"),
+    ('scene = "geostatic_column"\nexclude = [{dx = 0.3}]\n[fixed]\n'
+     'height = 2.8\nwidth = 1.6\n[vary]\n'
+     'dx = [0.4, 0.2]\n', "exclude {dx = 0.3} matches no case"),
+    ('scene = "geostatic_column"\nkind = "convergence"\ncollect = '
+     '["steps"]\ntolerance = {steps = 0.1}\npresets = {fast = 2.0}\n'
+     '[vary]\ndx = [0.4, 0.2]\n',
+     "presets.fast = 2.0: give the fraction of the tolerances it must "
+     "meet, > 0 and <= 1"),
     # the scene's own checks, as a run makes them before its first step
     ('scene = "geostatic_column"\n[vary]\ndx = [0.5, 0.25]\n',
      "case dx-0.5: --width = 1 m holds only 2 particles at dx = 0.5 m"),
@@ -421,18 +467,24 @@ def test_the_shipped_fault_cases_are_the_papers():
 
 
 def test_the_shipped_retaining_wall_ladder_loads():
+    """The presets' study: dx 0.2, 0.1 and 0.05 m, two wall speeds, the
+    settled and the K0 start (not at dx 0.05), the finest settled paper
+    speed as the reference, and the presets as fractions of the
+    tolerances."""
     s = spec.load(os.path.join(STUDIES, "retaining_wall_convergence.toml"))
-    assert s.kind == "convergence" and len(s.cases) == 6
+    assert s.kind == "convergence" and len(s.cases) == 10
     assert sorted({c.options["dx"] for c in s.cases}) == [0.05, 0.1, 0.2]
-    assert s.reference_case().name == "dx-0.05_wall-velocity-0.01"
-    try:                        # where the package layout puts it
-        from geosph.run.fidelity import PRESETS
-    except ImportError:
-        from geosph.fidelity import PRESETS
+    assert s.reference_case().name == \
+        "dx-0.05_wall-velocity-0.01_start-settled"
+    assert not any(c.options["dx"] == 0.05 and c.labels["start"] == "k0"
+                   for c in s.cases)
+    assert s.presets == {"fast": 1.0, "balanced": 0.5}
+    from geosph.run.fidelity import PRESETS
     rw = PRESETS["retaining_wall"]
-    # the presets' settings are cases of the ladder
-    for level in ("fast", "paper"):
+    # every preset's setting is a case of the study
+    for level in ("fast", "balanced", "paper"):
         o = rw[level]["options"]
         assert any(c.options["dx"] == o["--dx"] and
-                   c.options["wall-velocity"] == o["--wall-velocity"]
+                   c.options["wall-velocity"] == o["--wall-velocity"] and
+                   c.labels["start"] == rw[level]["start"]
                    for c in s.cases), level

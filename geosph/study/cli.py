@@ -197,3 +197,6 @@ def _report(problem):
     if conv["tolerance"]:
         print("  cheapest case within the tolerances: %s"
               % (conv["cheapest_within_tolerance"] or "none"))
+        for name, p in conv.get("presets", {}).items():
+            print("  preset %s (within %g of the tolerances): %s"
+                  % (name, p["fraction"], p["case"] or "none"))

@@ -9,7 +9,10 @@ of resolutions.
   ``q3 + (q3 - q2) / (r^p - 1)`` (monotone convergence only: the two
   differences of one sign, shrinking: ``p > 0``);
 * the Pareto front of cost against error (no case both cheaper and more
-  accurate), and the cheapest case inside the given tolerances.
+  accurate), the cheapest case inside the given tolerances, and, for each
+  of the study's ``presets``, the cheapest case inside its fraction of
+  them (the fidelity presets are chosen so: ``fast`` inside the
+  tolerances, ``balanced`` inside half of them).
 """
 import math
 
@@ -78,11 +81,13 @@ def pareto_front(points):
     return front
 
 
-def cheapest(rows, tolerance, cost):
+def cheapest(rows, tolerance, cost, fraction=1.0):
     """The row of least ``cost`` whose relative error of every quantity
-    in ``tolerance`` is within it (``None``: none is)."""
-    ok = [r for r in rows if r.get("within_tolerance") and
-          _number(r.get(cost))]
+    in ``tolerance`` is within ``fraction`` of it (``None``: none is).
+    The rows carry their errors (``QUANTITY_rel_error``)."""
+    ok = [r for r in rows if _number(r.get(cost)) and all(
+        _number(r.get(q + "_rel_error")) and
+        r[q + "_rel_error"] <= fraction * tol for q, tol in tolerance.items())]
     return min(ok, key=lambda r: r[cost]) if ok else None
 
 
@@ -125,10 +130,16 @@ def analyse(study, rows):
         fronts[q] = pareto_front(pts)
     best = cheapest(rows, study.tolerance, study.cost) \
         if study.tolerance else None
+    presets = {}
+    for name, frac in study.presets.items():
+        row = cheapest(rows, study.tolerance, study.cost, frac)
+        presets[name] = dict(fraction=frac,
+                             case=row["case"] if row else None)
     return dict(reference=ref_case.name, cost=study.cost,
                 tolerance=dict(study.tolerance), richardson=extrap,
                 pareto_front=fronts,
-                cheapest_within_tolerance=best["case"] if best else None)
+                cheapest_within_tolerance=best["case"] if best else None,
+                presets=presets)
 
 
 def _err(row, q):

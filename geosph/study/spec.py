@@ -5,6 +5,9 @@ A study file is TOML::
     scene = "geostatic_column"          # a scene name, or a path to a .py
     kind = "convergence"                # or "sweep" (the default)
     collect = ["checks.lateral_ratio.measured"]   # dotted summary keys
+    exclude = [{dx = 0.125, group = "cohesive"}]  # left out of the product
+    presets = {fast = 1.0, balanced = 0.5}  # convergence: the cheapest case
+                                        # inside each fraction of tolerance
 
     [fixed]                             # options every case gets
     height = 2.0
@@ -43,7 +46,8 @@ __all__ = ["StudyError", "Study", "Case", "load", "scene_parser",
 
 #: the keys a study file may have at its top level
 TOP_KEYS = ("scene", "kind", "description", "fixed", "vary", "collect",
-            "reference", "tolerance", "cost", "threads", "plot")
+            "reference", "tolerance", "cost", "threads", "plot",
+            "exclude", "presets")
 KINDS = ("sweep", "convergence")
 #: what a case's cost may be measured in (a column of the table)
 COSTS = ("wall_time_s", "particle_steps")
@@ -117,6 +121,11 @@ class Study:
         self.cost = "wall_time_s"
         self.threads = 1
         self.plot = {}
+        #: ``[{axis or option: value}]``: combinations the product leaves out
+        self.exclude = []
+        #: ``{name: fraction}``: a named choice per fraction of the
+        #: tolerances (the cheapest case inside ``fraction`` x each one)
+        self.presets = {}
         self.fixed = {}
         #: ``[(axis, values)]``: an option and its list of values, or a
         #: named axis and ``{label: {option: value}}``
@@ -239,6 +248,25 @@ def _check_top(s, data):
         s.fail("tolerance applies to kind = \"convergence\" only")
     if "reference" in data and kind != "convergence":
         s.fail("reference applies to kind = \"convergence\" only")
+    exclude = data.get("exclude", [])
+    if not isinstance(exclude, list) or not all(
+            isinstance(e, dict) and e for e in exclude):
+        s.fail("exclude must be a list of tables of varied options or axes, "
+               "e.g. exclude = [{dx = 0.05, start = \"k0\"}]")
+    s.exclude = [dict(e) for e in exclude]
+    presets = data.get("presets", {})
+    if not isinstance(presets, dict):
+        s.fail("presets must be a table (presets = {fast = 1.0, balanced = "
+               "0.5})")
+    for name, frac in presets.items():
+        if not isinstance(frac, (int, float)) or isinstance(frac, bool) or \
+                not 0 < frac <= 1:
+            s.fail("presets.%s = %r: give the fraction of the tolerances it "
+                   "must meet, > 0 and <= 1" % (name, frac))
+    if presets and not s.tolerance:
+        s.fail("presets need a tolerance: each is the cheapest case inside "
+               "a fraction of it")
+    s.presets = {k: float(v) for k, v in presets.items()}
     plot = data.get("plot", {})
     for key in plot:
         if key not in PLOT_KEYS:
@@ -496,6 +524,14 @@ def _make_cases(s):
         else:
             choices.append([(axis, label, opts)
                             for label, opts in values.items()])
+    for e in s.exclude:
+        for k in e:
+            if k not in s.varied and k not in s.varied_options():
+                s.fail("exclude %s: %s is not a varied option or axis "
+                       "(varied: %s)" % (_inline(e), k, ", ".join(
+                           s.varied + [o for o in s.varied_options()
+                                       if o not in s.varied])))
+    hits = [0] * len(s.exclude)
     names = {}
     for combo in itertools.product(*choices):
         labels, options = {}, dict(s.fixed)
@@ -504,6 +540,13 @@ def _make_cases(s):
             labels[axis] = label
             options.update(opts)
             parts.append("%s-%s" % (axis, _fmt(label)))
+        left_out = [i for i, e in enumerate(s.exclude)
+                    if all(_same(labels[k] if k in labels else
+                                 options.get(k), v) for k, v in e.items())]
+        for i in left_out:
+            hits[i] += 1
+        if left_out:
+            continue
         name = re.sub(r"[^A-Za-z0-9.+_-]", "_", "_".join(parts)) or "case"
         if name in names:
             s.fail("cases %s and %s get the same folder name %s"
@@ -514,6 +557,11 @@ def _make_cases(s):
         case = Case(name, labels, options, argv)
         check_in_scene(s, case)
         s.cases.append(case)
+    for e, n in zip(s.exclude, hits):
+        if not n:
+            s.fail("exclude %s matches no case" % _inline(e))
+    if not s.cases:
+        s.fail("exclude leaves no case")
 
 
 def _parse_case(s, name, argv):
