@@ -59,7 +59,13 @@ fi
 # readers for the exported files (geosph[export]); wheels, no build
 if ! "$PY" -c "import mayavi, PyQt5, meshio, vtk, pyopencl" 2>/dev/null; then
     say "installing the viewer, export and OpenCL extras (mayavi, PyQt5, meshio, vtk, pyopencl)"
-    pipq mayavi PyQt5 meshio vtk pyopencl
+    pipq mayavi "PyQt5!=5.15.12" meshio vtk pyopencl
+fi
+# PyQt5 5.15.12 crashes as its application starts (reading Qt's settings),
+# so the viewer cannot open: replace it by 5.15.11
+if [ "$("$PY" -c 'from PyQt5.QtCore import PYQT_VERSION_STR as v; print(v)' 2>/dev/null)" = "5.15.12" ]; then
+    say "replacing PyQt5 5.15.12, whose start-up crashes, by 5.15.11"
+    pipq "PyQt5==5.15.11"
 fi
 
 # the manual's tools (python -m sphinx -b html docs docs/_build/html); its

@@ -116,6 +116,12 @@ def _viewer_missing():
                         "from pyface.qt import QtGui; "
                         "QtGui.QApplication([])"],
                        capture_output=True, text=True, timeout=120)
+    if r.returncode < 0 or r.returncode > 128:
+        # killed by a signal (xvfb-run passes on 128 + N): Qt crashed,
+        # which is a broken install, not a missing display
+        pytest.fail("Qt crashed as its application started (status %d): "
+                    "%s; PyQt5 5.15.12 does (install.sh replaces it)"
+                    % (r.returncode, r.stderr.strip().splitlines()[-1:]))
     if r.returncode:
         return "Qt cannot open the virtual display: %s" % \
             r.stderr.strip().splitlines()[-1:]
