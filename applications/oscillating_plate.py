@@ -14,8 +14,7 @@ The tip's period is compared with Euler-Bernoulli beam theory, ``f =
 (beta L)^2 / (2 pi L^2) sqrt(E' I / (rho A))``, ``E' = E / (1 - nu^2)`` in
 plane strain, ``beta L = 1.875`` clamped-free, ``4.730`` free-free (a
 layered plate: the composite section's ``E' I``).  Outputs ``tip.csv``
-(time, tip velocity and displacement, root slip) and ``summary.json``
-(period, theory, relative error, the root's largest slip along the wall).
+(tip velocity and displacement, root slip) and ``summary.json``.
 """
 import csv
 import math
@@ -40,6 +39,9 @@ DESCRIPTION = ("elastic plate clamped by a rough wall (oscillating-plate "
 #: the plate's material (the material options' defaults), as PySPH's
 #: example: no friction, and a cohesion that keeps it elastic
 MATERIAL = dict(E=2e6, nu=0.3975, rho=1000.0, phi=0.0, psi=0.0, c=1e9)
+#: artificial stress epsilon: the paper's 0.2 lets the tension at --vf 0.05
+#: grow an odd-even mode that breaks the plate (docs: the plate's page)
+ARTIFICIAL_STRESS = 0.5
 
 
 class TipRecorder(object):
@@ -87,7 +89,8 @@ class OscillatingPlate(GeoApplication):
 
     def create_scheme(self):
         return GeoScheme(soils=["plate"], walls=["wall"], gravity=(0.0, 0.0),
-                         rough_walls=["wall"], bonded_walls=["wall"])
+                         rough_walls=["wall"], bonded_walls=["wall"],
+                         eps_as=ARTIFICIAL_STRESS)
 
     def consume_user_options(self):
         o = self.options
@@ -160,11 +163,7 @@ class OscillatingPlate(GeoApplication):
         o = self.options
         p = self.particles[0]
         tip = p.x0 > o.length - o.dx
-        root = (p.x0 > 0.0) & (p.x0 < o.dx)
-        if o.wall_contact == "rough":
-            self.scheme.bonded_walls = []
-        if o.support == "free":
-            root[:] = False
+        root = (p.x0 > 0.0) & (p.x0 < o.dx) & (o.support != "free")
         self.recorder = TipRecorder(p, tip, root)
         self.solver.add_post_step_callback(self.recorder)
         return []
@@ -190,6 +189,7 @@ class OscillatingPlate(GeoApplication):
         summary.update(stats)
         self.write_summary(summary)
         self._message(partial(summary) + headline(summary))
+
 
 def main(argv=None):
     OscillatingPlate(fname="oscillating_plate").run(argv)

@@ -55,20 +55,6 @@ def case_name(length, dx, vf, xi=None, support="wall", periods=None):
     return name
 
 
-def scene_run(xi, argv):
-    """Run the plate scene with the hourglass viscosity's ``xi`` set (the
-    scene has no option for it)."""
-    sys.path.insert(0, os.path.join(ROOT, "applications"))
-    import oscillating_plate as scene
-
-    class Plate(scene.OscillatingPlate):
-        def create_scheme(self):
-            s = super().create_scheme()
-            s.hourglass = xi
-            return s
-    Plate(fname="oscillating_plate").run(argv)
-
-
 def run_case(out, length, dx, vf, periods, threads, xi=None,
              support="wall", tag_periods=False):
     """One plate run (resumable): its summary's figures, with the odd-even
@@ -83,12 +69,10 @@ def run_case(out, length, dx, vf, periods, threads, xi=None,
                 support]
         if threads > 1:
             args.append("--openmp")
-        if xi is None:
-            cmd = [sys.executable, "-m", "geosph.cli", "run",
-                   "oscillating_plate"] + args
-        else:
-            cmd = [sys.executable, os.path.abspath(__file__),
-                   "--scene-run", str(xi)] + args
+        if xi is not None:
+            args += ["--hourglass", str(xi)]
+        cmd = [sys.executable, "-m", "geosph.cli", "run",
+               "oscillating_plate"] + args
         env = dict(os.environ, OMP_NUM_THREADS=str(threads))
         r = subprocess.run(cmd, cwd=ROOT, env=env)
         if not os.path.exists(path):
@@ -145,10 +129,7 @@ def main(argv=None):
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--json", default=None, help="write the result here "
                    "instead (default: the current file and its history)")
-    argv = sys.argv[1:] if argv is None else list(argv)
-    if argv[:1] == ["--scene-run"]:
-        return scene_run(float(argv[1]), argv[2:])
-    a = p.parse_args(argv)
+    a = p.parse_args(sys.argv[1:] if argv is None else list(argv))
     odd_even = []
     if a.odd_even_dx > 0:
         dx, quarter = a.odd_even_dx, 0.29

@@ -116,10 +116,11 @@ def test_large_amplitude_runs_to_the_end(tmp_path_factory):
     the plate's length) at dx = 4 mm runs to its end, 1.3 beam periods;
     with the extrapolated wall stress the plate's tip corner particle was
     ejected at t = 0.13 s and the run guard stopped the run (exit 3).  At
-    dx = 2 mm the plate breaks about 2 cm from the wall (its tenth and
-    eleventh columns pull apart) and the guard stops the run at t =
-    0.181 s, when the part beyond flies out of the domain box; not
-    checked here (docs/oscillating_plate.rst)."""
+    dx = 2 mm with the paper's artificial stress (0.2) the plate broke
+    about 2 cm from the wall, the tension growing an odd-even mode; the
+    plate's 0.5 holds it together to the end there
+    (benchmarks/results/plate_tension.json,
+    test_tension_grows_no_odd_even_mode)."""
     s = plate(tmp_path_factory, length=0.2, dx=0.004, vf=0.05,
               periods=1.3)
     assert s["returncode"] == 0, s["stderr"]
@@ -127,6 +128,27 @@ def test_large_amplitude_runs_to_the_end(tmp_path_factory):
     assert s["t_end"] == pytest.approx(1.3 * s["theory_period_s"])
     assert s["period_s"] is not None
     assert s["tip_amplitude_m"] > 0.05
+
+
+def test_tension_grows_no_odd_even_mode(tmp_path_factory):
+    """PySPH's amplitude at dx = 2 mm for the first fifth of a period: the
+    root's fibres in tension (223 kPa measured), and the columns' rotations
+    stay on a smooth bending line (odd-even index 0.001 measured).  With
+    the paper's artificial stress the index passed 0.01 at t = 0.023 s
+    (0.056 by the end: the tensile instability), without any at 0.013 s
+    (benchmarks/results/plate_tension.json)."""
+    from pysph.solver.utils import get_files, load
+    from geosph.analysis.plate import column_rotations, odd_even_index
+    s = plate(tmp_path_factory, length=0.2, dx=0.002, vf=0.05, periods=0.2,
+              pfreq=2000)
+    assert s["status"] == "completed", s["stderr"]
+    worst, tension = 0.0, 0.0
+    for f in get_files(s["folder"], "oscillating_plate")[1:]:
+        p = load(f)["arrays"]["plate"]
+        worst = max(worst, odd_even_index(column_rotations(p, 0.002)))
+        tension = max(tension, float(p.s00.max()))
+    assert tension > 150e3
+    assert worst < 0.01
 
 
 @pytest.mark.slow

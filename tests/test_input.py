@@ -55,6 +55,9 @@ COLUMN = [
     (["--max-steps", "-3"], "--max-steps -3 is invalid; valid: >= 1"),
     (["--max-steps", "0"], "--max-steps 0 is invalid; valid: >= 1"),
     (["--cfl", "0.9"], "--cfl 0.9 is invalid; valid: 0 < cfl <= "),
+    (["--artificial-stress", "-0.1"], "--artificial-stress -0.1 is invalid; "
+     "valid: 0 <= EPS <= 2 (0: none)"),
+    (["--hourglass", "3"], "--hourglass 3 is invalid; valid: 0 <= XI <= 2"),
     (["--nu", "0.5"], "--nu = 0.5 is invalid"),
     (["--phi", "0", "--psi", "0", "--cohesion", "0"], "--phi 0 and --cohesion "
      "0 leave the material no strength"),

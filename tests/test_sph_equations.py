@@ -295,6 +295,34 @@ def test_scheme_assembles_only_what_is_needed():
     assert {e.dest for e in groups[1].equations} == {"wall"}
 
 
+def test_artificial_stress_and_hourglass_options_reach_the_equations():
+    """``--artificial-stress EPS`` sets the term's epsilon (0 leaves it
+    out of a cohesive soil's scheme); ``--hourglass XI`` sets the
+    viscosity's xi (0 leaves it out of a scheme with bonded walls)."""
+    import argparse
+    cohesive = DruckerPrager(E=26e6, nu=0.3, rho=2000, phi=30, psi=0, c=1e5)
+
+    def scheme(argv, **kw):
+        s = GeoScheme(["soil"], ["wall"], cohesive, dx=0.1, **kw)
+        p = argparse.ArgumentParser()
+        s.add_user_options(p)
+        s.consume_user_options(p.parse_args(argv))
+        return s
+
+    def eps(s):
+        return [e.eps for g in s.get_equations() for e in g.equations
+                if type(e).__name__ == "PengArtificialStress"]
+
+    assert eps(scheme([])) == [0.2]
+    assert eps(scheme(["--artificial-stress", "0.5"])) == [0.5]
+    assert eps(scheme(["--artificial-stress", "0"])) == []
+    bonded = dict(rough_walls=["wall"], bonded_walls=["wall"])
+    assert "HourglassViscosity" in names(scheme([], **bonded))
+    assert "HourglassViscosity" not in names(scheme(["--hourglass", "0"],
+                                                    **bonded))
+    assert scheme(["--hourglass", "0.2"], **bonded).hourglass_xi() == 0.2
+
+
 def test_generated_code_does_not_depend_on_earlier_groups():
     """The scheme names its groups, so the code PySPH generates for it is
     the same whatever the process built before (PySPH numbers an unnamed

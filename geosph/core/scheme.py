@@ -453,9 +453,36 @@ class GeoScheme(Scheme):
                            "results agree to round-off (default %g)"
                            % self.neighbour_skin)
 
+        group.add_argument("--artificial-stress", action="store",
+                           type=float, dest="artificial_stress_eps",
+                           metavar="EPS", default=None,
+                           help="epsilon of the artificial stress (eq. 39), "
+                           "assembled where a material has cohesion; 0 "
+                           "leaves it out (default %g)" % self.eps_as)
+        group.add_argument("--hourglass", action="store", type=float,
+                           dest="hourglass_xi", metavar="XI", default=None,
+                           help="xi of the hourglass viscosity (eq. H1); 0 "
+                           "leaves it out (default %g where the scene has "
+                           "bonded walls, else 0)" % HOURGLASS)
+
     def consume_user_options(self, options):
         """Take the scheme options, refusing invalid values."""
         self.kernel_correction = options.kernel_correction
+        eps = getattr(options, "artificial_stress_eps", None)
+        if eps is not None:
+            if not 0.0 <= eps <= 2.0:
+                raise ValueError("--artificial-stress %g is invalid; valid: "
+                                 "0 <= EPS <= 2 (0: none)" % eps)
+            if eps == 0.0:
+                self.artificial_stress = False
+            else:
+                self.eps_as = eps
+        xi = getattr(options, "hourglass_xi", None)
+        if xi is not None:
+            if not 0.0 <= xi <= 2.0:
+                raise ValueError("--hourglass %g is invalid; valid: "
+                                 "0 <= XI <= 2 (0: none)" % xi)
+            self.hourglass = xi
         if options.neighbour_skin is not None:
             if not 0.0 <= options.neighbour_skin <= 1.0:
                 raise ValueError("--neighbour-skin %g is invalid; valid: "

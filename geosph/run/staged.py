@@ -240,6 +240,9 @@ class StagedApplication(GeoApplication):
                     contact_distance=s.contact_distance,
                     kernel_correction=s.kernel_correction,
                     artificial_stress=s.uses_artificial_stress(),
+                    artificial_stress_eps=(s.eps_as if
+                                           s.uses_artificial_stress()
+                                           else None),
                     start="k0" if o.k0_start else "settled", k0=o.k0,
                     fidelity=getattr(o, "fidelity", None),
                     init_from=self.state_record())
