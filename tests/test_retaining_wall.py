@@ -165,6 +165,10 @@ def test_analyse_recomputes_from_files(active):
     assert r.returncode == 0, r.stderr[-2000:]
     s2 = json.load(open(os.path.join(d, "summary.json")))
     assert s2["metrics"] == s["metrics"]
+    # the run's summary records the parameters params.json holds, which
+    # are what the analysis reads back (the step and the command too)
+    assert s2["parameters"] == s["parameters"]
+    assert "time_step" in s["parameters"] and "command" in s["parameters"]
     assert "band angle at the surface" in r.stdout
     assert "K_n on the retained height %.3f m: %.4f" % (
         s["metrics"]["retained_height_final"],

@@ -333,7 +333,9 @@ class StagedApplication(GeoApplication):
     def finish_loading(self, stats):
         """Analyse the loading stage, write its summary and print its
         headline (rank 0)."""
-        params = self.run_params()
+        # what params.json holds, so that the summary's parameters are
+        # those ``geosph analyse`` reads back from it
+        params = self.folder.params_json()
         self.folder.write_params()
         summary = self.analysis.analyse(self.output_dir, params)
         summary.update(stats)

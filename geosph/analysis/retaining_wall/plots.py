@@ -44,6 +44,8 @@ def plot_fields(files, rows, H, L, png, fractions=(0.0625, 0.25, 0.5, 1.0)):
             ax.set_aspect("equal")
             ax.set_title("%s at wall displacement %.3f m" % (prop, d[k]),
                          fontsize=8)
+            ax.set_xlabel("x [m]", fontsize=7)
+            ax.set_ylabel("y [m]", fontsize=7)
             ax.tick_params(labelsize=7)
             fig.colorbar(sc, ax=ax, shrink=0.8)
     fig.tight_layout()
@@ -150,6 +152,8 @@ def plot_band(soil, pts, line, angle, ref, H, L, png):
                     ref["arthur_angle"], ref["coulomb_angle"],
                     ref["roscoe_angle"]), fontsize=9)
     ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
     if len(pts) or line is not None:      # nothing to name before a band
         ax.legend(fontsize=8, loc="lower right")
     fig.tight_layout()
