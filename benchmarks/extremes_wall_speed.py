@@ -4,7 +4,7 @@ from a K0 state, about 1,500 steps each), written to
 ``benchmarks/results/extremes_wall_speed.json``; the test's bounds
 (``SPEED_BOUND``, ``CONTINUITY_REL``) are set from it::
 
-    python benchmarks/extremes_wall_speed.py -d /tmp/wall_speed   # ~2 min
+    python benchmarks/extremes_wall_speed.py -d wall_speed   # ~2 min
 """
 import argparse
 import glob

@@ -8,7 +8,7 @@ three values and the largest difference from the serial one to
 ``regression_scatter_history.jsonl``).  The tolerances of
 ``tests/regression.json`` are set from this file::
 
-    python benchmarks/regression_scatter.py -d /tmp/scatter    # ~20 min, 2 cores
+    python benchmarks/regression_scatter.py -d scatter    # ~20 min, 2 cores
 
 Run it on an otherwise idle machine only if you also want its timings;
 the values do not depend on the load.

@@ -17,11 +17,40 @@ import datetime
 import json
 import os
 import platform
+import re
 import subprocess
+import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 RESULTS = os.path.join(HERE, "results")
+
+
+#: an absolute path outside the repository, in a recorded string (a run
+#: folder under /tmp, the interpreter): what :func:`portable` rewrites
+OUTSIDE = re.compile(r"(?<![\w.<>-])/(?:[^\s/\"']+/)*([^\s/\"']+)")
+
+
+def portable(value, root=ROOT):
+    """``value`` (a result: dicts, lists, strings) with no path outside the
+    repository: the interpreter becomes ``python``, a path inside the
+    repository is made relative to it, and any other absolute path
+    becomes ``<outside>/`` and its last part (a run folder's name, which
+    is what identifies it)."""
+    if isinstance(value, dict):
+        return {k: portable(v, root) for k, v in value.items()}
+    if isinstance(value, list):
+        return [portable(v, root) for v in value]
+    if not isinstance(value, str) or "/" not in value:
+        return value
+    out = value
+    for exe in {sys.executable, os.path.realpath(sys.executable)}:
+        out = out.replace(exe + " ", "python ")
+        if out == exe:
+            out = "python"
+    out = re.sub(re.escape(root.rstrip(os.sep)) + r"(/|(?=[\s\"']|$))",
+                 lambda m: "" if m.group(1) else ".", out)
+    return OUTSIDE.sub(lambda m: "<outside>/" + m.group(1), out)
 
 
 def now():
@@ -108,7 +137,8 @@ def record(script, result, figures=None, part=None, current=True,
     false (a run of part of a benchmark, which adds to the history only);
     ``figures`` (default: ``result`` itself) is what the history line
     keeps.  Returns the history entry."""
-    entry = history_entry(result if figures is None else figures,
+    result = portable(result)
+    entry = history_entry(portable(result if figures is None else figures),
                           commit=git_commit(), machine_=machine())
     os.makedirs(results, exist_ok=True)
     if current:
@@ -132,7 +162,7 @@ def save(script, result, path=None, figures=None, part=None, current=True,
         if os.path.dirname(path):
             os.makedirs(os.path.dirname(path), exist_ok=True)
         with open(path, "w") as f:
-            json.dump(result, f, indent=1)
+            json.dump(portable(result), f, indent=1)
             f.write("\n")
         return path
     record(script, result, figures=figures, part=part, current=current,
