@@ -46,80 +46,70 @@ def _history(script):
         return [json.loads(line)["figures"] for line in f if line.strip()]
 
 
-def _matches(entry, run):
+def _case_of(entry):
+    """The study's case name of a retaining-wall preset."""
     o = entry["options"]
-    return (o["--dx"] == run["dx"] and
-            o["--wall-velocity"] == run["wall_velocity"] and
-            entry["start"] == run["start"] and
-            abs(entry["wall_time_s"] - run["wall_time_s"]) < 0.1 and
-            abs(entry["particle_steps"] - run["particle_steps"]) <
-            0.005 * run["particle_steps"] and
-            abs(entry["angle_error_deg"] - run["angle_error_deg"]) < 0.005
-            and abs(entry["Pn_error"] - run["Pn_error"]) < 5e-5 and
-            abs(entry["angle_error_paper_deg"] -
-                run["angle_error_paper_deg"]) < 0.005 and
-            abs(entry["Pn_error_paper"] - run["Pn_error_paper"]) < 5e-5)
+    return "dx-%g_wall-velocity-%g_start-%s" % (
+        o["--dx"], o["--wall-velocity"], entry["start"])
 
 
 def test_retaining_wall_presets_follow_the_study():
-    """Each preset is the run its rule picks from the study's results
-    (fidelity.py states the rules: cheapest in particle-steps inside the
-    tolerances, inside half of them, and the paper setting), with the cost
-    and both sets of errors measured."""
+    """Each preset is the case ``geosph study`` chose from the committed
+    table of ``studies/retaining_wall_convergence.toml`` (``fast``: the
+    cheapest case in particle-steps inside the tolerances, ``balanced``:
+    inside half of them; ``paper``: the paper's setting), and its cost
+    and errors are that table's."""
     d = _study("retaining_wall")
     t = fidelity.PRESETS["retaining_wall"]
-    ref, tol = d["reference"], d["tolerance"]
-    assert (ref["dx"], ref["wall_velocity"]) == (0.05, 0.01)
-
-    def inside(f):
-        return [r for r in d["runs"] if r["angle_error_deg"] is not None
-                and r["angle_error_deg"] <= f * tol["angle_deg"] and
-                r["Pn_error"] <= f * tol["Pn"]]
-
-    def cheapest(rows):
-        return min(rows, key=lambda r: r["particle_steps"])
-
-    assert _matches(t["paper"], d["paper_setting"])
-    assert _matches(t["fast"], cheapest(inside(1.0)))
-    assert _matches(t["fast"], d["recommended"])
-    assert _matches(t["balanced"], cheapest(inside(0.5)))
+    conv = d["convergence"]
+    assert conv["reference"] == "dx-0.05_wall-velocity-0.01_start-settled"
+    assert conv["cost"] == "particle_steps"
+    assert conv["tolerance"] == {"metrics.band_angle_surface_deg": 0.019,
+                                 "metrics.Pn_final": 0.03}
+    assert {k: p["fraction"] for k, p in conv["presets"].items()} == {
+        "fast": 1.0, "balanced": 0.5}
+    for level in ("fast", "balanced"):
+        assert conv["presets"][level]["case"] == _case_of(t[level]), level
+    rows = {r["case"]: r for r in d["table"]}
+    angle, pn = "metrics.band_angle_surface_deg", "metrics.Pn_final"
+    paper = rows[_case_of(t["paper"])]
+    for level in fidelity.LEVELS:
+        e, r = t[level], rows[_case_of(t[level])]
+        assert r["status"] == "completed"
+        if e["start"] == "k0":
+            assert r["k0-start"] is True and r["k0"] == e["k0"] == \
+                e["options"]["--k0"]
+        assert e["particle_steps"] == pytest.approx(r["particle_steps"],
+                                                    rel=0.005), level
+        assert e["wall_time_s"] == pytest.approx(r["wall_time_s"], abs=0.1)
+        assert e["angle_error_deg"] == pytest.approx(
+            abs(r[angle + "_error"]), abs=0.005), level
+        assert e["Pn_error"] == pytest.approx(r[pn + "_rel_error"],
+                                              abs=5e-5), level
+        assert e["angle_error_paper_deg"] == pytest.approx(
+            abs(r[angle] - paper[angle]), abs=0.005), level
+        assert e["Pn_error_paper"] == pytest.approx(
+            abs(r[pn] - paper[pn]) / paper[pn], abs=5e-5), level
     # the presets are ordered by cost
     assert (t["fast"]["particle_steps"] < t["balanced"]["particle_steps"] <
             t["paper"]["particle_steps"])
 
 
-def test_retaining_wall_study_is_the_re_measured_one():
-    """The presets stand on the study as re-measured with the band fit
-    x(y) (the first table's fit y(x) was flattened by the centres'
-    scatter): every run of the first table cheaper than the most expensive
-    preset was rerun and measured (so the rules choose among all of
-    them), the reference and paper setting come from their own rerun
-    (retaining_wall_refit.json), and each K0 row names its K0 -- the
-    balanced preset passes the one its run used."""
-    t = fidelity.PRESETS["retaining_wall"]
+def test_retaining_wall_table_is_the_shipped_studys():
+    """The committed table is the whole study the repository ships: every
+    case of the study file, each completed, with nothing outside the
+    repository named."""
+    from geosph.study import spec
     d = _study("retaining_wall")
-    assert d["fit"] == "x(y)"
-    assert d["references_from"].endswith("retaining_wall_refit.json")
-    # the first table: the whole grid, band fit y(x)
-    first = [h for h in _history("retaining_wall_tradeoff")
-             if h.get("fit") != "x(y)"][0]
-    have = {(r["dx"], r["wall_velocity"], r["start"]) for r in d["runs"]}
-    # every run of the first table up to the cost of the paper setting
-    # (a fixed bound, not the presets' own cost) was re-measured
-    bound = d["paper_setting"]["particle_steps"]
-    assert bound > 6e8
-    for r in first["runs"]:
-        if r["particle_steps"] < bound and r["start"] != "k0" or \
-                r["particle_steps"] < 0.5 * bound:
-            assert (r["dx"], r["wall_velocity"], r["start"]) in have, r
-    # the rows taken from the refit count their settling like the others
-    for r in d["runs"]:
-        if "measured_in" in r:
-            assert r["particle_steps"] > r["particle_steps_loading"]
-    for level in fidelity.LEVELS:
-        e = t[level]
-        if e["start"] == "k0":
-            assert e["options"]["--k0"] == e["k0"] == d["k0_starts"]["k0"]
+    assert d["study"] == "studies/retaining_wall_convergence.toml"
+    assert d["complete"]
+    s = spec.load(os.path.join(ROOT, d["study"]))
+    assert [c["name"] for c in d["cases"]] == [c.name for c in s.cases]
+    assert [r["case"] for r in d["table"]] == [c.name for c in s.cases]
+    assert all(r["status"] == "completed" for r in d["table"])
+    for c in d["cases"]:
+        folder = c["command"][c["command"].index("-d") + 1]
+        assert not os.path.isabs(folder), folder
 
 
 def test_explicit_options_override_the_preset():

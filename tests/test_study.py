@@ -468,16 +468,15 @@ def test_the_shipped_fault_cases_are_the_papers():
 
 def test_the_shipped_retaining_wall_ladder_loads():
     """The presets' study: dx 0.2, 0.1 and 0.05 m, two wall speeds, the
-    settled and the K0 start (not at dx 0.05), the finest settled paper
-    speed as the reference, and the presets as fractions of the
-    tolerances."""
+    settled and the K0 start; at dx 0.05 only the reference (settled, the
+    paper's speed); the presets as fractions of the tolerances."""
     s = spec.load(os.path.join(STUDIES, "retaining_wall_convergence.toml"))
-    assert s.kind == "convergence" and len(s.cases) == 10
+    assert s.kind == "convergence" and len(s.cases) == 9
     assert sorted({c.options["dx"] for c in s.cases}) == [0.05, 0.1, 0.2]
     assert s.reference_case().name == \
         "dx-0.05_wall-velocity-0.01_start-settled"
-    assert not any(c.options["dx"] == 0.05 and c.labels["start"] == "k0"
-                   for c in s.cases)
+    assert [c.name for c in s.cases if c.options["dx"] == 0.05] == [
+        "dx-0.05_wall-velocity-0.01_start-settled"]
     assert s.presets == {"fast": 1.0, "balanced": 0.5}
     from geosph.run.fidelity import PRESETS
     rw = PRESETS["retaining_wall"]
@@ -488,3 +487,21 @@ def test_the_shipped_retaining_wall_ladder_loads():
                    c.options["wall-velocity"] == o["--wall-velocity"] and
                    c.labels["start"] == rw[level]["start"]
                    for c in s.cases), level
+
+
+def test_a_study_table_is_kept_with_paths_inside_the_repository(column):
+    """``benchmarks/study_table.py`` keeps a finished study's table: each
+    case's folder relative to the study's folder, and the history line
+    holds every case's cost and collected values."""
+    sys.path.insert(0, os.path.join(ROOT, "benchmarks"))
+    import study_table
+    f, out, r = column
+    doc = study_table.portable(json.load(open(out / "study.json")), out)
+    assert [c["command"][c["command"].index("-d") + 1]
+            for c in doc["cases"]] == [os.path.join("cases", n)
+                                       for n in NAMES]
+    line = study_table.figures(doc)
+    assert [row["case"] for row in line["table"]] == NAMES
+    assert all(row["particle_steps"] > 0 and
+               row["checks.settlement.measured"] is not None
+               for row in line["table"])

@@ -11,13 +11,14 @@ adding an entry (``PRESETS["fault_propagation"] = {...}``) with the same
 keys.  ``tests/test_fidelity.py`` checks every entry against the results
 file it names, so the numbers here cannot drift from the study.
 
-Rules used for the retaining wall (study:
-``benchmarks/retaining_wall_tradeoff.py``, re-measured with the band fit
-x(y) in ``benchmarks/results/retaining_wall_tradeoff.json``; its reference is its finest,
-slowest run, dx = 0.05 m at 0.01 m/s, and its tolerances are a band angle
-within 1 degree and ``P_n`` at 0.16 m within 3 % of it; cost is counted
-in particle-steps, settling included, because the study's wall times come
-from runs with different thread counts and machine loads):
+Rules used for the retaining wall (study: ``geosph study
+studies/retaining_wall_convergence.toml``, its table kept in
+``benchmarks/results/retaining_wall_convergence.json``; its reference is
+its finest, slowest run, dx = 0.05 m at 0.01 m/s, settled, and its
+tolerances are a band angle within 1 degree (0.019 of it) and ``P_n`` at
+0.16 m within 3 % of it; cost is counted in particle-steps, settling
+included, because wall times depend on the threads and the machine's
+load; the study names ``fast`` and ``balanced`` itself, its ``presets``):
 
 * ``paper``: the paper's setting (dx = 0.1 m, wall speed 0.01 m/s, damped
   settling).  It is itself 0.67 degrees from the reference: at dx = 0.1
@@ -46,13 +47,10 @@ LEVELS = ("fast", "balanced", "paper")
 #: preset adds (a value of ``None`` means a flag without value)
 PRESETS = {
     "retaining_wall": {
-        # the study measured with the band fit x(y): every run cheaper
-        # than the presets, the presets' own runs, K0 starts from the
-        # material's own K0 and two dearer rows; the reference and the
-        # paper setting from retaining_wall_refit.json.  The study's first
-        # table (fit y(x), flattened by the centres' scatter) is the first
-        # line of retaining_wall_tradeoff_history.jsonl.
-        "_source": "benchmarks/results/retaining_wall_tradeoff.json",
+        # the table of geosph study studies/retaining_wall_convergence.toml
+        # (dx 0.2, 0.1, 0.05 m; 0.01 and 0.03 m/s; settled or Jaky's K0):
+        # fast and balanced are its presets, paper its paper-setting case
+        "_source": "benchmarks/results/retaining_wall_convergence.json",
         # the case the study ran (scene defaults); other values of these
         # make the measured cost and error not apply
         "_study": {"--mode": "active", "--wall-displacement": 0.16,
@@ -61,13 +59,14 @@ PRESETS = {
         # what the quoted seconds cover ({settling}: what the preset's
         # start adds)
         "_timed": "the whole command{settling}",
-        "_measured_on": "2-core Intel Xeon VM, 2 OpenMP threads",
+        "_measured_on": "2-core AMD EPYC VM, the study's cases one "
+                        "thread each, two at a time",
         # time_to_result_s: the preset timed alone on the machine by
         # benchmarks/time_to_result.py (wall_time_s is the study's run)
         "_time_source": "benchmarks/results/time_to_result.json",
         "fast": dict(
             options={"--dx": 0.2, "--wall-velocity": 0.03},
-            start="settled", wall_time_s=28.8, time_to_result_s=24.1,
+            start="settled", wall_time_s=57.2, time_to_result_s=24.1,
             particle_steps=3.37e7,
             angle_error_deg=0.9447, Pn_error=0.02134,
             angle_error_paper_deg=0.2716, Pn_error_paper=0.01234),
@@ -78,13 +77,13 @@ PRESETS = {
         "balanced": dict(
             options={"--dx": 0.1, "--wall-velocity": 0.03,
                      "--k0-start": None, "--k0": "jaky"},
-            start="k0", k0="jaky", wall_time_s=140.6,
+            start="k0", k0="jaky", wall_time_s=499.0,
             time_to_result_s=120.8, particle_steps=2.22e8,
             angle_error_deg=0.3156, Pn_error=0.01157,
             angle_error_paper_deg=0.3575, Pn_error_paper=0.00247),
         "paper": dict(
             options={"--dx": 0.1, "--wall-velocity": 0.01},
-            start="settled", wall_time_s=453.6, time_to_result_s=326.9,
+            start="settled", wall_time_s=1059.5, time_to_result_s=326.9,
             particle_steps=6.85e8,
             angle_error_deg=0.6730, Pn_error=0.00912,
             angle_error_paper_deg=0.0, Pn_error_paper=0.0),
