@@ -52,7 +52,8 @@ Two modes:
   runs ``--warmup`` steps (default 10) and then ``--steps`` timed steps
   (default 1000) and prints (and with ``--result PATH`` writes) the
   throughput.  ``--scale K`` makes the backfill K times as long and high
-  (K^2 x 5,000 soil particles), ``--artificial-stress`` adds the Peng term,
+  (K^2 x 5,000 soil particles), ``--with-artificial-stress`` adds the Peng
+  term to the cohesionless soil,
   and geosph's own options (``--no-kernel-correction``,
   ``--neighbour-skin``) apply.  Compilation happens in ``setup`` and is
   never timed; the timer runs between post-step callbacks, so the first
@@ -150,7 +151,7 @@ def _bench_options(group, steps=1000, warmup=10):
                        help="backfill SCALE times as long and high "
                        "(SCALE^2 x 5,000 soil particles; default 1; "
                        "4.47: 100k, 14.14: 1M)")
-    group.add_argument("--artificial-stress", action="store_true",
+    group.add_argument("--with-artificial-stress", action="store_true",
                        dest="artificial_stress", default=False,
                        help="geosph: assemble the artificial stress too "
                        "(a c = 0 soil does not need it)")
@@ -474,9 +475,9 @@ def _configs(ranks):
         _cfg("nocorr_omp2", "geosph 2 thr, no correction",
              extra=["--no-kernel-correction"], group="variants", **omp),
         _cfg("as_serial", "geosph serial, artificial stress",
-             extra=["--artificial-stress"], group="variants"),
+             extra=["--with-artificial-stress"], group="variants"),
         _cfg("as_omp2", "geosph 2 thr, artificial stress",
-             extra=["--artificial-stress"], group="variants", **omp),
+             extra=["--with-artificial-stress"], group="variants", **omp),
         _cfg("softening_serial", "geosph serial, strain softening",
              extra=["--softening"], group="variants"),
         _cfg("softening_omp2", "geosph 2 thr, strain softening",
@@ -806,7 +807,7 @@ def run_driver(argv):
         compiled = set()
         for c in configs:
             eqs = tuple(x for x in c["extra"] if x in (
-                "--no-kernel-correction", "--artificial-stress"))
+                "--no-kernel-correction", "--with-artificial-stress"))
             ck = (c["scheme"], c["openmp"], c["ranks"] > 1, eqs)
             if ck in compiled:
                 continue
