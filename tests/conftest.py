@@ -10,8 +10,8 @@ it was.
 Most tests run a simulation on one core, so the suite runs on every core
 the machine gives it, through pytest-xdist (one worker per core; ``-n 0``
 runs it in one process, and without pytest-xdist it runs in one process
-anyway).  The tests that read one shared run, a session- or module-scoped
-fixture of this folder, go to the same worker, so each such run is still
+anyway).  The tests that read one shared run, a fixture of this folder
+made once per test run or per module, go to the same worker, so each such run is still
 made once.
 """
 import json
@@ -92,8 +92,8 @@ def pytest_configure_node(node):
 
 
 def _shared_runs(item):
-    """The shared runs ``item`` reads: the session- and module-scoped fixtures of
-    this folder it asks for, and those a test names with the ``shares``
+    """The shared runs ``item`` reads: the fixtures of this folder made once per
+    test run or per module that it asks for, and those a test names with the ``shares``
     marker (a test that asks for its fixture by name at run time).  A
     module fixture is made once per module, a session fixture once."""
     module = item.nodeid.split("::")[0]
@@ -158,7 +158,7 @@ def _run_case(name, out, *extra):
 
 
 # -- the CI-size runs ------------------------------------------------------
-#: the session-scoped fixtures below, each a scene run made once per test run
+#: the fixtures below made once per test run, each a scene run
 SESSION_RUNS = ("settled", "active", "passive", "state", "extension",
                 "contraction", "steep", "cohesive")
 
